@@ -12,4 +12,15 @@
 //! Data flows: [`config`] → [`geometry`] → [`mesh`] → [`model`] → [`solver`] → [`simulation`]
 //! → [`outputs`] → [`analysis`].
 
+pub mod analysis;
+pub mod config;
 pub mod geometry;
+pub mod mesh;
+pub mod model;
+pub mod outputs;
+pub mod simulation;
+pub mod solver;
+
+pub use config::{ConfigError, GearboxConfig};
+pub use model::Model;
+pub use simulation::{Inputs, OutputSink, SampleView, SimError, Simulation};

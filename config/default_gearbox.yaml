@@ -1,0 +1,110 @@
+# gearbox_twin embedded default: the five-planet herringbone star gearbox of
+# Zhang, Zhao, Zhai & Han (2025), J. Vibroengineering, doi:10.21595/jve.2025.24800,
+# at 9000 rpm and rated load 9840 N m (paper Tables 3-4).
+# SI units; angles typed by hand are in degrees (`_deg`). Where the paper gives no value,
+# the comment says where ours comes from. Every value is configurable.
+gears:
+  arrangement: star            # paper: carrier fixed to the torsion bracket, ring bolted to output
+  gear_type: herringbone       # paper: all gears herringbone
+  sun_teeth: 48                # Table 3
+  planet_teeth: 37             # (122 - 48) / 2: standard coaxial set
+  ring_teeth: 122              # Table 3
+  normal_module_m: 3.5e-3      # Table 3
+  normal_pressure_angle_deg: 22.5  # Table 3
+  helix_angle_deg: 20.0        # Table 3
+  face_width_m: 0.040          # not given: 40 mm per half (b/d_sun = 0.45 per half, usual for
+                               # aero star gears); overlap ratio 1.24 per half
+  herringbone_gap_m: 0.020     # not given: relief groove between halves, 20 mm
+  addendum_coefficient: 1.0    # standard full-depth teeth (gives contact ratios 1.473 / 1.575)
+  planet_angles_deg: [18.0, 90.0, 162.0, 234.0, 306.0]   # paper Section 2
+
+bodies:
+  dof_set: full                # 6 DOF per body: 42 DOF with the carrier fixed (paper Eq. 19)
+  sun:                         # not given: steel blank, pitch radius 89.4 mm, bore 40 mm,
+    mass_kg: 15.6              # width 100 mm: m = ρπ(r_o² − r_i²)L
+    polar_inertia_kg_m2: 0.0743      # ½ m (r_o² + r_i²)
+    diametral_inertia_kg_m2: 0.0501  # m (3(r_o² + r_i²) + L²) / 12
+  planet:                      # mass implied by Table 5: 750 g mm at 10 × G6.3 → 14.6 kg
+    mass_kg: 14.6
+    polar_inertia_kg_m2: 0.0392      # hollow cylinder r_o = 68.9 mm, bore 25 mm
+    diametral_inertia_kg_m2: 0.0318  # same cylinder, L = 100 mm
+  ring:                        # mass implied by Table 5: 5011 g mm at 10 × G6.3 → 29.5 kg
+    mass_kg: 29.5
+    polar_inertia_kg_m2: 1.68        # ring r_i = 227 mm, r_o = 250 mm: ½ m (r_i² + r_o²)
+    diametral_inertia_kg_m2: 0.865   # ½ I_p + m L² / 12
+  carrier:                     # used only for arrangement: planetary
+    mass_kg: 20.0
+    polar_inertia_kg_m2: 0.30
+    diametral_inertia_kg_m2: 0.17
+
+supports:
+  sun:                         # floating sun on its spline (paper Section 2): soft support
+    stiffness: [2.0e7, 2.0e7, 1.0e7, 1.0e5, 1.0e5, 0.0]
+    damping_ratio: 0.05
+  ring:                        # semi-floating ring (paper Section 2); rz = 0: the ring is the
+    stiffness: [1.0e8, 1.0e8, 1.0e8, 5.0e6, 5.0e6, 0.0]   # output and turns
+    damping_ratio: 0.05
+  carrier:                     # planetary arrangement only
+    stiffness: [5.0e8, 5.0e8, 5.0e8, 1.0e7, 1.0e7, 0.0]
+    damping_ratio: 0.05
+  planet_bearing_left:         # angular contact ball bearing; 1e8-1e9 N/m is the usual range;
+    stiffness: [5.0e8, 5.0e8, 2.0e8, 0.0, 0.0, 0.0]       # paper: left stiffer than right
+    damping_ratio: 0.03
+    axial_position_m: 0.060
+  planet_bearing_right:
+    stiffness: [3.0e8, 3.0e8, 1.0e8, 0.0, 0.0, 0.0]
+    damping_ratio: 0.03
+    axial_position_m: -0.060
+  input_shaft_torsional_stiffness_n_m_rad: 1.0e6   # quill shaft ~ Ø75 mm × 0.25 m steel: GJ/L
+  input_shaft_damping_ratio: 0.05
+
+meshes:
+  sun_planet:
+    mean_stiffness_n_m: null   # derived: ISO 6336-1 c_γα · b / cos² β_b (9.4e8 N/m per half)
+    iso_stiffness_n_mm_um: 18.8  # ISO 6336-1 method B for this geometry (facts.md)
+    stiffness_harmonics:       # paper Eq. 5, k0 [1 + ε sin(Φ)]; ε not given: 0.1 is typical
+      - {order: 1, amplitude: 0.10, phase_deg: 0.0}   # of helical gears with total contact ratio ≈ 2.7
+    transmission_error:        # paper Eq. 7, e_s sin(Φ); 2 µm = the paper's smallest case
+      - {order: 1, amplitude: 2.0e-6, phase_deg: 0.0}
+    backlash_m: 200.0e-6       # paper Section 4 baseline (unilateral clearance b)
+    damping_ratio: 0.05        # c = 2ζ√(k m_e); ζ ≈ 0.03-0.1 in the literature
+  ring_planet:
+    mean_stiffness_n_m: null
+    iso_stiffness_n_mm_um: 21.7
+    stiffness_harmonics:
+      - {order: 1, amplitude: 0.10, phase_deg: 0.0}
+    transmission_error:
+      - {order: 1, amplitude: 2.0e-6, phase_deg: 0.0}
+    backlash_m: 200.0e-6
+    damping_ratio: 0.05
+
+unbalance:
+  balance_grade_mm_s: 6.3      # G6.3, usual for these rotors (paper Eq. 22)
+  max_sun_speed_rpm: 9000.0    # the permissible unbalance uses the maximum operating speed
+  sun:     {multiple_of_permissible: 1.0, phase_deg: 0.0}   # balanced to grade
+  planets:
+    - {multiple_of_permissible: 1.0, phase_deg: 0.0}
+    - {multiple_of_permissible: 1.0, phase_deg: 0.0}
+    - {multiple_of_permissible: 1.0, phase_deg: 0.0}
+    - {multiple_of_permissible: 1.0, phase_deg: 0.0}
+    - {multiple_of_permissible: 1.0, phase_deg: 0.0}
+  ring:    {multiple_of_permissible: 1.0, phase_deg: 0.0}
+
+operating:
+  input_speed_rpm: 9000.0      # Table 4
+  load_torque_n_m: 9840.0      # Table 4, on the output (ring)
+  speed_slew_rad_s2: 500.0     # 0 → 9000 rpm in about 1.9 s
+  torque_slew_n_m_s: 2.0e5     # rated load in about 50 ms
+  max_input_speed_rad_s: 2100.0
+  max_load_torque_n_m: 50000.0
+
+solver:
+  sample_rate_hz: 51200.0      # vibration sample rate
+  method: rk4
+  substeps: 2                  # RK4 steps per sample (see docs/solver.md for the convergence study)
+  reference_tolerance: 1.0e-9
+  runaway_displacement_m: 0.01
+  start_from_static_equilibrium: true
+
+outputs:
+  load_sharing_window_s: 0.1

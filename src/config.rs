@@ -1,0 +1,920 @@
+//! The one validated configuration tree of a gearbox model.
+//!
+//! A [`GearboxConfig`] is plain serde data (YAML on disk, `deny_unknown_fields` everywhere).
+//! [`GearboxConfig::validate`] checks every rule once and names the field path, the value
+//! and the rule that failed; [`crate::model::Model::new`] turns a valid config into the
+//! model. The embedded default is `config/default_gearbox.yaml` (the paper's star gearbox at
+//! 9000 rpm and rated load), compiled into the binary.
+//!
+//! Units are SI and named in the field (`_m`, `_kg`, `_n_m`, `_rad_s`); angles that people
+//! type by hand are in degrees and say so (`_deg`).
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+use crate::geometry::Arrangement;
+
+/// The embedded default configuration (YAML text).
+pub const DEFAULT_YAML: &str = include_str!("../config/default_gearbox.yaml");
+
+/// A configuration error: which field, which value, which rule.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// The YAML text does not parse or does not match the schema.
+    #[error("configuration does not parse: {0}")]
+    Parse(String),
+    /// A field has a value that breaks a rule.
+    #[error("invalid value {value} for `{path}`: {rule}")]
+    Invalid {
+        /// Dotted field path, e.g. `meshes.sun_planet.backlash_m`.
+        path: String,
+        /// The offending value, as text.
+        value: String,
+        /// The rule that failed, e.g. `must be >= 0`.
+        rule: String,
+    },
+    /// A path given to [`GearboxConfig::set_path`] does not exist.
+    #[error("unknown parameter `{0}`")]
+    UnknownPath(String),
+    /// A structural field (tooth counts, planet count, DOF set, arrangement) cannot change
+    /// while a simulation runs.
+    #[error("`{0}` is structural and cannot change at run time (restart with a new config)")]
+    Structural(String),
+}
+
+impl ConfigError {
+    fn invalid(path: &str, value: impl fmt::Display, rule: &str) -> Self {
+        ConfigError::Invalid {
+            path: path.to_string(),
+            value: value.to_string(),
+            rule: rule.to_string(),
+        }
+    }
+}
+
+/// Kind of gear teeth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GearType {
+    /// Straight teeth (helix angle ignored, one mesh per gear pair).
+    Spur,
+    /// Single helical gear (one mesh per gear pair, axial thrust).
+    Helical,
+    /// Double helical: two opposite-hand helical halves, each its own mesh.
+    Herringbone,
+}
+
+/// Degrees of freedom of one body, in the order of the state vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Dof {
+    /// Translation along x (transverse) [m].
+    X,
+    /// Translation along y (transverse) [m].
+    Y,
+    /// Translation along z (the gear axis) [m].
+    Z,
+    /// Tilt about x [rad].
+    Rx,
+    /// Tilt about y [rad].
+    Ry,
+    /// Rotation about the gear axis (spin, vibratory part) [rad].
+    Rz,
+}
+
+impl Dof {
+    /// All six, in state order.
+    pub const ALL: [Dof; 6] = [Dof::X, Dof::Y, Dof::Z, Dof::Rx, Dof::Ry, Dof::Rz];
+    /// Index 0..6 within a body.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+    /// Short name.
+    pub fn name(self) -> &'static str {
+        ["x", "y", "z", "rx", "ry", "rz"][self as usize]
+    }
+}
+
+/// Top-level configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GearboxConfig {
+    /// Gear-set geometry.
+    pub gears: GearsConfig,
+    /// Rigid-body inertia data and the DOF set.
+    pub bodies: BodiesConfig,
+    /// Support (bearing) stiffness and damping.
+    pub supports: SupportsConfig,
+    /// Mesh stiffness, damping, transmission error, backlash.
+    pub meshes: MeshesConfig,
+    /// Rotating unbalance.
+    pub unbalance: UnbalanceConfig,
+    /// Operating point and input slew limits.
+    pub operating: OperatingConfig,
+    /// Time integration.
+    pub solver: SolverConfig,
+    /// Output processing.
+    pub outputs: OutputsConfig,
+}
+
+/// Gear-set geometry (paper Table 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GearsConfig {
+    /// Which member is held: `star` (carrier fixed) or `planetary` (ring fixed). Structural.
+    pub arrangement: Arrangement,
+    /// `spur`, `helical` or `herringbone`. Structural.
+    pub gear_type: GearType,
+    /// Sun teeth. Structural.
+    pub sun_teeth: u32,
+    /// Planet teeth. Structural.
+    pub planet_teeth: u32,
+    /// Ring teeth. Structural.
+    pub ring_teeth: u32,
+    /// Normal module [m].
+    pub normal_module_m: f64,
+    /// Normal pressure angle [deg].
+    pub normal_pressure_angle_deg: f64,
+    /// Reference helix angle [deg] (ignored for spur).
+    pub helix_angle_deg: f64,
+    /// Face width of one helix half (whole face for spur/helical) [m].
+    pub face_width_m: f64,
+    /// Axial gap between the two helix halves of a herringbone gear [m].
+    pub herringbone_gap_m: f64,
+    /// Addendum coefficient h_a* (addendum = h_a* m_n).
+    pub addendum_coefficient: f64,
+    /// Planet centre angles around the sun [deg], measured from +x. Structural (count).
+    pub planet_angles_deg: Vec<f64>,
+}
+
+/// Inertia of one rigid body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyConfig {
+    /// Mass [kg].
+    pub mass_kg: f64,
+    /// Polar moment of inertia about the gear axis [kg m²].
+    pub polar_inertia_kg_m2: f64,
+    /// Diametral moment of inertia about a transverse axis [kg m²].
+    pub diametral_inertia_kg_m2: f64,
+    /// Active DOFs of this body; `null` takes the global `dof_set`. Structural.
+    #[serde(default)]
+    pub dofs: Option<Vec<Dof>>,
+}
+
+/// Preset DOF sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DofSet {
+    /// All six DOFs per body (42 for the paper's star gearbox).
+    Full,
+    /// In-plane: x, y, rz (the classic Lin & Parker 1999 planar model).
+    Planar,
+    /// Rotation only: rz.
+    Torsional,
+}
+
+impl DofSet {
+    /// The DOFs of the preset.
+    pub fn dofs(self) -> Vec<Dof> {
+        match self {
+            DofSet::Full => Dof::ALL.to_vec(),
+            DofSet::Planar => vec![Dof::X, Dof::Y, Dof::Rz],
+            DofSet::Torsional => vec![Dof::Rz],
+        }
+    }
+}
+
+/// Bodies of the gear set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodiesConfig {
+    /// DOF set applied to every body that does not list its own. Structural.
+    pub dof_set: DofSet,
+    /// Sun gear (with its share of the input shaft).
+    pub sun: BodyConfig,
+    /// Each planet (gear and pin).
+    pub planet: BodyConfig,
+    /// Ring gear (with its output flange).
+    pub ring: BodyConfig,
+    /// Carrier (used only when it is free, i.e. `arrangement: planetary`).
+    pub carrier: BodyConfig,
+}
+
+/// Stiffness and damping of one support, per DOF of the supported point
+/// `[x, y, z, rx, ry, rz]` in N/m (translations) and N·m/rad (rotations).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupportConfig {
+    /// Stiffness per DOF `[kx, ky, kz, krx, kry, krz]`.
+    pub stiffness: [f64; 6],
+    /// Damping per DOF `[cx, ...]` [N s/m, N m s/rad]; `null` derives it from `damping_ratio`.
+    #[serde(default)]
+    pub damping: Option<[f64; 6]>,
+    /// Damping ratio used when `damping` is null: c = 2 ζ √(k m) with the body's mass or
+    /// inertia for that DOF.
+    pub damping_ratio: f64,
+    /// Axial station of the support relative to the body centre [m].
+    #[serde(default)]
+    pub axial_position_m: f64,
+}
+
+/// All supports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupportsConfig {
+    /// Sun to housing (floating sun: soft spline support). The sun's rz entry is ignored:
+    /// the input shaft holds the sun in rotation.
+    pub sun: SupportConfig,
+    /// Ring to housing (star) — in `planetary` the ring is the held member and this is its
+    /// mounting, including rz.
+    pub ring: SupportConfig,
+    /// Carrier to housing (`planetary` only; the star carrier is rigidly fixed).
+    pub carrier: SupportConfig,
+    /// Left planet bearing (planet to carrier), at `axial_position_m` (positive z).
+    pub planet_bearing_left: SupportConfig,
+    /// Right planet bearing (planet to carrier), at `axial_position_m` (negative z).
+    pub planet_bearing_right: SupportConfig,
+    /// Torsional stiffness of the input shaft between the drive and the sun [N m/rad].
+    pub input_shaft_torsional_stiffness_n_m_rad: f64,
+    /// Torsional damping ratio of the input shaft (on the sun's polar inertia).
+    pub input_shaft_damping_ratio: f64,
+}
+
+/// One harmonic of a Fourier series in the mesh angle: `amplitude · sin(j Φ + phase)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Harmonic {
+    /// Harmonic order j ≥ 1 of the mesh frequency.
+    pub order: u32,
+    /// Amplitude (unit of the series).
+    pub amplitude: f64,
+    /// Phase [deg].
+    pub phase_deg: f64,
+}
+
+/// One mesh type (sun–planet or ring–planet), per helix half.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshConfig {
+    /// Mean mesh stiffness along the normal line of action, per helix half [N/m];
+    /// `null` derives it from ISO 6336-1: `c_γα · b / cos² β_b`.
+    #[serde(default)]
+    pub mean_stiffness_n_m: Option<f64>,
+    /// ISO 6336-1 mesh stiffness per unit face width c_γα [N/(mm·µm)], used when
+    /// `mean_stiffness_n_m` is null.
+    pub iso_stiffness_n_mm_um: f64,
+    /// Stiffness fluctuation: relative harmonics, `k = k0 [1 + Σ ε_j sin(jΦ + φ_j)]`
+    /// (amplitude is the dimensionless ε_j).
+    pub stiffness_harmonics: Vec<Harmonic>,
+    /// Transmission error harmonics `e = Σ e_j sin(jΦ + φ_j)` (amplitude in m).
+    pub transmission_error: Vec<Harmonic>,
+    /// Unilateral backlash b (dead zone half-width) along the line of action [m].
+    pub backlash_m: f64,
+    /// Mesh damping ratio ζ: c = 2 ζ √(k0 m_e), m_e = torsional equivalent mass.
+    pub damping_ratio: f64,
+}
+
+/// Both mesh types.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshesConfig {
+    /// Sun–planet (external) meshes.
+    pub sun_planet: MeshConfig,
+    /// Ring–planet (internal) meshes.
+    pub ring_planet: MeshConfig,
+}
+
+/// Unbalance of one body: either given directly (mass × eccentricity) or as a multiple of
+/// the permissible unbalance of the balance grade (paper Eqs. 21-22, Table 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyUnbalance {
+    /// Unbalance m·e [kg m]; when null, `multiple_of_permissible` is used.
+    #[serde(default)]
+    pub mass_eccentricity_kg_m: Option<f64>,
+    /// Multiple of the permissible unbalance `m · G / Ω_max` (0 = balanced).
+    pub multiple_of_permissible: f64,
+    /// Angular position of the unbalance in the body at t = 0 [deg].
+    pub phase_deg: f64,
+}
+
+/// Rotating unbalance of the bodies.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnbalanceConfig {
+    /// Balance quality grade G [mm/s] (G6.3 → 6.3).
+    pub balance_grade_mm_s: f64,
+    /// Maximum operating speed of the sun used for the permissible unbalance [rpm]
+    /// (other bodies scale with their speed ratio).
+    pub max_sun_speed_rpm: f64,
+    /// Sun unbalance.
+    pub sun: BodyUnbalance,
+    /// Planet unbalances, one per planet (same order as `planet_angles_deg`).
+    pub planets: Vec<BodyUnbalance>,
+    /// Ring unbalance.
+    pub ring: BodyUnbalance,
+}
+
+/// Operating point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatingConfig {
+    /// Input (sun) speed [rpm] at start.
+    pub input_speed_rpm: f64,
+    /// Load torque on the output member [N m] at start (positive resists the drive).
+    pub load_torque_n_m: f64,
+    /// Maximum rate of change of the input speed [rad/s²] when a new target is set.
+    pub speed_slew_rad_s2: f64,
+    /// Maximum rate of change of the load torque [N m/s] when a new target is set.
+    pub torque_slew_n_m_s: f64,
+    /// Largest accepted input speed magnitude [rad/s]; larger requests are refused.
+    pub max_input_speed_rad_s: f64,
+    /// Largest accepted load torque magnitude [N m]; larger requests are refused.
+    pub max_load_torque_n_m: f64,
+}
+
+/// Time integration method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverMethod {
+    /// Classic 4th-order Runge–Kutta, fixed `substeps` per output sample (production).
+    Rk4,
+    /// Dormand–Prince 5(4) with error control at `reference_tolerance` (reference).
+    Reference,
+}
+
+/// Time integration settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverConfig {
+    /// Output sample rate [Hz] (the vibration sample rate).
+    pub sample_rate_hz: f64,
+    /// Integration method.
+    pub method: SolverMethod,
+    /// RK4 steps per output sample (≥ 1).
+    pub substeps: u32,
+    /// Relative tolerance of the reference method.
+    pub reference_tolerance: f64,
+    /// Largest accepted displacement magnitude [m] before the state counts as runaway.
+    pub runaway_displacement_m: f64,
+    /// Start from the static equilibrium at the initial operating point.
+    pub start_from_static_equilibrium: bool,
+}
+
+/// Output processing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputsConfig {
+    /// Window of the load-sharing coefficients [s].
+    pub load_sharing_window_s: f64,
+}
+
+/// The paths of fields that cannot change while a simulation runs.
+const STRUCTURAL_PREFIXES: &[&str] = &[
+    "gears.arrangement",
+    "gears.gear_type",
+    "gears.sun_teeth",
+    "gears.planet_teeth",
+    "gears.ring_teeth",
+    "gears.planet_angles_deg",
+    "bodies.dof_set",
+    "bodies.sun.dofs",
+    "bodies.planet.dofs",
+    "bodies.ring.dofs",
+    "bodies.carrier.dofs",
+    "unbalance.planets",
+    "solver.sample_rate_hz",
+    "solver.method",
+];
+
+impl Default for GearboxConfig {
+    fn default() -> Self {
+        Self::embedded_default()
+    }
+}
+
+impl GearboxConfig {
+    /// The embedded default (the paper's star gearbox, 9000 rpm, 9840 N m).
+    pub fn embedded_default() -> Self {
+        Self::from_yaml_str(DEFAULT_YAML).expect("embedded default config is valid")
+    }
+
+    /// Parses and validates YAML text.
+    pub fn from_yaml_str(text: &str) -> Result<Self, ConfigError> {
+        let cfg: GearboxConfig =
+            serde_yaml_ng::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// YAML text of this config.
+    pub fn to_yaml_string(&self) -> String {
+        serde_yaml_ng::to_string(self).expect("config serializes")
+    }
+
+    /// Whether a dotted path names a structural field.
+    pub fn is_structural(path: &str) -> bool {
+        STRUCTURAL_PREFIXES
+            .iter()
+            .any(|p| path == *p || path.starts_with(&format!("{p}.")))
+    }
+
+    /// All scalar leaves as (dotted path, value); sequence elements are addressed by index
+    /// (`gears.planet_angles_deg.2`).
+    pub fn leaf_paths(&self) -> Vec<(String, serde_yaml_ng::Value)> {
+        let v = serde_yaml_ng::to_value(self).expect("config serializes");
+        let mut out = Vec::new();
+        collect_leaves("", &v, &mut out);
+        out
+    }
+
+    /// Reads a value by dotted path.
+    pub fn get_path(&self, path: &str) -> Option<serde_yaml_ng::Value> {
+        let v = serde_yaml_ng::to_value(self).ok()?;
+        let mut cur = &v;
+        for key in path.split('.') {
+            cur = match cur {
+                serde_yaml_ng::Value::Mapping(m) => m.get(key)?,
+                serde_yaml_ng::Value::Sequence(s) => s.get(key.parse::<usize>().ok()?)?,
+                _ => return None,
+            };
+        }
+        Some(cur.clone())
+    }
+
+    /// Sets a value by dotted path from YAML text (`"5e-5"`, `"[1, 2]"`, `"null"`), then
+    /// re-validates the whole config. On error `self` is unchanged.
+    pub fn set_path(&mut self, path: &str, yaml_value: &str) -> Result<(), ConfigError> {
+        let new: serde_yaml_ng::Value = serde_yaml_ng::from_str(yaml_value)
+            .map_err(|e| ConfigError::invalid(path, yaml_value, &format!("not YAML: {e}")))?;
+        let mut root = serde_yaml_ng::to_value(&*self).expect("config serializes");
+        {
+            let mut cur = &mut root;
+            for key in path.split('.') {
+                cur = match cur {
+                    serde_yaml_ng::Value::Mapping(m) => m
+                        .get_mut(key)
+                        .ok_or_else(|| ConfigError::UnknownPath(path.to_string()))?,
+                    serde_yaml_ng::Value::Sequence(s) => key
+                        .parse::<usize>()
+                        .ok()
+                        .and_then(|i| s.get_mut(i))
+                        .ok_or_else(|| ConfigError::UnknownPath(path.to_string()))?,
+                    _ => return Err(ConfigError::UnknownPath(path.to_string())),
+                };
+            }
+            *cur = new;
+        }
+        let cfg: GearboxConfig = serde_yaml_ng::from_value(root)
+            .map_err(|e| ConfigError::invalid(path, yaml_value, &format!("wrong type: {e}")))?;
+        cfg.validate()?;
+        *self = cfg;
+        Ok(())
+    }
+
+    /// The first field path whose value differs structurally from `other`, if any.
+    pub fn structural_difference(&self, other: &GearboxConfig) -> Option<String> {
+        let a = self.leaf_paths();
+        let b = other.leaf_paths();
+        if a.len() != b.len() {
+            // a sequence changed length: find which structural prefix
+            for p in STRUCTURAL_PREFIXES {
+                if self.get_path(p) != other.get_path(p) {
+                    return Some(p.to_string());
+                }
+            }
+        }
+        a.iter()
+            .zip(b.iter())
+            .find(|((pa, va), (pb, vb))| Self::is_structural(pa) && (pa != pb || va != vb))
+            .map(|((pa, _), _)| pa.clone())
+    }
+
+    /// Checks every rule; the first broken one is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let g = &self.gears;
+        pos_int("gears.sun_teeth", g.sun_teeth, 6)?;
+        pos_int("gears.planet_teeth", g.planet_teeth, 6)?;
+        pos_int("gears.ring_teeth", g.ring_teeth, 12)?;
+        if g.ring_teeth != g.sun_teeth + 2 * g.planet_teeth {
+            return Err(ConfigError::invalid(
+                "gears.ring_teeth",
+                g.ring_teeth,
+                &format!(
+                    "must equal sun_teeth + 2 planet_teeth = {} (standard coaxial gear set)",
+                    g.sun_teeth + 2 * g.planet_teeth
+                ),
+            ));
+        }
+        positive("gears.normal_module_m", g.normal_module_m)?;
+        range(
+            "gears.normal_pressure_angle_deg",
+            g.normal_pressure_angle_deg,
+            10.0,
+            35.0,
+        )?;
+        range("gears.helix_angle_deg", g.helix_angle_deg, 0.0, 45.0)?;
+        if g.gear_type != GearType::Spur && g.helix_angle_deg == 0.0 {
+            return Err(ConfigError::invalid(
+                "gears.helix_angle_deg",
+                g.helix_angle_deg,
+                "must be > 0 for helical and herringbone gears",
+            ));
+        }
+        positive("gears.face_width_m", g.face_width_m)?;
+        non_negative("gears.herringbone_gap_m", g.herringbone_gap_m)?;
+        range(
+            "gears.addendum_coefficient",
+            g.addendum_coefficient,
+            0.5,
+            1.5,
+        )?;
+        let n = g.planet_angles_deg.len();
+        if !(1..=12).contains(&n) {
+            return Err(ConfigError::invalid(
+                "gears.planet_angles_deg",
+                format!("{n} planets"),
+                "must list 1 to 12 planet angles",
+            ));
+        }
+        let zsum = (g.sun_teeth + g.ring_teeth) as f64;
+        for (i, a) in g.planet_angles_deg.iter().enumerate() {
+            let p = format!("gears.planet_angles_deg.{i}");
+            finite(&p, *a)?;
+            // assembly condition: (Z_s + Z_r) ψ / 360° must be an integer for the teeth
+            // of sun and ring to engage the planet at that angle (Parker & Lin 2004)
+            let k = zsum * (a - g.planet_angles_deg[0]) / 360.0;
+            if (k - k.round()).abs() > 1e-6 {
+                return Err(ConfigError::invalid(
+                    &p,
+                    a,
+                    &format!(
+                        "planet cannot be assembled: (Z_s+Z_r)·(ψ−ψ_1)/360° = {k:.4} must be an integer"
+                    ),
+                ));
+            }
+            for (j, b) in g.planet_angles_deg.iter().enumerate().take(i) {
+                let d = (a - b).rem_euclid(360.0);
+                if d.min(360.0 - d) < 1e-6 {
+                    return Err(ConfigError::invalid(
+                        &p,
+                        a,
+                        &format!("coincides with planet {j}"),
+                    ));
+                }
+            }
+        }
+        for (name, b) in [
+            ("sun", &self.bodies.sun),
+            ("planet", &self.bodies.planet),
+            ("ring", &self.bodies.ring),
+            ("carrier", &self.bodies.carrier),
+        ] {
+            positive(&format!("bodies.{name}.mass_kg"), b.mass_kg)?;
+            positive(
+                &format!("bodies.{name}.polar_inertia_kg_m2"),
+                b.polar_inertia_kg_m2,
+            )?;
+            positive(
+                &format!("bodies.{name}.diametral_inertia_kg_m2"),
+                b.diametral_inertia_kg_m2,
+            )?;
+            if let Some(d) = &b.dofs {
+                let mut s = d.clone();
+                s.sort();
+                s.dedup();
+                if s.len() != d.len() {
+                    return Err(ConfigError::invalid(
+                        &format!("bodies.{name}.dofs"),
+                        format!("{d:?}"),
+                        "must not repeat a DOF",
+                    ));
+                }
+            }
+        }
+        let s = &self.supports;
+        for (name, sup) in [
+            ("sun", &s.sun),
+            ("ring", &s.ring),
+            ("carrier", &s.carrier),
+            ("planet_bearing_left", &s.planet_bearing_left),
+            ("planet_bearing_right", &s.planet_bearing_right),
+        ] {
+            for (i, k) in sup.stiffness.iter().enumerate() {
+                non_negative(&format!("supports.{name}.stiffness.{i}"), *k)?;
+            }
+            if let Some(c) = &sup.damping {
+                for (i, k) in c.iter().enumerate() {
+                    non_negative(&format!("supports.{name}.damping.{i}"), *k)?;
+                }
+            }
+            range(
+                &format!("supports.{name}.damping_ratio"),
+                sup.damping_ratio,
+                0.0,
+                2.0,
+            )?;
+            finite(
+                &format!("supports.{name}.axial_position_m"),
+                sup.axial_position_m,
+            )?;
+        }
+        positive(
+            "supports.input_shaft_torsional_stiffness_n_m_rad",
+            s.input_shaft_torsional_stiffness_n_m_rad,
+        )?;
+        range(
+            "supports.input_shaft_damping_ratio",
+            s.input_shaft_damping_ratio,
+            0.0,
+            2.0,
+        )?;
+        for (name, m) in [
+            ("sun_planet", &self.meshes.sun_planet),
+            ("ring_planet", &self.meshes.ring_planet),
+        ] {
+            if let Some(k) = m.mean_stiffness_n_m {
+                positive(&format!("meshes.{name}.mean_stiffness_n_m"), k)?;
+            }
+            positive(
+                &format!("meshes.{name}.iso_stiffness_n_mm_um"),
+                m.iso_stiffness_n_mm_um,
+            )?;
+            let mut eps_sum = 0.0;
+            for (i, h) in m.stiffness_harmonics.iter().enumerate() {
+                let p = format!("meshes.{name}.stiffness_harmonics.{i}");
+                harmonic(&p, h)?;
+                range(&format!("{p}.amplitude"), h.amplitude, 0.0, 0.9)?;
+                eps_sum += h.amplitude;
+            }
+            if eps_sum >= 0.95 {
+                return Err(ConfigError::invalid(
+                    &format!("meshes.{name}.stiffness_harmonics"),
+                    eps_sum,
+                    "sum of relative amplitudes must be < 0.95 so the stiffness stays positive",
+                ));
+            }
+            for (i, h) in m.transmission_error.iter().enumerate() {
+                let p = format!("meshes.{name}.transmission_error.{i}");
+                harmonic(&p, h)?;
+                range(&format!("{p}.amplitude"), h.amplitude, 0.0, 1e-3)?;
+            }
+            range(
+                &format!("meshes.{name}.backlash_m"),
+                m.backlash_m,
+                0.0,
+                2e-3,
+            )?;
+            range(
+                &format!("meshes.{name}.damping_ratio"),
+                m.damping_ratio,
+                0.0,
+                1.0,
+            )?;
+        }
+        let u = &self.unbalance;
+        positive("unbalance.balance_grade_mm_s", u.balance_grade_mm_s)?;
+        positive("unbalance.max_sun_speed_rpm", u.max_sun_speed_rpm)?;
+        if u.planets.len() != n {
+            return Err(ConfigError::invalid(
+                "unbalance.planets",
+                format!("{} entries", u.planets.len()),
+                &format!("must have one entry per planet ({n})"),
+            ));
+        }
+        let mut all = vec![("unbalance.sun".to_string(), &u.sun)];
+        all.push(("unbalance.ring".to_string(), &u.ring));
+        for (i, p) in u.planets.iter().enumerate() {
+            all.push((format!("unbalance.planets.{i}"), p));
+        }
+        for (p, b) in all {
+            if let Some(me) = b.mass_eccentricity_kg_m {
+                range(&format!("{p}.mass_eccentricity_kg_m"), me, 0.0, 1.0)?;
+            }
+            range(
+                &format!("{p}.multiple_of_permissible"),
+                b.multiple_of_permissible,
+                0.0,
+                1000.0,
+            )?;
+            finite(&format!("{p}.phase_deg"), b.phase_deg)?;
+        }
+        let o = &self.operating;
+        positive("operating.max_input_speed_rad_s", o.max_input_speed_rad_s)?;
+        positive("operating.max_load_torque_n_m", o.max_load_torque_n_m)?;
+        let w = o.input_speed_rpm * std::f64::consts::PI / 30.0;
+        range("operating.input_speed_rpm", w, 0.0, o.max_input_speed_rad_s).map_err(|_| {
+            ConfigError::invalid(
+                "operating.input_speed_rpm",
+                o.input_speed_rpm,
+                "must be >= 0 and within operating.max_input_speed_rad_s",
+            )
+        })?;
+        range(
+            "operating.load_torque_n_m",
+            o.load_torque_n_m,
+            -o.max_load_torque_n_m,
+            o.max_load_torque_n_m,
+        )?;
+        positive("operating.speed_slew_rad_s2", o.speed_slew_rad_s2)?;
+        positive("operating.torque_slew_n_m_s", o.torque_slew_n_m_s)?;
+        let sv = &self.solver;
+        range("solver.sample_rate_hz", sv.sample_rate_hz, 100.0, 1e6)?;
+        if !(1..=1000).contains(&sv.substeps) {
+            return Err(ConfigError::invalid(
+                "solver.substeps",
+                sv.substeps,
+                "must be in 1..=1000",
+            ));
+        }
+        range(
+            "solver.reference_tolerance",
+            sv.reference_tolerance,
+            1e-14,
+            1e-3,
+        )?;
+        positive("solver.runaway_displacement_m", sv.runaway_displacement_m)?;
+        let ls = self.outputs.load_sharing_window_s;
+        if !(ls.is_finite() && ls * sv.sample_rate_hz >= 1.0 && ls <= 100.0) {
+            return Err(ConfigError::invalid(
+                "outputs.load_sharing_window_s",
+                ls,
+                "must hold at least one sample and be <= 100 s",
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn collect_leaves(
+    prefix: &str,
+    v: &serde_yaml_ng::Value,
+    out: &mut Vec<(String, serde_yaml_ng::Value)>,
+) {
+    let join = |k: &str| {
+        if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        }
+    };
+    match v {
+        serde_yaml_ng::Value::Mapping(m) => {
+            for (k, val) in m {
+                if let Some(k) = k.as_str() {
+                    collect_leaves(&join(k), val, out);
+                }
+            }
+        }
+        serde_yaml_ng::Value::Sequence(s) => {
+            for (i, val) in s.iter().enumerate() {
+                collect_leaves(&join(&i.to_string()), val, out);
+            }
+        }
+        other => out.push((prefix.to_string(), other.clone())),
+    }
+}
+
+fn finite(path: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(path, v, "must be finite"))
+    }
+}
+
+fn positive(path: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(path, v, "must be finite and > 0"))
+    }
+}
+
+fn non_negative(path: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(path, v, "must be finite and >= 0"))
+    }
+}
+
+fn range(path: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            path,
+            v,
+            &format!("must be in [{lo}, {hi}]"),
+        ))
+    }
+}
+
+fn pos_int(path: &str, v: u32, min: u32) -> Result<(), ConfigError> {
+    if v >= min {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(path, v, &format!("must be >= {min}")))
+    }
+}
+
+fn harmonic(path: &str, h: &Harmonic) -> Result<(), ConfigError> {
+    if h.order == 0 || h.order > 20 {
+        return Err(ConfigError::invalid(
+            &format!("{path}.order"),
+            h.order,
+            "must be in 1..=20",
+        ));
+    }
+    finite(&format!("{path}.phase_deg"), h.phase_deg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_default_is_valid_and_round_trips() {
+        let c = GearboxConfig::embedded_default();
+        let again = GearboxConfig::from_yaml_str(&c.to_yaml_string()).unwrap();
+        assert_eq!(c, again);
+        assert_eq!(c.gears.planet_angles_deg.len(), 5);
+    }
+
+    #[test]
+    fn set_path_changes_value_and_rejects_bad_ones_without_change() {
+        let mut c = GearboxConfig::embedded_default();
+        c.set_path("meshes.sun_planet.backlash_m", "5e-5").unwrap();
+        assert_eq!(c.meshes.sun_planet.backlash_m, 5e-5);
+        let before = c.clone();
+        let e = c
+            .set_path("meshes.sun_planet.backlash_m", "-1")
+            .unwrap_err();
+        assert!(
+            matches!(e, ConfigError::Invalid { ref path, .. } if path == "meshes.sun_planet.backlash_m")
+        );
+        assert_eq!(c, before);
+        assert!(matches!(
+            c.set_path("meshes.nope", "1"),
+            Err(ConfigError::UnknownPath(_))
+        ));
+        assert!(matches!(
+            c.set_path("gears.sun_teeth", "\"many\""),
+            Err(ConfigError::Invalid { .. })
+        ));
+        assert_eq!(c, before);
+    }
+
+    #[test]
+    fn structural_paths_are_recognised() {
+        assert!(GearboxConfig::is_structural("gears.sun_teeth"));
+        assert!(GearboxConfig::is_structural("gears.planet_angles_deg.3"));
+        assert!(!GearboxConfig::is_structural(
+            "meshes.sun_planet.backlash_m"
+        ));
+        let a = GearboxConfig::embedded_default();
+        let mut b = a.clone();
+        b.meshes.ring_planet.backlash_m = 1e-5;
+        assert_eq!(a.structural_difference(&b), None);
+        b.gears.planet_angles_deg[1] = 90.0 + 360.0 / 170.0 * 2.0;
+        assert_eq!(
+            a.structural_difference(&b).as_deref(),
+            Some("gears.planet_angles_deg.1")
+        );
+    }
+
+    #[test]
+    fn validation_names_field_value_and_rule() {
+        let mut c = GearboxConfig::embedded_default();
+        c.gears.ring_teeth = 120;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("gears.ring_teeth") && e.contains("120") && e.contains("48 + 2") == false
+        );
+        assert!(
+            e.contains("must equal sun_teeth + 2 planet_teeth = 122"),
+            "{e}"
+        );
+
+        let mut c = GearboxConfig::embedded_default();
+        c.gears.planet_angles_deg[2] = 163.0;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("gears.planet_angles_deg.2") && e.contains("assembled"),
+            "{e}"
+        );
+
+        let mut c = GearboxConfig::embedded_default();
+        c.meshes.sun_planet.stiffness_harmonics[0].amplitude = f64::NAN;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("meshes.sun_planet.stiffness_harmonics.0.amplitude"),
+            "{e}"
+        );
+
+        let e = GearboxConfig::from_yaml_str("gears: {bogus: 1}").unwrap_err();
+        assert!(matches!(e, ConfigError::Parse(_)));
+    }
+}

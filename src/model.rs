@@ -1,0 +1,1070 @@
+//! System assembly: bodies, DOF map, mesh and support elements, and the equations of motion.
+//!
+//! See `docs/model.md` for the derivation. In short, every body `B` has up to six DOFs
+//! `q_B = [x, y, z, rx, ry, rz]` (translations of its centre and small rotations, in the
+//! carrier frame; `rz` is the vibratory spin about the nominal rigid-body rotation). Every
+//! elastic element (mesh, bearing, shaft) is a spring along a direction `d` between two
+//! material points; its deflection is a linear functional of the state,
+//! `δ = Σ_B s_B [d·u_B + (r_B × d)·θ_B]`, stored as a sparse [`Row`]. The equations of
+//! motion are `M q̈ + G(Ω) q̇ + Σ_supports (k r rᵀ q + c r rᵀ q̇) + Σ_meshes F_m r_m = f(t)`.
+//!
+//! The model is immutable after construction; the mutable state lives in
+//! [`crate::simulation::Simulation`].
+
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::PI;
+
+use crate::config::{ConfigError, Dof, GearType, GearboxConfig, SupportConfig};
+use crate::geometry::{Arrangement, GearSetGeometry, GearSetSpec, SpeedRatios};
+use crate::mesh::{ContactState, HarmonicBasis, MAX_HARMONICS, PhasedSeries, backlash};
+
+/// Largest number of state entries one element couples (two bodies × six DOFs).
+pub const ROW_CAPACITY: usize = 12;
+
+/// A sparse linear functional of the DOF vector: `value = Σ coef[i] · q[idx[i]]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Row {
+    /// Number of used entries.
+    pub len: usize,
+    /// DOF indices.
+    pub idx: [u32; ROW_CAPACITY],
+    /// Coefficients (m/m or m/rad).
+    pub coef: [f64; ROW_CAPACITY],
+}
+
+impl Default for Row {
+    fn default() -> Self {
+        Row {
+            len: 0,
+            idx: [0; ROW_CAPACITY],
+            coef: [0.0; ROW_CAPACITY],
+        }
+    }
+}
+
+impl Row {
+    /// `Σ coef · x[idx]`.
+    #[inline(always)]
+    pub fn dot(&self, x: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for i in 0..self.len {
+            s += self.coef[i] * x[self.idx[i] as usize];
+        }
+        s
+    }
+
+    /// `y[idx] += a · coef`.
+    #[inline(always)]
+    pub fn scatter(&self, a: f64, y: &mut [f64]) {
+        for i in 0..self.len {
+            y[self.idx[i] as usize] += a * self.coef[i];
+        }
+    }
+
+    fn add(&mut self, idx: usize, coef: f64) {
+        if coef == 0.0 {
+            return;
+        }
+        for i in 0..self.len {
+            if self.idx[i] as usize == idx {
+                self.coef[i] += coef;
+                return;
+            }
+        }
+        assert!(self.len < ROW_CAPACITY, "row capacity exceeded");
+        self.idx[self.len] = idx as u32;
+        self.coef[self.len] = coef;
+        self.len += 1;
+    }
+}
+
+/// What a body is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyKind {
+    /// The sun gear (input).
+    Sun,
+    /// Planet number (0-based).
+    Planet(usize),
+    /// The ring gear.
+    Ring,
+    /// The carrier (free only in the planetary arrangement).
+    Carrier,
+}
+
+/// A rigid body of the model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// Name (`sun`, `planet1`, …, `ring`, `carrier`).
+    pub name: String,
+    /// Kind.
+    pub kind: BodyKind,
+    /// Mass [kg].
+    pub mass_kg: f64,
+    /// Polar inertia [kg m²].
+    pub polar_inertia_kg_m2: f64,
+    /// Diametral inertia [kg m²].
+    pub diametral_inertia_kg_m2: f64,
+    /// Centre position in the carrier frame [m].
+    pub centre_m: [f64; 3],
+    /// State index of each of the six DOFs, `None` when held.
+    pub dof_index: [Option<usize>; 6],
+    /// Nominal spin speed relative to the carrier frame per unit sun speed.
+    pub frame_speed_ratio: f64,
+    /// Nominal absolute spin speed per unit sun speed (for gyroscopic moments).
+    pub absolute_speed_ratio: f64,
+    /// Unbalance m·e [kg m].
+    pub unbalance_kg_m: f64,
+    /// Unbalance angle in the body at t = 0 [rad].
+    pub unbalance_phase_rad: f64,
+}
+
+impl Body {
+    /// Mass or inertia that goes with DOF `d`.
+    pub fn inertia_for(&self, d: Dof) -> f64 {
+        match d {
+            Dof::X | Dof::Y | Dof::Z => self.mass_kg,
+            Dof::Rx | Dof::Ry => self.diametral_inertia_kg_m2,
+            Dof::Rz => self.polar_inertia_kg_m2,
+        }
+    }
+}
+
+/// Which mesh of a planet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshKind {
+    /// External mesh sun–planet.
+    SunPlanet,
+    /// Internal mesh ring–planet.
+    RingPlanet,
+}
+
+/// Which helix half.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Half {
+    /// Spur or single helical: one mesh.
+    Single,
+    /// Left half (positive z).
+    Left,
+    /// Right half (negative z).
+    Right,
+}
+
+/// A gear mesh element.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshElement {
+    /// Name, e.g. `sun_planet1_left`.
+    pub name: String,
+    /// Sun–planet or ring–planet.
+    pub kind: MeshKind,
+    /// Planet index (0-based).
+    pub planet: usize,
+    /// Helix half.
+    pub half: Half,
+    /// Deflection functional along the normal line of action.
+    pub row: Row,
+    /// Mean stiffness k0 [N/m].
+    pub mean_stiffness_n_m: f64,
+    /// Relative stiffness fluctuation series (k = k0 (1 + series)).
+    pub stiffness: PhasedSeries,
+    /// Transmission error series [m].
+    pub transmission_error: PhasedSeries,
+    /// Mesh damping [N s/m].
+    pub damping_n_s_m: f64,
+    /// Unilateral backlash [m].
+    pub backlash_m: f64,
+    /// Unit normal of the line of action (force on the planet) in the carrier frame.
+    pub normal: [f64; 3],
+    /// Contact (pitch) point in the carrier frame [m].
+    pub point_m: [f64; 3],
+    /// Constant mesh phase offset γ [rad of mesh angle].
+    pub phase_rad: f64,
+}
+
+/// One spring-damper direction of a support.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupportRow {
+    /// Relative displacement functional.
+    pub row: Row,
+    /// Stiffness [N/m or N m/rad].
+    pub stiffness: f64,
+    /// Damping [N s/m or N m s/rad].
+    pub damping: f64,
+}
+
+/// A support (bearing, mount or shaft) with its rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Support {
+    /// Name, e.g. `planet1_bearing_left`.
+    pub name: String,
+    /// Index of the first row in [`Model::support_rows`].
+    pub first_row: usize,
+    /// Number of rows.
+    pub row_count: usize,
+    /// DOF label of each row (`x`, `y`, `z`, `rx`, `ry`, `rz`; planets' x/y are radial and
+    /// tangential).
+    pub row_labels: Vec<&'static str>,
+}
+
+/// The assembled model.
+#[derive(Debug, Clone)]
+pub struct Model {
+    config: GearboxConfig,
+    geometry: GearSetGeometry,
+    ratios: SpeedRatios,
+    bodies: Vec<Body>,
+    dof_labels: Vec<String>,
+    /// Inverse mass/inertia per DOF.
+    inv_mass: Vec<f64>,
+    mass: Vec<f64>,
+    meshes: Vec<MeshElement>,
+    mesh_names: Vec<String>,
+    support_rows: Vec<SupportRow>,
+    supports: Vec<Support>,
+    support_names: Vec<String>,
+    body_names: Vec<String>,
+    planet_names: Vec<String>,
+    /// (tilt x index, tilt y index, I_p, absolute speed ratio) for gyroscopic coupling.
+    gyro: Vec<(usize, usize, f64, f64)>,
+    /// (x index, y index) pairs for carrier-frame Coriolis/centripetal terms.
+    frame_xy: Vec<(usize, usize)>,
+    /// Spin DOF index and frame ratio per body (for nominal inertial torque, joint states).
+    spin: Vec<(Option<usize>, f64)>,
+    output_spin: Option<usize>,
+    output_sign: f64,
+    max_order: usize,
+    vibration_channels: Vec<(String, String, usize)>,
+    vibration_names: Vec<String>,
+    vibration_frames: Vec<String>,
+}
+
+/// Time-only excitation at one instant: nominal kinematics, loads, mesh-angle basis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Excitation {
+    /// Time [s].
+    pub time_s: f64,
+    /// Nominal sun speed [rad/s].
+    pub sun_speed_rad_s: f64,
+    /// Nominal sun acceleration [rad/s²].
+    pub sun_accel_rad_s2: f64,
+    /// Load torque [N m].
+    pub load_torque_n_m: f64,
+    /// Mesh angle Φ (wrapped) [rad].
+    pub mesh_angle_rad: f64,
+    /// sin/cos of jΦ.
+    pub basis: HarmonicBasis,
+    /// Nominal spin angle of each body relative to the carrier frame (wrapped) [rad].
+    pub body_angle_rad: Vec<f64>,
+}
+
+/// Per-evaluation mesh quantities written by [`Model::accelerations`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MeshOutputs {
+    /// Normal mesh force [N] (positive on the drive flank).
+    pub force_n: Vec<f64>,
+    /// Deflection δ including transmission error [m].
+    pub deflection_m: Vec<f64>,
+    /// Instantaneous stiffness k(t) [N/m].
+    pub stiffness_n_m: Vec<f64>,
+    /// Contact state.
+    pub contact: Vec<ContactState>,
+}
+
+impl MeshOutputs {
+    /// Buffers for `n` meshes.
+    pub fn new(n: usize) -> Self {
+        MeshOutputs {
+            force_n: vec![0.0; n],
+            deflection_m: vec![0.0; n],
+            stiffness_n_m: vec![0.0; n],
+            contact: vec![ContactState::Separated; n],
+        }
+    }
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+impl Model {
+    /// Builds the model from a config (validated here again).
+    pub fn new(config: &GearboxConfig) -> Result<Model, ConfigError> {
+        config.validate()?;
+        let g = &config.gears;
+        let n_planets = g.planet_angles_deg.len();
+        let spur = g.gear_type == GearType::Spur;
+        let spec = GearSetSpec {
+            sun_teeth: g.sun_teeth,
+            planet_teeth: g.planet_teeth,
+            ring_teeth: g.ring_teeth,
+            normal_module_m: g.normal_module_m,
+            normal_pressure_angle_rad: g.normal_pressure_angle_deg.to_radians(),
+            helix_angle_rad: if spur {
+                0.0
+            } else {
+                g.helix_angle_deg.to_radians()
+            },
+            face_width_m: g.face_width_m,
+            addendum_coefficient: g.addendum_coefficient,
+        };
+        let geo = GearSetGeometry::new(&spec);
+        for (p, eps) in [
+            ("sun_planet", geo.contact_ratio_sun_planet),
+            ("ring_planet", geo.contact_ratio_ring_planet),
+        ] {
+            if !(eps.is_finite() && eps >= 1.0) {
+                return Err(ConfigError::Invalid {
+                    path: "gears".into(),
+                    value: format!("{p} transverse contact ratio {eps:.3}"),
+                    rule: "must be >= 1 for continuous meshing".into(),
+                });
+            }
+        }
+        let ratios = SpeedRatios::new(g.arrangement, g.sun_teeth, g.planet_teeth, g.ring_teeth);
+        let star = g.arrangement == Arrangement::Star;
+
+        // ---- bodies and DOF map -------------------------------------------------------
+        let global_dofs = config.bodies.dof_set.dofs();
+        let u = &config.unbalance;
+        let g_m_s = u.balance_grade_mm_s * 1e-3;
+        let w_max = u.max_sun_speed_rpm * PI / 30.0;
+        let unb = |b: &crate::config::BodyUnbalance, mass: f64, ratio: f64| -> f64 {
+            b.mass_eccentricity_kg_m.unwrap_or_else(|| {
+                let w = (w_max * ratio).abs();
+                if w > 0.0 {
+                    b.multiple_of_permissible * mass * g_m_s / w
+                } else {
+                    0.0
+                }
+            })
+        };
+        let mut bodies = Vec::new();
+        let mk = |name: String,
+                  kind: BodyKind,
+                  bc: &crate::config::BodyConfig,
+                  centre: [f64; 3],
+                  frame_ratio: f64,
+                  abs_ratio: f64,
+                  unbalance: f64,
+                  phase: f64| Body {
+            name,
+            kind,
+            mass_kg: bc.mass_kg,
+            polar_inertia_kg_m2: bc.polar_inertia_kg_m2,
+            diametral_inertia_kg_m2: bc.diametral_inertia_kg_m2,
+            centre_m: centre,
+            dof_index: [None; 6],
+            frame_speed_ratio: frame_ratio,
+            absolute_speed_ratio: abs_ratio,
+            unbalance_kg_m: unbalance,
+            unbalance_phase_rad: phase,
+        };
+        let bc = &config.bodies;
+        bodies.push(mk(
+            "sun".into(),
+            BodyKind::Sun,
+            &bc.sun,
+            [0.0; 3],
+            ratios.sun - ratios.carrier,
+            ratios.sun,
+            unb(&u.sun, bc.sun.mass_kg, ratios.sun),
+            u.sun.phase_deg.to_radians(),
+        ));
+        let a = geo.centre_distance_m;
+        for (i, ang) in g.planet_angles_deg.iter().enumerate() {
+            let psi = ang.to_radians();
+            bodies.push(mk(
+                format!("planet{}", i + 1),
+                BodyKind::Planet(i),
+                &bc.planet,
+                [a * psi.cos(), a * psi.sin(), 0.0],
+                ratios.planet,
+                ratios.planet + ratios.carrier,
+                unb(&u.planets[i], bc.planet.mass_kg, ratios.planet),
+                u.planets[i].phase_deg.to_radians(),
+            ));
+        }
+        bodies.push(mk(
+            "ring".into(),
+            BodyKind::Ring,
+            &bc.ring,
+            [0.0; 3],
+            ratios.ring - ratios.carrier,
+            ratios.ring,
+            unb(&u.ring, bc.ring.mass_kg, ratios.ring),
+            u.ring.phase_deg.to_radians(),
+        ));
+        if !star {
+            bodies.push(mk(
+                "carrier".into(),
+                BodyKind::Carrier,
+                &bc.carrier,
+                [0.0; 3],
+                0.0,
+                ratios.carrier,
+                0.0,
+                0.0,
+            ));
+        }
+        let mut dof_labels = Vec::new();
+        let mut mass = Vec::new();
+        for b in bodies.iter_mut() {
+            let cfg_dofs = match b.kind {
+                BodyKind::Sun => &bc.sun.dofs,
+                BodyKind::Planet(_) => &bc.planet.dofs,
+                BodyKind::Ring => &bc.ring.dofs,
+                BodyKind::Carrier => &bc.carrier.dofs,
+            };
+            let active = cfg_dofs.clone().unwrap_or_else(|| global_dofs.clone());
+            for d in Dof::ALL {
+                if active.contains(&d) {
+                    b.dof_index[d.index()] = Some(mass.len());
+                    dof_labels.push(format!("{}.{}", b.name, d.name()));
+                    mass.push(b.inertia_for(d));
+                }
+            }
+        }
+        let n_dof = mass.len();
+        if n_dof == 0 {
+            return Err(ConfigError::Invalid {
+                path: "bodies.dof_set".into(),
+                value: "no DOF".into(),
+                rule: "the model needs at least one DOF".into(),
+            });
+        }
+        let body_index = |k: BodyKind| bodies.iter().position(|b| b.kind == k);
+        let sun_i = body_index(BodyKind::Sun).expect("sun");
+        let ring_i = body_index(BodyKind::Ring).expect("ring");
+        let carrier_i = body_index(BodyKind::Carrier);
+
+        // Adds the displacement of material point `p` of body `bi` along `d` (times `sign`).
+        let add_point = |row: &mut Row, bi: usize, p: [f64; 3], d: [f64; 3], sign: f64| {
+            let b = &bodies[bi];
+            let r = sub(p, b.centre_m);
+            let m = cross(r, d);
+            for (k, coef) in [d[0], d[1], d[2], m[0], m[1], m[2]].into_iter().enumerate() {
+                if let Some(ix) = b.dof_index[k] {
+                    row.add(ix, sign * coef);
+                }
+            }
+        };
+        // Adds rotation of body `bi` about axis `d` (times `sign`).
+        let add_rotation = |row: &mut Row, bi: usize, d: [f64; 3], sign: f64| {
+            let b = &bodies[bi];
+            for (k, coef) in d.iter().enumerate() {
+                if let Some(ix) = b.dof_index[3 + k] {
+                    row.add(ix, sign * coef);
+                }
+            }
+        };
+
+        // ---- meshes ---------------------------------------------------------------------
+        let alpha = geo.transverse_pressure_angle_rad;
+        let beta_b = geo.base_helix_angle_rad;
+        let (cb, sb) = (beta_b.cos(), beta_b.sin());
+        let halves: Vec<(Half, f64, f64)> = match g.gear_type {
+            GearType::Spur | GearType::Helical => vec![(Half::Single, 0.0, 1.0)],
+            GearType::Herringbone => {
+                let zh = 0.5 * (g.face_width_m + g.herringbone_gap_m);
+                vec![(Half::Left, zh, 1.0), (Half::Right, -zh, -1.0)]
+            }
+        };
+        let zs = g.sun_teeth as f64;
+        let zp = g.planet_teeth as f64;
+        // sun–ring phase within a planet (standard gears, pitch-point reference):
+        // γ_rs = (Z_p − 1)/2 mesh periods (docs/model.md §4).
+        let gamma_rs = PI * (zp - 1.0);
+        let tan_beta = spec.helix_angle_rad.tan();
+        let mt = geo.transverse_module_m;
+        let rb = [
+            geo.base_radius_sun_m,
+            geo.base_radius_planet_m,
+            geo.base_radius_ring_m,
+        ];
+        let m_eq = |i_a: f64, r_a: f64, i_b: f64, r_b: f64| {
+            let (ma, mb) = (i_a / (r_a * r_a), i_b / (r_b * r_b));
+            ma * mb / (ma + mb)
+        };
+        let me_sp = m_eq(
+            bc.sun.polar_inertia_kg_m2,
+            rb[0],
+            bc.planet.polar_inertia_kg_m2,
+            rb[1],
+        );
+        let me_rp = m_eq(
+            bc.ring.polar_inertia_kg_m2,
+            rb[2],
+            bc.planet.polar_inertia_kg_m2,
+            rb[1],
+        );
+        let mut meshes = Vec::new();
+        for (pi, ang) in g.planet_angles_deg.iter().enumerate() {
+            let psi = ang.to_radians();
+            let planet_bi = 1 + pi;
+            let er = [psi.cos(), psi.sin(), 0.0];
+            let et = [-psi.sin(), psi.cos(), 0.0];
+            for (kind, mcfg, central_bi, radius, me) in [
+                (
+                    MeshKind::SunPlanet,
+                    &config.meshes.sun_planet,
+                    sun_i,
+                    geo.pitch_radius_sun_m,
+                    me_sp,
+                ),
+                (
+                    MeshKind::RingPlanet,
+                    &config.meshes.ring_planet,
+                    ring_i,
+                    geo.pitch_radius_ring_m,
+                    me_rp,
+                ),
+            ] {
+                for &(half, zh, hand) in &halves {
+                    let (n_t, axial) = match kind {
+                        // force on the planet at the sun-side pitch point
+                        MeshKind::SunPlanet => (
+                            [
+                                alpha.cos() * et[0] + alpha.sin() * er[0],
+                                alpha.cos() * et[1] + alpha.sin() * er[1],
+                            ],
+                            hand * sb,
+                        ),
+                        // force on the planet at the ring-side pitch point
+                        MeshKind::RingPlanet => (
+                            [
+                                alpha.cos() * et[0] - alpha.sin() * er[0],
+                                alpha.cos() * et[1] - alpha.sin() * er[1],
+                            ],
+                            -hand * sb,
+                        ),
+                    };
+                    let n = [cb * n_t[0], cb * n_t[1], axial];
+                    let p = [radius * er[0], radius * er[1], zh];
+                    let mut row = Row::default();
+                    add_point(&mut row, central_bi, p, n, 1.0);
+                    add_point(&mut row, planet_bi, p, n, -1.0);
+                    let k0 = mcfg.mean_stiffness_n_m.unwrap_or_else(|| {
+                        mcfg.iso_stiffness_n_mm_um * 1e9 * g.face_width_m / (cb * cb)
+                    });
+                    // mesh phase: planet position, sun–ring offset, helix half offset
+                    let half_phase = 2.0 * zh * tan_beta / mt;
+                    let gamma = -zs * (psi - g.planet_angles_deg[0].to_radians())
+                        + if kind == MeshKind::RingPlanet {
+                            gamma_rs
+                        } else {
+                            0.0
+                        }
+                        + half_phase;
+                    let gamma = gamma.rem_euclid(2.0 * PI);
+                    let central = match kind {
+                        MeshKind::SunPlanet => "sun",
+                        MeshKind::RingPlanet => "ring",
+                    };
+                    let name = match half {
+                        Half::Single => format!("{central}_planet{}", pi + 1),
+                        Half::Left => format!("{central}_planet{}_left", pi + 1),
+                        Half::Right => format!("{central}_planet{}_right", pi + 1),
+                    };
+                    meshes.push(MeshElement {
+                        name,
+                        kind,
+                        planet: pi,
+                        half,
+                        row,
+                        mean_stiffness_n_m: k0,
+                        stiffness: PhasedSeries::new(&mcfg.stiffness_harmonics, 1.0, gamma),
+                        transmission_error: PhasedSeries::new(&mcfg.transmission_error, 1.0, gamma),
+                        damping_n_s_m: 2.0 * mcfg.damping_ratio * (k0 * me).sqrt(),
+                        backlash_m: mcfg.backlash_m,
+                        normal: n,
+                        point_m: p,
+                        phase_rad: gamma,
+                    });
+                }
+            }
+        }
+        let max_order = meshes
+            .iter()
+            .map(|m| m.stiffness.max_order.max(m.transmission_error.max_order))
+            .max()
+            .unwrap_or(0)
+            .min(MAX_HARMONICS);
+
+        // ---- supports -------------------------------------------------------------------
+        let mut support_rows = Vec::new();
+        let mut supports = Vec::new();
+        let labels = ["x", "y", "z", "rx", "ry", "rz"];
+        // `frame` gives the three unit axes of the support's x, y, z.
+        let mut add_support = |name: String,
+                               bi: usize,
+                               other: Option<usize>,
+                               sc: &SupportConfig,
+                               frame: [[f64; 3]; 3],
+                               skip_rz: bool| {
+            let b = &bodies[bi];
+            let p = [
+                b.centre_m[0],
+                b.centre_m[1],
+                b.centre_m[2] + sc.axial_position_m,
+            ];
+            let first = support_rows.len();
+            let mut row_labels = Vec::new();
+            for k in 0..6 {
+                if skip_rz && k == 5 {
+                    continue;
+                }
+                let kk = sc.stiffness[k];
+                let mut row = Row::default();
+                let axis = frame[k % 3];
+                if k < 3 {
+                    add_point(&mut row, bi, p, axis, 1.0);
+                    if let Some(o) = other {
+                        add_point(&mut row, o, p, axis, -1.0);
+                    }
+                } else {
+                    add_rotation(&mut row, bi, axis, 1.0);
+                    if let Some(o) = other {
+                        add_rotation(&mut row, o, axis, -1.0);
+                    }
+                }
+                let c = match &sc.damping {
+                    Some(c) => c[k],
+                    None => {
+                        let d = Dof::ALL[k];
+                        2.0 * sc.damping_ratio * (kk * b.inertia_for(d)).sqrt()
+                    }
+                };
+                if row.len == 0 || (kk == 0.0 && c == 0.0) {
+                    continue;
+                }
+                support_rows.push(SupportRow {
+                    row,
+                    stiffness: kk,
+                    damping: c,
+                });
+                row_labels.push(labels[k]);
+            }
+            if support_rows.len() > first {
+                supports.push(Support {
+                    name,
+                    first_row: first,
+                    row_count: support_rows.len() - first,
+                    row_labels,
+                });
+            }
+        };
+        let global = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let s = &config.supports;
+        add_support("sun_support".into(), sun_i, None, &s.sun, global, true);
+        add_support(
+            "ring_support".into(),
+            ring_i,
+            None,
+            &s.ring,
+            global,
+            star, // in star the ring turns: no rz mount; in planetary it is held
+        );
+        if let Some(ci) = carrier_i {
+            add_support("carrier_support".into(), ci, None, &s.carrier, global, true);
+        }
+        for (pi, ang) in g.planet_angles_deg.iter().enumerate() {
+            let psi = ang.to_radians();
+            let local = [
+                [psi.cos(), psi.sin(), 0.0],
+                [-psi.sin(), psi.cos(), 0.0],
+                [0.0, 0.0, 1.0],
+            ];
+            for (side, sc) in [
+                ("left", &s.planet_bearing_left),
+                ("right", &s.planet_bearing_right),
+            ] {
+                add_support(
+                    format!("planet{}_bearing_{side}", pi + 1),
+                    1 + pi,
+                    carrier_i,
+                    sc,
+                    local,
+                    true,
+                );
+            }
+        }
+        // input shaft: torsional spring between the drive (nominal angle) and the sun
+        if bodies[sun_i].dof_index[5].is_some() {
+            let mut row = Row::default();
+            add_rotation(&mut row, sun_i, [0.0, 0.0, 1.0], 1.0);
+            let k = s.input_shaft_torsional_stiffness_n_m_rad;
+            let first = support_rows.len();
+            support_rows.push(SupportRow {
+                row,
+                stiffness: k,
+                damping: 2.0
+                    * s.input_shaft_damping_ratio
+                    * (k * bodies[sun_i].polar_inertia_kg_m2).sqrt(),
+            });
+            supports.push(Support {
+                name: "input_shaft".into(),
+                first_row: first,
+                row_count: 1,
+                row_labels: vec!["rz"],
+            });
+        }
+
+        // ---- inertial couplings -------------------------------------------------------
+        let mut gyro = Vec::new();
+        let mut frame_xy = Vec::new();
+        let mut spin = Vec::new();
+        for b in &bodies {
+            if let (Some(ix), Some(iy)) = (b.dof_index[3], b.dof_index[4]) {
+                gyro.push((ix, iy, b.polar_inertia_kg_m2, b.absolute_speed_ratio));
+            }
+            if !star && let (Some(ix), Some(iy)) = (b.dof_index[0], b.dof_index[1]) {
+                frame_xy.push((ix, iy));
+            }
+            spin.push((b.dof_index[5], b.frame_speed_ratio));
+        }
+        let (output_spin, output_sign) = if star {
+            // ring turns opposite to the sun: a resisting load is a positive torque
+            (bodies[ring_i].dof_index[5], -ratios.ring.signum())
+        } else {
+            let ci = carrier_i.expect("carrier");
+            (bodies[ci].dof_index[5], -ratios.carrier.signum())
+        };
+        // first-version vibration channels: ring (housing-mounted member) accelerations
+        let mut vibration_channels = Vec::new();
+        for (k, axis) in [(0usize, "x"), (1, "y"), (2, "z")] {
+            if let Some(ix) = bodies[ring_i].dof_index[k] {
+                vibration_channels.push((format!("ring_acc_{axis}"), "ring".to_string(), ix));
+            }
+        }
+        let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
+        let body_names = bodies.iter().map(|b| b.name.clone()).collect();
+        let planet_names = (1..=n_planets).map(|i| format!("planet{i}")).collect();
+        let mesh_names = meshes.iter().map(|m| m.name.clone()).collect();
+        let support_names = supports.iter().map(|s| s.name.clone()).collect();
+        Ok(Model {
+            config: config.clone(),
+            geometry: geo,
+            ratios,
+            vibration_names: vibration_channels.iter().map(|c| c.0.clone()).collect(),
+            vibration_frames: vibration_channels.iter().map(|c| c.1.clone()).collect(),
+            vibration_channels,
+            bodies,
+            dof_labels,
+            inv_mass,
+            mass,
+            meshes,
+            mesh_names,
+            support_rows,
+            supports,
+            support_names,
+            body_names,
+            planet_names,
+            gyro,
+            frame_xy,
+            spin,
+            output_spin,
+            output_sign,
+            max_order,
+        })
+    }
+
+    /// The config the model was built from.
+    pub fn config(&self) -> &GearboxConfig {
+        &self.config
+    }
+    /// Derived gear geometry.
+    pub fn geometry(&self) -> &GearSetGeometry {
+        &self.geometry
+    }
+    /// Nominal speed ratios.
+    pub fn ratios(&self) -> &SpeedRatios {
+        &self.ratios
+    }
+    /// Number of DOFs in the state.
+    pub fn dof_count(&self) -> usize {
+        self.mass.len()
+    }
+    /// `body.dof` label of each state entry.
+    pub fn dof_labels(&self) -> &[String] {
+        &self.dof_labels
+    }
+    /// Bodies.
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+    /// Body names.
+    pub fn body_names(&self) -> &[String] {
+        &self.body_names
+    }
+    /// Planet names.
+    pub fn planet_names(&self) -> &[String] {
+        &self.planet_names
+    }
+    /// Planet count.
+    pub fn planet_count(&self) -> usize {
+        self.planet_names.len()
+    }
+    /// Mesh elements.
+    pub fn meshes(&self) -> &[MeshElement] {
+        &self.meshes
+    }
+    /// Mesh names.
+    pub fn mesh_names(&self) -> &[String] {
+        &self.mesh_names
+    }
+    /// Supports.
+    pub fn supports(&self) -> &[Support] {
+        &self.supports
+    }
+    /// Support rows (all supports, concatenated).
+    pub fn support_rows(&self) -> &[SupportRow] {
+        &self.support_rows
+    }
+    /// Support names.
+    pub fn support_names(&self) -> &[String] {
+        &self.support_names
+    }
+    /// Diagonal mass matrix entries.
+    pub fn mass_diagonal(&self) -> &[f64] {
+        &self.mass
+    }
+    /// Vibration channel names (first version: ring accelerations).
+    pub fn vibration_channel_names(&self) -> &[String] {
+        &self.vibration_names
+    }
+    /// TF frame of each vibration channel.
+    pub fn vibration_frame_ids(&self) -> &[String] {
+        &self.vibration_frames
+    }
+    /// State index of the vibration channels' accelerations.
+    pub fn vibration_dofs(&self) -> impl Iterator<Item = usize> + '_ {
+        self.vibration_channels.iter().map(|c| c.2)
+    }
+    /// Index of the mesh (kind, planet, half), if present.
+    pub fn mesh_index(&self, kind: MeshKind, planet: usize, half: Half) -> Option<usize> {
+        self.meshes
+            .iter()
+            .position(|m| m.kind == kind && m.planet == planet && m.half == half)
+    }
+    /// Nominal spin DOF index and frame speed ratio of each body.
+    pub fn spin_dofs(&self) -> &[(Option<usize>, f64)] {
+        &self.spin
+    }
+    /// Highest harmonic order used by any mesh series.
+    pub fn max_harmonic_order(&self) -> usize {
+        self.max_order
+    }
+
+    /// Mean mesh force per mesh [N] that torque balance predicts for an ideal gear set
+    /// (equal sharing) at output torque `t_out`: `T / (N · halves · r_b,ring · cos β_b)`.
+    pub fn ideal_mesh_force_n(&self, load_torque_n_m: f64) -> f64 {
+        let halves = self.meshes.len() as f64 / (2.0 * self.planet_count() as f64);
+        let arm = match self.config.gears.arrangement {
+            Arrangement::Star => self.geometry.base_radius_ring_m,
+            // carrier output: T_c = N (F_sp + F_rp) a cos α cos β_b … = 2 N F r_b,s (1+Z_r/Z_s)/2
+            Arrangement::Planetary => {
+                0.5 * (self.geometry.base_radius_sun_m + self.geometry.base_radius_ring_m) * 2.0
+            }
+        };
+        load_torque_n_m
+            / (self.planet_count() as f64 * halves * arm * self.geometry.base_helix_angle_rad.cos())
+    }
+
+    /// Excitation at time `t` for nominal sun speed `w`, acceleration `alpha`, load torque
+    /// and the wrapped nominal angles (`mesh_angle`, `body_angles` relative to the frame).
+    pub fn excitation_into(
+        &self,
+        exc: &mut Excitation,
+        t: f64,
+        w: f64,
+        alpha: f64,
+        load: f64,
+        mesh_angle: f64,
+        body_angles: &[f64],
+    ) {
+        exc.time_s = t;
+        exc.sun_speed_rad_s = w;
+        exc.sun_accel_rad_s2 = alpha;
+        exc.load_torque_n_m = load;
+        exc.mesh_angle_rad = mesh_angle;
+        exc.basis.set(mesh_angle, self.max_order);
+        exc.body_angle_rad.copy_from_slice(body_angles);
+    }
+
+    /// A fresh excitation buffer.
+    pub fn new_excitation(&self) -> Excitation {
+        Excitation {
+            time_s: 0.0,
+            sun_speed_rad_s: 0.0,
+            sun_accel_rad_s2: 0.0,
+            load_torque_n_m: 0.0,
+            mesh_angle_rad: 0.0,
+            basis: HarmonicBasis::new(0.0, 0),
+            body_angle_rad: vec![0.0; self.bodies.len()],
+        }
+    }
+
+    /// Mesh frequency of the nominal kinematics per unit sun speed [rad of mesh angle per rad].
+    pub fn mesh_angle_ratio(&self) -> f64 {
+        self.config.gears.sun_teeth as f64 * (self.ratios.sun - self.ratios.carrier)
+    }
+
+    /// The equations of motion: accelerations `acc` of the state (q, v) under `exc`.
+    /// Writes mesh quantities into `mesh_out`. No allocation.
+    pub fn accelerations(
+        &self,
+        exc: &Excitation,
+        q: &[f64],
+        v: &[f64],
+        acc: &mut [f64],
+        mesh_out: &mut MeshOutputs,
+    ) {
+        acc.fill(0.0);
+        // supports (linear)
+        for s in &self.support_rows {
+            let d = s.row.dot(q);
+            let dv = s.row.dot(v);
+            s.row.scatter(-(s.stiffness * d + s.damping * dv), acc);
+        }
+        // meshes (time-varying, backlash, damping only in contact, no tensile force)
+        for (i, m) in self.meshes.iter().enumerate() {
+            let k = m.mean_stiffness_n_m * (1.0 + m.stiffness.eval(&exc.basis));
+            let delta = m.row.dot(q) + m.transmission_error.eval(&exc.basis);
+            let (g, state) = backlash(delta, m.backlash_m);
+            let f = match state {
+                ContactState::Separated => 0.0,
+                ContactState::Drive => {
+                    let dv = m.row.dot(v);
+                    (k * g + m.damping_n_s_m * dv).max(0.0)
+                }
+                ContactState::Back => {
+                    let dv = m.row.dot(v);
+                    (k * g + m.damping_n_s_m * dv).min(0.0)
+                }
+            };
+            if f != 0.0 {
+                m.row.scatter(-f, acc);
+            }
+            mesh_out.force_n[i] = f;
+            mesh_out.deflection_m[i] = delta;
+            mesh_out.stiffness_n_m[i] = k;
+            mesh_out.contact[i] = state;
+        }
+        // external loads
+        if let Some(ix) = self.output_spin {
+            acc[ix] += self.output_sign * exc.load_torque_n_m;
+        }
+        // unbalance (rotating force in the body, at its nominal angle relative to the frame)
+        let w = exc.sun_speed_rad_s;
+        let al = exc.sun_accel_rad_s2;
+        for (bi, b) in self.bodies.iter().enumerate() {
+            if b.unbalance_kg_m == 0.0 {
+                continue;
+            }
+            let wb = b.frame_speed_ratio * w;
+            let ab = b.frame_speed_ratio * al;
+            let (s, c) = (exc.body_angle_rad[bi] + b.unbalance_phase_rad).sin_cos();
+            let fx = b.unbalance_kg_m * (wb * wb * c + ab * s);
+            let fy = b.unbalance_kg_m * (wb * wb * s - ab * c);
+            if let Some(ix) = b.dof_index[0] {
+                acc[ix] += fx;
+            }
+            if let Some(iy) = b.dof_index[1] {
+                acc[iy] += fy;
+            }
+        }
+        // carrier-frame terms (planetary): Coriolis and centripetal, and the centrifugal
+        // force of the planets' nominal positions
+        let wc = self.ratios.carrier * w;
+        if wc != 0.0 {
+            for &(ix, iy) in &self.frame_xy {
+                let m = self.mass[ix];
+                acc[ix] += m * (2.0 * wc * v[iy] + wc * wc * q[ix]);
+                acc[iy] += m * (-2.0 * wc * v[ix] + wc * wc * q[iy]);
+            }
+            for b in &self.bodies {
+                if let (BodyKind::Planet(_), Some(ix), Some(iy)) =
+                    (b.kind, b.dof_index[0], b.dof_index[1])
+                {
+                    acc[ix] += b.mass_kg * wc * wc * b.centre_m[0];
+                    acc[iy] += b.mass_kg * wc * wc * b.centre_m[1];
+                }
+            }
+        }
+        // gyroscopic moments: I_d θ̈x + I_p Ω θ̇y = M_x, I_d θ̈y − I_p Ω θ̇x = M_y
+        for &(ix, iy, ip, ratio) in &self.gyro {
+            let h = ip * ratio * w;
+            acc[ix] -= h * v[iy];
+            acc[iy] += h * v[ix];
+        }
+        for (a, im) in acc.iter_mut().zip(&self.inv_mass) {
+            *a *= im;
+        }
+        // nominal spin acceleration: the vibratory coordinate sees −θ̈_nominal
+        if al != 0.0 {
+            for (bi, &(ix, _)) in self.spin.iter().enumerate() {
+                if let Some(ix) = ix {
+                    acc[ix] -= self.bodies[bi].absolute_speed_ratio * al;
+                }
+            }
+        }
+    }
+
+    /// Mean-stiffness matrix (all meshes in drive contact, mean stiffness, supports).
+    pub fn mean_stiffness_matrix(&self) -> DMatrix<f64> {
+        let n = self.dof_count();
+        let mut k = DMatrix::zeros(n, n);
+        let mut add = |row: &Row, kk: f64| {
+            for i in 0..row.len {
+                for j in 0..row.len {
+                    k[(row.idx[i] as usize, row.idx[j] as usize)] += kk * row.coef[i] * row.coef[j];
+                }
+            }
+        };
+        for s in &self.support_rows {
+            add(&s.row, s.stiffness);
+        }
+        for m in &self.meshes {
+            add(&m.row, m.mean_stiffness_n_m);
+        }
+        k
+    }
+
+    /// Static equilibrium at load torque `load` and sun speed `w` (mean stiffness, all meshes
+    /// in drive contact, the backlash taken up): solves `K q = f`.
+    pub fn static_equilibrium(&self, load: f64, w: f64) -> Option<DVector<f64>> {
+        let n = self.dof_count();
+        let k = self.mean_stiffness_matrix();
+        let mut f = DVector::zeros(n);
+        if let Some(ix) = self.output_spin {
+            f[ix] += self.output_sign * load;
+        }
+        let drive = load * self.output_sign.signum() >= 0.0;
+        for m in &self.meshes {
+            // force k0 (δ − b) in drive contact (or k0 (δ + b) on the back flank)
+            let b = if drive { m.backlash_m } else { -m.backlash_m };
+            for i in 0..m.row.len {
+                f[m.row.idx[i] as usize] += m.mean_stiffness_n_m * b * m.row.coef[i];
+            }
+        }
+        let wc = self.ratios.carrier * w;
+        if wc != 0.0 {
+            for b in &self.bodies {
+                if let (BodyKind::Planet(_), Some(ix), Some(iy)) =
+                    (b.kind, b.dof_index[0], b.dof_index[1])
+                {
+                    f[ix] += b.mass_kg * wc * wc * b.centre_m[0];
+                    f[iy] += b.mass_kg * wc * wc * b.centre_m[1];
+                }
+            }
+        }
+        k.lu().solve(&f)
+    }
+}

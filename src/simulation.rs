@@ -1,0 +1,559 @@
+//! The simulation: the mutable state of a [`Model`] advanced sample by sample, with inputs
+//! (input speed, load torque) that may change between calls, and outputs delivered into a
+//! caller-supplied [`OutputSink`].
+//!
+//! Simulated time moves only by [`Simulation::advance`]. Inputs are targets: the speed and
+//! torque in force move toward them at the config's slew limits, linearly within each sample
+//! interval, and the nominal angles (mesh angle, body angles) are integrated from the speed in
+//! force, so mesh phase and frequency follow run-ups and coast-downs.
+
+use std::f64::consts::TAU;
+
+use crate::config::{ConfigError, GearboxConfig, SolverMethod};
+use crate::mesh::ContactState;
+use crate::model::{Excitation, MeshOutputs, Model};
+use crate::outputs::Energies;
+use crate::solver::{Dopri5, Rk4};
+
+/// Operating inputs.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Inputs {
+    /// Input (sun) speed [rad/s], ≥ 0.
+    pub input_speed_rad_s: f64,
+    /// Load torque on the output [N m]; positive resists the drive.
+    pub load_torque_n_m: f64,
+}
+
+/// Why an input was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InputError {
+    /// Not a finite number.
+    #[error("{name} = {value} is not finite")]
+    NotFinite {
+        /// Which input.
+        name: &'static str,
+        /// Value.
+        value: f64,
+    },
+    /// Outside the accepted range.
+    #[error("{name} = {value} is outside [{min}, {max}]")]
+    OutOfRange {
+        /// Which input.
+        name: &'static str,
+        /// Value.
+        value: f64,
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+    },
+}
+
+/// A failure of the integration. The state is rolled back to the last good sample.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The state became NaN or infinite.
+    #[error("non-finite state in `{dof}` at t = {time_s:.6} s")]
+    NonFinite {
+        /// Simulated time.
+        time_s: f64,
+        /// DOF label.
+        dof: String,
+    },
+    /// A displacement exceeded the runaway limit.
+    #[error("runaway state: |{dof}| = {value:e} exceeds the limit at t = {time_s:.6} s")]
+    Runaway {
+        /// Simulated time.
+        time_s: f64,
+        /// DOF label.
+        dof: String,
+        /// Value.
+        value: f64,
+    },
+    /// The reference integrator could not meet its tolerance.
+    #[error("reference integrator failed at t = {time_s:.6} s: {reason}")]
+    Reference {
+        /// Simulated time.
+        time_s: f64,
+        /// Reason.
+        reason: String,
+    },
+}
+
+/// One output sample, borrowed from the simulation.
+#[derive(Debug, Clone, Copy)]
+pub struct SampleView<'a> {
+    /// Running sample index since start or reset (the first advanced sample is 1; index 0 is
+    /// the initial state).
+    pub index: u64,
+    /// Simulated time [s].
+    pub time_s: f64,
+    /// Inputs in force at this instant.
+    pub inputs: Inputs,
+    /// Mesh force per mesh [N].
+    pub mesh_force_n: &'a [f64],
+    /// Mesh deflection per mesh (including transmission error) [m].
+    pub mesh_deflection_m: &'a [f64],
+    /// Mesh stiffness per mesh [N/m].
+    pub mesh_stiffness_n_m: &'a [f64],
+    /// Contact state per mesh.
+    pub contact: &'a [ContactState],
+    /// Vibration channels [m/s²].
+    pub vibration: &'a [f64],
+    /// Absolute spin angle per body (wrapped to [0, 2π)) [rad].
+    pub spin_angle_rad: &'a [f64],
+    /// Absolute spin speed per body [rad/s].
+    pub spin_speed_rad_s: &'a [f64],
+    /// Displacements (state order) [m, rad].
+    pub displacement: &'a [f64],
+    /// Velocities [m/s, rad/s].
+    pub velocity: &'a [f64],
+    /// Accelerations [m/s², rad/s²].
+    pub acceleration: &'a [f64],
+    /// Mesh angle Φ (wrapped) [rad].
+    pub mesh_angle_rad: f64,
+}
+
+/// Receives samples.
+pub trait OutputSink {
+    /// Called once per sample, in order.
+    fn sample(&mut self, s: &SampleView<'_>);
+}
+
+/// A sink that drops everything (benchmarks).
+pub struct NullSink;
+impl OutputSink for NullSink {
+    fn sample(&mut self, _s: &SampleView<'_>) {}
+}
+
+impl<F: FnMut(&SampleView<'_>)> OutputSink for F {
+    fn sample(&mut self, s: &SampleView<'_>) {
+        self(s)
+    }
+}
+
+/// The running simulation.
+pub struct Simulation {
+    model: Model,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    q_prev: Vec<f64>,
+    v_prev: Vec<f64>,
+    time_s: f64,
+    index: u64,
+    speed: f64,
+    torque: f64,
+    target: Inputs,
+    mesh_angle: f64,
+    body_angle: Vec<f64>,
+    carrier_angle: f64,
+    exc: Excitation,
+    mesh_out: MeshOutputs,
+    scratch_mesh: MeshOutputs,
+    rk4: Rk4,
+    dopri: Option<Dopri5>,
+    vibration: Vec<f64>,
+    spin_angle: Vec<f64>,
+    spin_speed: Vec<f64>,
+    vib_dofs: Vec<usize>,
+}
+
+/// Linear ramp of the inputs over one sample interval.
+#[derive(Debug, Clone, Copy)]
+struct Interval {
+    w0: f64,
+    alpha: f64,
+    t0: f64,
+    tdot: f64,
+}
+
+impl Interval {
+    #[inline]
+    fn dphi(&self, tau: f64) -> f64 {
+        self.w0 * tau + 0.5 * self.alpha * tau * tau
+    }
+}
+
+fn excitation_at(
+    model: &Model,
+    exc: &mut Excitation,
+    iv: &Interval,
+    time0: f64,
+    mesh0: f64,
+    angles0: &[f64],
+    tau: f64,
+) {
+    let dphi = iv.dphi(tau);
+    exc.time_s = time0 + tau;
+    exc.sun_speed_rad_s = iv.w0 + iv.alpha * tau;
+    exc.sun_accel_rad_s2 = iv.alpha;
+    exc.load_torque_n_m = iv.t0 + iv.tdot * tau;
+    exc.mesh_angle_rad = mesh0 + model.mesh_angle_ratio() * dphi;
+    exc.basis
+        .set(exc.mesh_angle_rad, model.max_harmonic_order());
+    for (i, b) in model.bodies().iter().enumerate() {
+        exc.body_angle_rad[i] = angles0[i] + b.frame_speed_ratio * dphi;
+    }
+}
+
+impl Simulation {
+    /// A simulation at the config's initial operating point, starting from static
+    /// equilibrium when the config asks for it.
+    pub fn new(model: Model) -> Simulation {
+        let n = model.dof_count();
+        let nm = model.meshes().len();
+        let nb = model.bodies().len();
+        let vib_dofs: Vec<usize> = model.vibration_dofs().collect();
+        let exc = model.new_excitation();
+        let mut sim = Simulation {
+            q: vec![0.0; n],
+            v: vec![0.0; n],
+            a: vec![0.0; n],
+            q_prev: vec![0.0; n],
+            v_prev: vec![0.0; n],
+            time_s: 0.0,
+            index: 0,
+            speed: 0.0,
+            torque: 0.0,
+            target: Inputs {
+                input_speed_rad_s: 0.0,
+                load_torque_n_m: 0.0,
+            },
+            mesh_angle: 0.0,
+            body_angle: vec![0.0; nb],
+            carrier_angle: 0.0,
+            exc,
+            mesh_out: MeshOutputs::new(nm),
+            scratch_mesh: MeshOutputs::new(nm),
+            rk4: Rk4::new(n),
+            dopri: None,
+            vibration: vec![0.0; vib_dofs.len()],
+            spin_angle: vec![0.0; nb],
+            spin_speed: vec![0.0; nb],
+            vib_dofs,
+            model,
+        };
+        sim.reset();
+        sim
+    }
+
+    /// Back to t = 0 at the config's initial operating point.
+    pub fn reset(&mut self) {
+        let op = &self.model.config().operating;
+        self.speed = op.input_speed_rpm * std::f64::consts::PI / 30.0;
+        self.torque = op.load_torque_n_m;
+        self.target = Inputs {
+            input_speed_rad_s: self.speed,
+            load_torque_n_m: self.torque,
+        };
+        self.time_s = 0.0;
+        self.index = 0;
+        self.mesh_angle = 0.0;
+        self.carrier_angle = 0.0;
+        self.body_angle.fill(0.0);
+        self.q.fill(0.0);
+        self.v.fill(0.0);
+        if self.model.config().solver.start_from_static_equilibrium
+            && let Some(q0) = self.model.static_equilibrium(self.torque, self.speed)
+            && q0.iter().all(|x| x.is_finite())
+        {
+            self.q.copy_from_slice(q0.as_slice());
+        }
+        self.dopri = match self.model.config().solver.method {
+            SolverMethod::Rk4 => None,
+            SolverMethod::Reference => Some(Dopri5::new(
+                self.model.dof_count(),
+                self.model.config().solver.reference_tolerance,
+                0.25 / self.model.config().solver.sample_rate_hz,
+            )),
+        };
+        self.evaluate_end(0.0);
+        self.q_prev.copy_from_slice(&self.q);
+        self.v_prev.copy_from_slice(&self.v);
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Output sample rate [Hz].
+    pub fn sample_rate_hz(&self) -> f64 {
+        self.model.config().solver.sample_rate_hz
+    }
+
+    /// Simulated time [s].
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Index of the last produced sample.
+    pub fn sample_index(&self) -> u64 {
+        self.index
+    }
+
+    /// Inputs in force now (after slew limiting).
+    pub fn inputs_in_force(&self) -> Inputs {
+        Inputs {
+            input_speed_rad_s: self.speed,
+            load_torque_n_m: self.torque,
+        }
+    }
+
+    /// Target inputs.
+    pub fn target_inputs(&self) -> Inputs {
+        self.target
+    }
+
+    /// Checks inputs against the config's limits without applying them.
+    pub fn check_inputs(&self, inputs: Inputs) -> Result<(), InputError> {
+        let op = &self.model.config().operating;
+        for (name, v, lo, hi) in [
+            (
+                "input_speed_rad_s",
+                inputs.input_speed_rad_s,
+                0.0,
+                op.max_input_speed_rad_s,
+            ),
+            (
+                "load_torque_n_m",
+                inputs.load_torque_n_m,
+                -op.max_load_torque_n_m,
+                op.max_load_torque_n_m,
+            ),
+        ] {
+            if !v.is_finite() {
+                return Err(InputError::NotFinite { name, value: v });
+            }
+            if v < lo || v > hi {
+                return Err(InputError::OutOfRange {
+                    name,
+                    value: v,
+                    min: lo,
+                    max: hi,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Sets new target inputs; refused (and nothing changes) when out of limits.
+    pub fn set_inputs(&mut self, inputs: Inputs) -> Result<(), InputError> {
+        self.check_inputs(inputs)?;
+        self.target = inputs;
+        Ok(())
+    }
+
+    /// Replaces the model by one built from `config`, keeping the state. Structural changes
+    /// are refused; so is a config that does not validate. On error nothing changes.
+    pub fn reconfigure(&mut self, config: &GearboxConfig) -> Result<(), ConfigError> {
+        if let Some(p) = self.model.config().structural_difference(config) {
+            return Err(ConfigError::Structural(p));
+        }
+        let model = Model::new(config)?;
+        if model.dof_count() != self.model.dof_count() {
+            return Err(ConfigError::Structural("bodies".into()));
+        }
+        let method_changed = model.config().solver.method != self.model.config().solver.method;
+        self.model = model;
+        if method_changed {
+            self.dopri = None;
+        }
+        let t = self.time_s;
+        self.evaluate_end_at(t);
+        Ok(())
+    }
+
+    fn evaluate_end(&mut self, t: f64) {
+        self.evaluate_end_at(t)
+    }
+
+    /// Evaluates accelerations and mesh outputs at the current state and nominal angles.
+    fn evaluate_end_at(&mut self, t: f64) {
+        let iv = Interval {
+            w0: self.speed,
+            alpha: 0.0,
+            t0: self.torque,
+            tdot: 0.0,
+        };
+        excitation_at(
+            &self.model,
+            &mut self.exc,
+            &iv,
+            t,
+            self.mesh_angle,
+            &self.body_angle,
+            0.0,
+        );
+        self.model
+            .accelerations(&self.exc, &self.q, &self.v, &mut self.a, &mut self.mesh_out);
+        self.fill_views();
+    }
+
+    fn fill_views(&mut self) {
+        for (c, &ix) in self.vibration.iter_mut().zip(&self.vib_dofs) {
+            *c = self.a[ix];
+        }
+        let wc = self.model.ratios().carrier * self.speed;
+        for (bi, b) in self.model.bodies().iter().enumerate() {
+            let (ix, _) = self.model.spin_dofs()[bi];
+            let (dq, dv) = ix.map_or((0.0, 0.0), |i| (self.q[i], self.v[i]));
+            let carrier = if matches!(b.kind, crate::model::BodyKind::Carrier) {
+                0.0
+            } else {
+                self.carrier_angle
+            };
+            self.spin_angle[bi] = (self.body_angle[bi] + carrier + dq).rem_euclid(TAU);
+            self.spin_speed[bi] = b.frame_speed_ratio * self.speed
+                + if matches!(b.kind, crate::model::BodyKind::Carrier) {
+                    0.0
+                } else {
+                    wc
+                }
+                + dv;
+        }
+    }
+
+    /// Advances `n` samples, delivering each into `sink`. On error the state is that of the
+    /// last good sample and the error says where and when it failed.
+    pub fn advance(&mut self, n: usize, sink: &mut impl OutputSink) -> Result<(), SimError> {
+        let dt = 1.0 / self.sample_rate_hz();
+        let op = self.model.config().operating.clone();
+        let substeps = self.model.config().solver.substeps as usize;
+        let runaway = self.model.config().solver.runaway_displacement_m;
+        for _ in 0..n {
+            // inputs ramp linearly over the interval within the slew limits
+            let dw = (self.target.input_speed_rad_s - self.speed)
+                .clamp(-op.speed_slew_rad_s2 * dt, op.speed_slew_rad_s2 * dt);
+            let dtq = (self.target.load_torque_n_m - self.torque)
+                .clamp(-op.torque_slew_n_m_s * dt, op.torque_slew_n_m_s * dt);
+            let iv = Interval {
+                w0: self.speed,
+                alpha: dw / dt,
+                t0: self.torque,
+                tdot: dtq / dt,
+            };
+            self.q_prev.copy_from_slice(&self.q);
+            self.v_prev.copy_from_slice(&self.v);
+            let (model, exc, scratch) = (&self.model, &mut self.exc, &mut self.scratch_mesh);
+            let (t0, mesh0, angles0) = (self.time_s, self.mesh_angle, &self.body_angle);
+            let mut f = |tau: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
+                excitation_at(model, exc, &iv, t0, mesh0, angles0, tau);
+                model.accelerations(exc, q, v, a, scratch);
+            };
+            if let Some(d) = self.dopri.as_mut() {
+                if let Err(e) = d.integrate(&mut f, 0.0, dt, &mut self.q, &mut self.v) {
+                    self.rollback();
+                    return Err(SimError::Reference {
+                        time_s: self.time_s,
+                        reason: e.to_string(),
+                    });
+                }
+            } else {
+                let h = dt / substeps as f64;
+                for s in 0..substeps {
+                    // the stored end-point acceleration is the first stage unless the speed
+                    // ramp (nominal inertial load) changed at the interval start
+                    if s > 0 || iv.alpha != 0.0 {
+                        f(s as f64 * h, &self.q, &self.v, &mut self.a);
+                    }
+                    self.rk4
+                        .step(&mut f, s as f64 * h, h, &mut self.q, &mut self.v, &self.a);
+                }
+            }
+            // advance nominal angles and inputs to the interval end
+            let dphi = iv.dphi(dt);
+            self.mesh_angle =
+                (self.mesh_angle + self.model.mesh_angle_ratio() * dphi).rem_euclid(TAU);
+            for (ang, b) in self.body_angle.iter_mut().zip(self.model.bodies()) {
+                *ang = (*ang + b.frame_speed_ratio * dphi).rem_euclid(TAU);
+            }
+            self.carrier_angle =
+                (self.carrier_angle + self.model.ratios().carrier * dphi).rem_euclid(TAU);
+            self.speed += dw;
+            self.torque += dtq;
+            self.time_s = (self.index + 1) as f64 * dt;
+            // health check before anything leaves
+            if let Some((i, x)) = self
+                .q
+                .iter()
+                .chain(self.v.iter())
+                .enumerate()
+                .find(|(_, x)| !x.is_finite())
+            {
+                let _ = x;
+                let dof = self.model.dof_labels()[i % self.q.len()].clone();
+                let time_s = self.time_s;
+                self.rollback();
+                return Err(SimError::NonFinite { time_s, dof });
+            }
+            if let Some((i, x)) = self.q.iter().enumerate().find(|(i, x)| {
+                // vibratory spin angles carry the static shaft twist: a looser limit
+                let lim = if self.model.dof_labels()[*i].ends_with(".rz") {
+                    100.0 * runaway
+                } else {
+                    runaway
+                };
+                x.abs() > lim
+            }) {
+                let (dof, value, time_s) = (self.model.dof_labels()[i].clone(), *x, self.time_s);
+                self.rollback();
+                return Err(SimError::Runaway { time_s, dof, value });
+            }
+            self.index += 1;
+            let t = self.time_s;
+            self.evaluate_end(t);
+            if self.a.iter().any(|x| !x.is_finite()) {
+                let time_s = self.time_s;
+                self.rollback();
+                return Err(SimError::NonFinite {
+                    time_s,
+                    dof: "acceleration".into(),
+                });
+            }
+            sink.sample(&self.view());
+        }
+        Ok(())
+    }
+
+    fn rollback(&mut self) {
+        self.q.copy_from_slice(&self.q_prev);
+        self.v.copy_from_slice(&self.v_prev);
+        let t = self.time_s;
+        self.evaluate_end(t);
+    }
+
+    /// The current sample (state after the last advance).
+    pub fn view(&self) -> SampleView<'_> {
+        SampleView {
+            index: self.index,
+            time_s: self.time_s,
+            inputs: self.inputs_in_force(),
+            mesh_force_n: &self.mesh_out.force_n,
+            mesh_deflection_m: &self.mesh_out.deflection_m,
+            mesh_stiffness_n_m: &self.mesh_out.stiffness_n_m,
+            contact: &self.mesh_out.contact,
+            vibration: &self.vibration,
+            spin_angle_rad: &self.spin_angle,
+            spin_speed_rad_s: &self.spin_speed,
+            displacement: &self.q,
+            velocity: &self.v,
+            acceleration: &self.a,
+            mesh_angle_rad: self.mesh_angle,
+        }
+    }
+
+    /// Energies at the current instant.
+    pub fn energies(&self) -> Energies {
+        Energies::of(&self.model, &self.view())
+    }
+
+    /// Overrides the state (tests, analysis). Lengths must equal the DOF count.
+    pub fn set_state(&mut self, q: &[f64], v: &[f64]) {
+        self.q.copy_from_slice(q);
+        self.v.copy_from_slice(v);
+        let t = self.time_s;
+        self.evaluate_end(t);
+    }
+}
