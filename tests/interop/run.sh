@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# tests/interop/run.sh - ROS 2 interop tests of gearbox_twin (rclpy, Fast DDS, rosbags).
+#
+# 1. builds or refreshes the ROS 2 Jazzy venv (launch_scripts/setup_ros_env.sh; seconds when
+#    nothing changed);
+# 2. runs pytest on tests/interop with the venv's python inside ONE private network namespace
+#    (launch_scripts/netns.sh: loopback only), bounded by `timeout`.
+# Extra arguments go to pytest, e.g. `tests/interop/run.sh -k golden -x`.
+# Environment: GEARBOX_TWIN_VENV (venv path), GEARBOX_TWIN_INTEROP_TIMEOUT (seconds, default 300).
+# Exit: pytest's exit code; "no tests collected" (pytest's 5) is turned into a failure (1);
+#       124 if the time limit was hit.
+set -euo pipefail
+
+here="$(cd -- "$(dirname -- "${BASH_SOURCE[0]}")" && pwd -P)"
+repo="$(cd -- "${here}/../.." && pwd -P)"
+venv="${GEARBOX_TWIN_VENV:-${repo}/.venv-ros}"
+limit="${GEARBOX_TWIN_INTEROP_TIMEOUT:-300}"
+export GEARBOX_TWIN_VENV="${venv}"
+
+"${repo}/launch_scripts/setup_ros_env.sh"
+
+# Quote the arguments for the command line that netns.sh evaluates.
+cmd="cd $(printf '%q' "${repo}") && exec $(printf '%q' "${venv}/bin/python") -m pytest"
+cmd+=" -p no:cacheprovider -ra tests/interop"
+if (($# > 0)); then
+    cmd+="$(printf ' %q' "$@")"
+fi
+
+echo "[interop] pytest in a private network namespace (limit ${limit}s)"
+rc=0
+timeout --kill-after=10 "${limit}" "${repo}/launch_scripts/netns.sh" "${cmd}" || rc=$?
+case "${rc}" in
+    0) ;;
+    5) echo "[interop] FAILED: pytest collected no tests" >&2; rc=1 ;;
+    124) echo "[interop] FAILED: time limit of ${limit}s reached" >&2 ;;
+    *) echo "[interop] FAILED: pytest exit code ${rc}" >&2 ;;
+esac
+exit "${rc}"
