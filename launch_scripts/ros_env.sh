@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # ros_env.sh - source this (bash) to use the ROS 2 Jazzy venv made by setup_ros_env.sh:
 #
 #   source launch_scripts/ros_env.sh        # venv: $GEARBOX_TWIN_VENV or <repo>/.venv-ros

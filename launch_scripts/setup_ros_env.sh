@@ -124,6 +124,7 @@ msg_hash="$(
     {
         cd -- "${msg_dir}"
         find . -type f -print0 | LC_ALL=C sort -z | xargs -0 sha256sum
+        sha256sum <"${script_dir}/setup_ros_env.sh"  # the build recipe itself
         echo "${pip_hash}"
     } | hash_stdin
 )"

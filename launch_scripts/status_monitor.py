@@ -9,7 +9,7 @@ with QoS reliable, keep-last 10, and prints about once per second:
   RTF        real-time factor: the DiagnosticStatus value of key "real_time_factor"
   mesh       strongest spectral peak above --min-freq (1 kHz) of channel 0, from an FFT
              (Hann window, parabolic interpolation of the log magnitude) over the last
-             --window (0.5) s of contiguous samples
+             --window (0.5) s of contiguous samples (at least 0.1 s after a gap)
   rms        RMS of channel 0 over the same window, in the channel's unit
   B_s B_s' B_r B_r'   the latest load-sharing system coefficients
   gaps       breaks in first_sample_index continuity (count, and samples missed)
@@ -95,8 +95,9 @@ class SampleWindow:
             return np.zeros(0)
         return np.concatenate(self.chunks)[-keep:]
 
-    def full(self):
-        return self.fs > 0 and self.count >= int(round(self.seconds * self.fs))
+    def enough(self, min_seconds):
+        """True if the contiguous tail holds at least min(seconds, min_seconds) of samples."""
+        return self.fs > 0 and self.count >= int(round(min(self.seconds, min_seconds) * self.fs))
 
 
 def channel0(msg):
@@ -132,6 +133,7 @@ class StatusMonitor:
         self.window = SampleWindow(args.window)
         self.load = None
         self.rtf = None
+        self.mesh = None
         self.start = time.monotonic()
         self.tty = sys.stdout.isatty()
         self.subs = [
@@ -166,7 +168,11 @@ class StatusMonitor:
         if w.batches == 0:
             return f"t={elapsed:4.0f}s  waiting for {self.topics[0]} ..."
         x = w.samples()
-        mesh = peak_frequency(x, w.fs, self.args.min_freq) if w.full() else None
+        # After a gap the window restarts; a partial window of >= 0.1 s is still used, and
+        # until then the last estimate is shown.
+        if w.enough(0.1):
+            self.mesh = peak_frequency(x, w.fs, self.args.min_freq)
+        mesh = self.mesh
         rms = float(np.sqrt(np.mean(x * x))) if x.size else None
         b = self.load or (None,) * 4
         return (

@@ -131,7 +131,7 @@ def run_monitor(*args, timeout=30):
 
 def test_monitor_reports_live_status(ros_venv, private_netns):
     with FakeTwin("twin"):
-        result = run_monitor("--ns", "twin", "--duration", "3.5")
+        result = run_monitor("--ns", "twin", "--duration", "4")
     assert result.returncode == 0, result.stderr
     lines = [line for line in result.stdout.splitlines() if line.strip()]
     assert len(lines) >= 3, result.stdout  # about one line per second, plus the final one
@@ -140,7 +140,10 @@ def test_monitor_reports_live_status(ros_venv, private_netns):
     assert mesh == pytest.approx(F_MESH, abs=1.0), last
     assert "RTF 0.987" in last
     assert "B_s 1.0123 B_s' 1.0111 B_r 1.0089 B_r' 1.0077" in last
-    assert "gaps 1 (512 samples)" in last
+    # one batch is dropped on purpose; a heavily loaded machine may lose more (keep-last 10)
+    gaps = last.split("gaps ", 1)[1]
+    n_gaps, missed = int(gaps.split()[0]), int(gaps.split("(", 1)[1].split()[0])
+    assert n_gaps >= 1 and missed >= BATCH and missed % BATCH == 0, last
     rms = float(last.split("rms[housing_acc_radial_0deg]", 1)[1].split()[0])
     expected_rms = np.sqrt((3**2 + 0.5**2 + 0.8**2) / 2)
     assert rms == pytest.approx(expected_rms, rel=0.02), last
