@@ -254,6 +254,10 @@ pub struct Excitation {
     pub basis: HarmonicBasis,
     /// Nominal spin angle of each body relative to the carrier frame (wrapped) [rad].
     pub body_angle_rad: Vec<f64>,
+    /// Per-mesh multiplicative stiffness factor (1 = healthy); set by fault models.
+    pub mesh_stiffness_factor: Vec<f64>,
+    /// Per-mesh additional transmission error [m] (0 = healthy); set by fault models.
+    pub mesh_extra_te_m: Vec<f64>,
 }
 
 /// Per-evaluation mesh quantities written by [`Model::accelerations`].
@@ -908,6 +912,8 @@ impl Model {
             mesh_angle_rad: 0.0,
             basis: HarmonicBasis::new(0.0, 0),
             body_angle_rad: vec![0.0; self.bodies.len()],
+            mesh_stiffness_factor: vec![1.0; self.meshes.len()],
+            mesh_extra_te_m: vec![0.0; self.meshes.len()],
         }
     }
 
@@ -935,8 +941,11 @@ impl Model {
         }
         // meshes (time-varying, backlash, damping only in contact, no tensile force)
         for (i, m) in self.meshes.iter().enumerate() {
-            let k = m.mean_stiffness_n_m * (1.0 + m.stiffness.eval(&exc.basis));
-            let delta = m.row.dot(q) + m.transmission_error.eval(&exc.basis);
+            let k = m.mean_stiffness_n_m
+                * (1.0 + m.stiffness.eval(&exc.basis))
+                * exc.mesh_stiffness_factor[i];
+            let delta =
+                m.row.dot(q) + m.transmission_error.eval(&exc.basis) + exc.mesh_extra_te_m[i];
             let (g, state) = backlash(delta, m.backlash_m);
             let f = match state {
                 ContactState::Separated => 0.0,
