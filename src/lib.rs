@@ -18,6 +18,7 @@ pub mod geometry;
 pub mod mesh;
 pub mod model;
 pub mod outputs;
+pub mod report;
 pub mod simulation;
 pub mod solver;
 

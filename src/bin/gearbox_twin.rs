@@ -1,4 +1,493 @@
-//! Offline command-line program over the gearbox_twin physics core.
-fn main() {
-    println!("gearbox_twin {}", env!("CARGO_PKG_VERSION"));
+//! `gearbox_twin`: the offline program over the physics core.
+//!
+//! Contract (keep names and JSON keys stable): `config`, `modes --json`, `run --duration
+//! --out`, `bench --duration --json`. Bad config: a clear error naming field, value and rule,
+//! exit code 2.
+
+use std::fs;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use serde_json::json;
+
+use gearbox_twin::analysis::{modal, spectrum};
+use gearbox_twin::geometry::CharacteristicFrequencies;
+use gearbox_twin::model::{Half, MeshKind};
+use gearbox_twin::outputs::SummarySink;
+use gearbox_twin::report::plot::{LineChart, Series};
+use gearbox_twin::simulation::{NullSink, OutputSink, SampleView};
+use gearbox_twin::{ConfigError, GearboxConfig, Model, Simulation};
+
+#[derive(Parser)]
+#[command(
+    name = "gearbox_twin",
+    version,
+    about = "Virtual herringbone star gearbox: offline runs, modes and benchmarks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Args, Clone)]
+struct ConfigArgs {
+    /// Gearbox config YAML (default: the embedded paper gearbox).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override a config value: `--set meshes.sun_planet.backlash_m=5e-5` (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the effective configuration (YAML).
+    Config {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+    },
+    /// Linearized modal analysis (mean stiffness, no backlash).
+    Modes {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a scenario and write summary.json, timeseries.csv and PNG plots into DIR.
+    Run {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Simulated duration [s].
+        #[arg(long)]
+        duration: f64,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Leading time [s] excluded from statistics (start transient).
+        #[arg(long, default_value_t = 0.02)]
+        settle: f64,
+        /// Write only every k-th sample to timeseries.csv.
+        #[arg(long, default_value_t = 1)]
+        csv_every: usize,
+    },
+    /// Measure the real-time factor on one thread.
+    Bench {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// Simulated duration [s].
+        #[arg(long, default_value_t = 1.0)]
+        duration: f64,
+        /// JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// A config error: exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct UsageError(String);
+
+fn load_config(a: &ConfigArgs) -> Result<GearboxConfig> {
+    let mut cfg = match &a.config {
+        None => GearboxConfig::embedded_default(),
+        Some(p) => {
+            let text = fs::read_to_string(p)
+                .map_err(|e| UsageError(format!("cannot read config {}: {e}", p.display())))?;
+            GearboxConfig::from_yaml_str(&text)
+                .map_err(|e| UsageError(format!("{}: {e}", p.display())))?
+        }
+    };
+    for s in &a.set {
+        let (path, value) = s
+            .split_once('=')
+            .ok_or_else(|| UsageError(format!("--set {s}: expected PATH=VALUE")))?;
+        cfg.set_path(path.trim(), value.trim())
+            .map_err(|e: ConfigError| UsageError(format!("--set {s}: {e}")))?;
+    }
+    Ok(cfg)
+}
+
+fn build_model(cfg: &GearboxConfig) -> Result<Model> {
+    Model::new(cfg).map_err(|e| UsageError(e.to_string()).into())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Config { cfg } => {
+            let c = load_config(&cfg)?;
+            print!("{}", c.to_yaml_string());
+            Ok(())
+        }
+        Command::Modes { cfg, json } => {
+            let model = build_model(&load_config(&cfg)?)?;
+            let modes = modal::modes(&model);
+            if json {
+                let v = json!({ "dof": model.dof_count(), "modes": modes });
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                println!(
+                    "{:>4} {:>10} {:>14} {:>5} {:>8}",
+                    "#", "f [Hz]", "class", "mult", "dominant"
+                );
+                for (i, m) in modes.iter().enumerate() {
+                    println!(
+                        "{:>4} {:>10.2} {:>14} {:>5} {:>8}",
+                        i + 1,
+                        m.frequency_hz,
+                        format!("{:?}", m.class).to_lowercase(),
+                        m.multiplicity,
+                        m.dominant_dof
+                    );
+                }
+            }
+            Ok(())
+        }
+        Command::Bench {
+            cfg,
+            duration,
+            json,
+        } => bench(&load_config(&cfg)?, duration, json),
+        Command::Run {
+            cfg,
+            duration,
+            out,
+            settle,
+            csv_every,
+        } => run_scenario(
+            &load_config(&cfg)?,
+            duration,
+            &out,
+            settle,
+            csv_every.max(1),
+        ),
+    }
+}
+
+fn check_duration(d: f64) -> Result<()> {
+    if !(d.is_finite() && d > 0.0 && d <= 3600.0) {
+        return Err(UsageError(format!("--duration {d}: must be in (0, 3600] s")).into());
+    }
+    Ok(())
+}
+
+fn bench(cfg: &GearboxConfig, duration: f64, json: bool) -> Result<()> {
+    check_duration(duration)?;
+    let model = build_model(cfg)?;
+    let dof = model.dof_count();
+    let meshes = model.meshes().len();
+    let mut sim = Simulation::new(model);
+    let fs = sim.sample_rate_hz();
+    // warm-up
+    sim.advance((0.01 * fs) as usize, &mut NullSink)?;
+    let n = (duration * fs).round() as usize;
+    let t0 = Instant::now();
+    sim.advance(n, &mut NullSink)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let substeps = cfg.solver.substeps;
+    let v = json!({
+        "real_time_factor": duration / wall,
+        "dof": dof,
+        "meshes": meshes,
+        "step_s": 1.0 / fs / substeps as f64,
+        "sample_rate_hz": fs,
+        "substeps": substeps,
+        "method": cfg.solver.method,
+        "simulated_s": duration,
+        "wall_s": wall,
+        "rhs_evaluations_per_sample": 4 * substeps,
+        "wall_per_step_ns": wall / (n as f64 * substeps as f64) * 1e9,
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{dof} DOF, {meshes} meshes, step {:.3} µs: real-time factor {:.2}",
+            1e6 / fs / substeps as f64,
+            duration / wall
+        );
+    }
+    Ok(())
+}
+
+/// Collects the time series written to CSV and used for plots and spectra.
+struct RunSink<W: Write> {
+    summary: SummarySink,
+    csv: csv::Writer<W>,
+    every: usize,
+    skip: u64,
+    record: Vec<String>,
+    sp1: Vec<f64>,
+    rp1: Vec<f64>,
+    vib0: Vec<f64>,
+    t: Vec<f64>,
+    err: Option<csv::Error>,
+    /// Mesh indices of planet 1's sun–planet and ring–planet (left or single) meshes.
+    sp1_index: usize,
+    rp1_index: usize,
+}
+
+impl<W: Write> OutputSink for RunSink<W> {
+    fn sample(&mut self, s: &SampleView<'_>) {
+        if s.index > self.skip {
+            self.summary.sample(s);
+            self.t.push(s.time_s);
+            self.sp1.push(s.mesh_force_n[self.sp1_index]);
+            self.rp1.push(s.mesh_force_n[self.rp1_index]);
+            self.vib0.push(s.vibration.first().copied().unwrap_or(0.0));
+        }
+        if (s.index as usize).is_multiple_of(self.every) && self.err.is_none() {
+            self.record.clear();
+            self.record.push(format!("{:.9}", s.time_s));
+            self.record
+                .push(format!("{:.6}", s.inputs.input_speed_rad_s));
+            self.record.push(format!("{:.6}", s.inputs.load_torque_n_m));
+            for f in s.mesh_force_n {
+                self.record.push(format!("{f:.6}"));
+            }
+            for c in s.contact {
+                self.record.push((*c as u8).to_string());
+            }
+            for a in s.vibration {
+                self.record.push(format!("{a:.6}"));
+            }
+            if let Err(e) = self.csv.write_record(&self.record) {
+                self.err = Some(e);
+            }
+        }
+    }
+}
+
+fn run_scenario(
+    cfg: &GearboxConfig,
+    duration: f64,
+    out: &Path,
+    settle: f64,
+    every: usize,
+) -> Result<()> {
+    check_duration(duration)?;
+    if !(settle.is_finite() && settle >= 0.0 && settle < duration) {
+        return Err(UsageError(format!("--settle {settle}: must be >= 0 and < --duration")).into());
+    }
+    let model = build_model(cfg)?;
+    fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let fs_hz = cfg.solver.sample_rate_hz;
+    let w = cfg.operating.input_speed_rpm * std::f64::consts::PI / 30.0;
+    let freqs = CharacteristicFrequencies::new(
+        model.ratios(),
+        cfg.gears.sun_teeth,
+        model.planet_count(),
+        w,
+    );
+    let mut header = vec![
+        "time_s".to_string(),
+        "input_speed_rad_s".into(),
+        "load_torque_n_m".into(),
+    ];
+    header.extend(model.mesh_names().iter().map(|m| format!("{m}_force_n")));
+    header.extend(model.mesh_names().iter().map(|m| format!("{m}_contact")));
+    header.extend(
+        model
+            .vibration_channel_names()
+            .iter()
+            .map(|c| format!("{c}_m_s2")),
+    );
+    let file = fs::File::create(out.join("timeseries.csv"))?;
+    let mut csv = csv::Writer::from_writer(std::io::BufWriter::new(file));
+    csv.write_record(&header)?;
+    let mesh_names = model.mesh_names().to_vec();
+    let planet1_mesh = |kind| {
+        model
+            .mesh_index(kind, 0, Half::Left)
+            .or_else(|| model.mesh_index(kind, 0, Half::Single))
+            .expect("planet 1 has meshes")
+    };
+    let (sp1_index, rp1_index) = (
+        planet1_mesh(MeshKind::SunPlanet),
+        planet1_mesh(MeshKind::RingPlanet),
+    );
+    let mut sim = Simulation::new(model);
+    let mut sink = RunSink {
+        summary: SummarySink::new(sim.model()),
+        csv,
+        every,
+        skip: (settle * fs_hz) as u64,
+        record: Vec::new(),
+        sp1: Vec::new(),
+        rp1: Vec::new(),
+        vib0: Vec::new(),
+        t: Vec::new(),
+        err: None,
+        sp1_index,
+        rp1_index,
+    };
+    let total = (duration * fs_hz).round() as usize;
+    let chunk = (0.01 * fs_hz).max(1.0) as usize;
+    let bar = if std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(total as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {percent:>3}% simulated {msg} eta {eta}",
+            )
+            .expect("valid template"),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let t0 = Instant::now();
+    let mut done = 0;
+    while done < total {
+        let n = chunk.min(total - done);
+        sim.advance(n, &mut sink)?;
+        done += n;
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+            b.set_message(format!("{:.3} s", sim.time_s()));
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    if let Some(e) = sink.err.take() {
+        return Err(e.into());
+    }
+    sink.csv.flush()?;
+    sink.summary.finish();
+    // spectrum of sun–planet 1 mesh force
+    let seg = (fs_hz * 0.1).min(sink.sp1.len() as f64) as usize;
+    let spec = spectrum::averaged_spectrum(&sink.sp1, fs_hz, seg.max(64));
+    let measured = spec
+        .peak_in(0.5 * freqs.mesh_hz, 1.5 * freqs.mesh_hz)
+        .map(|p| p.0)
+        .unwrap_or(0.0);
+    let ls = &sink.summary.windows;
+    let mean_of = |f: &dyn Fn(&gearbox_twin::outputs::LoadSharingWindow) -> f64| {
+        if ls.is_empty() {
+            0.0
+        } else {
+            ls.iter().map(f).sum::<f64>() / ls.len() as f64
+        }
+    };
+    let per_mesh = |f: &dyn Fn(&gearbox_twin::outputs::MeshStats) -> f64| {
+        mesh_names
+            .iter()
+            .zip(&sink.summary.mesh)
+            .map(|(n, m)| (n.clone(), json!(f(m))))
+            .collect::<serde_json::Map<_, _>>()
+    };
+    let energies = sim.energies();
+    let summary = json!({
+        "duration_s": duration,
+        "settle_s": settle,
+        "sample_rate_hz": fs_hz,
+        "dof": sim.model().dof_count(),
+        "mesh_frequency_hz": freqs.mesh_hz,
+        "measured_mesh_frequency_hz": measured,
+        "characteristic_frequencies_hz": freqs,
+        "ideal_mesh_force_n": sim.model().ideal_mesh_force_n(cfg.operating.load_torque_n_m),
+        "load_sharing": {
+            "sun_left": mean_of(&|w| w.b_s),
+            "sun_right": mean_of(&|w| w.b_s_prime),
+            "ring_left": mean_of(&|w| w.b_r),
+            "ring_right": mean_of(&|w| w.b_r_prime),
+            "windows": ls.len(),
+            "window_s": cfg.outputs.load_sharing_window_s,
+            "definition": "mean over windows of the window maximum over planets and time of N F_n / sum F (Eq. 28)",
+        },
+        "contact_loss_fraction": per_mesh(&|m| m.contact_loss_fraction),
+        "backflank_contact_fraction": per_mesh(&|m| m.backflank_contact_fraction),
+        "mesh_force_mean_n": per_mesh(&|m| m.mean_n),
+        "mesh_force_rms_n": per_mesh(&|m| m.rms_n),
+        "mesh_force_peak_n": per_mesh(&|m| m.peak_n),
+        "final_energies": energies,
+        "real_time_factor": duration / wall,
+        "wall_s": wall,
+    });
+    fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)? + "\n",
+    )?;
+    // plots
+    let title = format!(
+        "{} rpm, {:.0} N m, backlash {:.0} µm, TE {:.1} µm",
+        cfg.operating.input_speed_rpm,
+        cfg.operating.load_torque_n_m,
+        cfg.meshes.sun_planet.backlash_m * 1e6,
+        cfg.meshes
+            .sun_planet
+            .transmission_error
+            .first()
+            .map_or(0.0, |h| h.amplitude * 1e6)
+    );
+    let nshow = ((0.01 * fs_hz) as usize).min(sink.t.len());
+    let tms: Vec<f64> = sink.t[..nshow].iter().map(|t| t * 1e3).collect();
+    LineChart {
+        title: format!("Mesh forces, planet 1 — {title}"),
+        x_label: "time [ms]".into(),
+        y_label: "normal mesh force [N]".into(),
+        series: vec![
+            Series {
+                label: mesh_names[sp1_index].clone(),
+                x: &tms,
+                y: &sink.sp1[..nshow],
+            },
+            Series {
+                label: mesh_names[rp1_index].clone(),
+                x: &tms,
+                y: &sink.rp1[..nshow],
+            },
+        ],
+        log_y: false,
+    }
+    .write_png(&out.join("mesh_force_time.png"))?;
+    let spec_r = spectrum::averaged_spectrum(&sink.rp1, fs_hz, seg.max(64));
+    LineChart {
+        title: format!("Mesh force spectra, planet 1 — {title}"),
+        x_label: "frequency [Hz]".into(),
+        y_label: "amplitude [N]".into(),
+        series: vec![
+            Series {
+                label: mesh_names[sp1_index].clone(),
+                x: &spec.frequency_hz,
+                y: &spec.amplitude,
+            },
+            Series {
+                label: mesh_names[rp1_index].clone(),
+                x: &spec_r.frequency_hz,
+                y: &spec_r.amplitude,
+            },
+        ],
+        log_y: true,
+    }
+    .write_png(&out.join("mesh_force_spectrum.png"))?;
+    eprintln!(
+        "{:.3} s simulated in {:.2} s (real-time factor {:.2}); wrote {}",
+        duration,
+        wall,
+        duration / wall,
+        out.display()
+    );
+    Ok(())
 }

@@ -1,0 +1,4 @@
+//! Front-end helpers for the offline program: PNG line plots. This module writes files and
+//! is used only by the front ends, never by the physics core.
+
+pub mod plot;
