@@ -75,6 +75,21 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         csv_every: usize,
     },
+    /// Compare the production solver (RK4) with the reference mode on a smooth (rated) and an
+    /// impacting (1 % load, paper unbalance) scenario.
+    Convergence {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// RK4 substeps per sample to test (default: the config's).
+        #[arg(long)]
+        substeps: Option<u32>,
+        /// Compared duration [s] (after a 0.05 s settle).
+        #[arg(long, default_value_t = 0.1)]
+        duration: f64,
+        /// Reference relative tolerance.
+        #[arg(long, default_value_t = 1e-9)]
+        tolerance: f64,
+    },
     /// Measure the real-time factor on one thread.
     Bench {
         #[command(flatten)]
@@ -161,6 +176,23 @@ fn run(cli: Cli) -> Result<()> {
                     );
                 }
             }
+            Ok(())
+        }
+        Command::Convergence {
+            cfg,
+            substeps,
+            duration,
+            tolerance,
+        } => {
+            check_duration(duration)?;
+            let base = load_config(&cfg)?;
+            let sub = substeps.unwrap_or(base.solver.substeps);
+            let imp = gearbox_twin::analysis::convergence::impacting_scenario(&base)
+                .map_err(|e| UsageError(e.to_string()))?;
+            let r = gearbox_twin::analysis::convergence::compare(
+                &base, &imp, sub, tolerance, 0.05, duration,
+            )?;
+            println!("{}", serde_json::to_string_pretty(&r)?);
             Ok(())
         }
         Command::Bench {

@@ -1,0 +1,222 @@
+//! Convergence of the production solver (fixed-step RK4) against the reference mode
+//! (Dormand–Prince 5(4) with error control), with the acceptance metrics of issue 3:
+//!
+//! - *smooth* scenario (rated load): for every mesh force and every body acceleration, the RMS
+//!   of the difference divided by the RMS of the reference's fluctuating part (mean removed);
+//! - *impacting* scenario (1 % load with the paper's unbalance): relative differences of peak
+//!   and RMS mesh force, of the contact-loss fraction and of the spectrum amplitudes at the
+//!   first three mesh harmonics.
+
+use crate::analysis::spectrum::amplitude_spectrum;
+use crate::config::{ConfigError, GearboxConfig, SolverMethod};
+use crate::model::Model;
+use crate::simulation::{SampleView, SimError, Simulation};
+
+/// Recorded signals of one run.
+struct Record {
+    force: Vec<Vec<f64>>,
+    accel: Vec<Vec<f64>>,
+    separated: Vec<u64>,
+    n: u64,
+}
+
+fn record(cfg: &GearboxConfig, settle_s: f64, dur_s: f64) -> Result<Record, SimError> {
+    let model = Model::new(cfg).expect("validated config");
+    let nm = model.meshes().len();
+    let nd = model.dof_count();
+    let mut sim = Simulation::new(model);
+    let fs = sim.sample_rate_hz();
+    sim.advance((settle_s * fs).round() as usize, &mut |_: &SampleView<
+        '_,
+    >| {})?;
+    let mut r = Record {
+        force: vec![Vec::new(); nm],
+        accel: vec![Vec::new(); nd],
+        separated: vec![0; nm],
+        n: 0,
+    };
+    sim.advance((dur_s * fs).round() as usize, &mut |s: &SampleView<'_>| {
+        for (i, f) in s.mesh_force_n.iter().enumerate() {
+            r.force[i].push(*f);
+            if s.contact[i] == crate::mesh::ContactState::Separated {
+                r.separated[i] += 1;
+            }
+        }
+        for (i, a) in s.acceleration.iter().enumerate() {
+            r.accel[i].push(*a);
+        }
+        r.n += 1;
+    })?;
+    Ok(r)
+}
+
+fn mean(x: &[f64]) -> f64 {
+    x.iter().sum::<f64>() / x.len().max(1) as f64
+}
+
+fn rms(x: &[f64]) -> f64 {
+    (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    if b.abs() < 1e-300 {
+        if a.abs() < 1e-300 { 0.0 } else { f64::INFINITY }
+    } else {
+        (a - b).abs() / b.abs()
+    }
+}
+
+/// Result of the comparison.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ConvergenceReport {
+    /// RK4 substeps per sample of the production run.
+    pub substeps: u32,
+    /// Reference tolerance.
+    pub reference_tolerance: f64,
+    /// Compared duration [s].
+    pub duration_s: f64,
+    /// Smooth scenario: worst mesh-force fluctuation error (fraction of its RMS fluctuation).
+    pub smooth_mesh_force_error: f64,
+    /// Smooth scenario: worst body-acceleration error (fraction of its RMS fluctuation).
+    pub smooth_acceleration_error: f64,
+    /// Smooth scenario: the DOF of the worst acceleration error.
+    pub smooth_worst_acceleration_dof: String,
+    /// Smooth scenario: worst acceleration error among DOFs whose RMS fluctuation is at
+    /// least 1 % of the largest of their kind (translations or rotations).
+    pub smooth_significant_acceleration_error: f64,
+    /// Impacting scenario: worst relative peak-force difference.
+    pub impact_peak_error: f64,
+    /// Impacting scenario: worst relative RMS-force difference.
+    pub impact_rms_error: f64,
+    /// Impacting scenario: worst relative contact-loss-fraction difference.
+    pub impact_contact_loss_error: f64,
+    /// Impacting scenario: worst relative amplitude difference at 1-3 × f_m.
+    pub impact_harmonic_error: f64,
+    /// Reference contact-loss fraction of the impacting scenario (max over meshes).
+    pub impact_contact_loss_fraction: f64,
+}
+
+fn with_method(cfg: &GearboxConfig, reference: bool, substeps: u32, tol: f64) -> GearboxConfig {
+    let mut c = cfg.clone();
+    c.solver.method = if reference {
+        SolverMethod::Reference
+    } else {
+        SolverMethod::Rk4
+    };
+    c.solver.substeps = substeps;
+    c.solver.reference_tolerance = tol;
+    c
+}
+
+/// Compares RK4 at `substeps` with the reference at `tol` on `smooth` and `impacting`
+/// scenarios, each over `dur_s` after `settle_s`.
+pub fn compare(
+    smooth: &GearboxConfig,
+    impacting: &GearboxConfig,
+    substeps: u32,
+    tol: f64,
+    settle_s: f64,
+    dur_s: f64,
+) -> Result<ConvergenceReport, SimError> {
+    let p = record(&with_method(smooth, false, substeps, tol), settle_s, dur_s)?;
+    let r = record(&with_method(smooth, true, substeps, tol), settle_s, dur_s)?;
+    let fluct_err = |a: &[Vec<f64>], b: &[Vec<f64>]| -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| {
+                let m = mean(y);
+                let fl: Vec<f64> = y.iter().map(|v| v - m).collect();
+                let d: Vec<f64> = x.iter().zip(y).map(|(u, v)| u - v).collect();
+                let s = rms(&fl);
+                if s > 0.0 { rms(&d) / s } else { 0.0 }
+            })
+            .fold(0.0, f64::max)
+    };
+    let smooth_f = fluct_err(&p.force, &r.force);
+    let smooth_a = fluct_err(&p.accel, &r.accel);
+    let labels = Model::new(smooth).expect("validated").dof_labels().to_vec();
+    let per_dof: Vec<(f64, f64)> = (0..labels.len())
+        .map(|i| {
+            let m = mean(&r.accel[i]);
+            let fl: Vec<f64> = r.accel[i].iter().map(|v| v - m).collect();
+            (fluct_err(&p.accel[i..i + 1], &r.accel[i..i + 1]), rms(&fl))
+        })
+        .collect();
+    let worst = (0..labels.len())
+        .max_by(|&a, &b| per_dof[a].0.total_cmp(&per_dof[b].0))
+        .unwrap_or(0);
+    // DOFs whose vibration symmetry cancels (herringbone axial, sequentially phased
+    // torsion) have fluctuations orders of magnitude below the rest; report them apart
+    let is_rot = |l: &String| l.contains(".r");
+    let max_rms = |rot: bool| {
+        (0..labels.len())
+            .filter(|&i| is_rot(&labels[i]) == rot)
+            .map(|i| per_dof[i].1)
+            .fold(0.0, f64::max)
+    };
+    let (mt, mr) = (max_rms(false), max_rms(true));
+    let significant = (0..labels.len())
+        .filter(|&i| per_dof[i].1 >= 0.01 * if is_rot(&labels[i]) { mr } else { mt })
+        .map(|i| per_dof[i].0)
+        .fold(0.0, f64::max);
+    let p = record(
+        &with_method(impacting, false, substeps, tol),
+        settle_s,
+        dur_s,
+    )?;
+    let r = record(
+        &with_method(impacting, true, substeps, tol),
+        settle_s,
+        dur_s,
+    )?;
+    let fs = impacting.solver.sample_rate_hz;
+    let fm = impacting.gears.sun_teeth as f64 * impacting.operating.input_speed_rpm / 60.0;
+    let (mut pk, mut rm, mut cl, mut hm, mut clr) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for i in 0..p.force.len() {
+        let peak = |x: &[f64]| x.iter().cloned().fold(f64::MIN, f64::max);
+        pk = pk.max(rel(peak(&p.force[i]), peak(&r.force[i])));
+        rm = rm.max(rel(rms(&p.force[i]), rms(&r.force[i])));
+        let (lp, lr) = (
+            p.separated[i] as f64 / p.n as f64,
+            r.separated[i] as f64 / r.n as f64,
+        );
+        clr = clr.max(lr);
+        cl = cl.max(rel(lp, lr));
+        let sp = amplitude_spectrum(&p.force[i], fs);
+        let sr = amplitude_spectrum(&r.force[i], fs);
+        for h in 1..=3 {
+            let f = h as f64 * fm;
+            hm = hm.max(rel(sp.amplitude_near(f, 1), sr.amplitude_near(f, 1)));
+        }
+    }
+    Ok(ConvergenceReport {
+        substeps,
+        reference_tolerance: tol,
+        duration_s: dur_s,
+        smooth_mesh_force_error: smooth_f,
+        smooth_acceleration_error: smooth_a,
+        smooth_worst_acceleration_dof: labels[worst].clone(),
+        smooth_significant_acceleration_error: significant,
+        impact_peak_error: pk,
+        impact_rms_error: rm,
+        impact_contact_loss_error: cl,
+        impact_harmonic_error: hm,
+        impact_contact_loss_fraction: clr,
+    })
+}
+
+/// The impacting scenario of issue 3: `base` at 1 % of its load with the paper's Table 5
+/// unbalance case 1 (10 × G6.3 permissible on the planets and the ring).
+pub fn impacting_scenario(base: &GearboxConfig) -> Result<GearboxConfig, ConfigError> {
+    let mut c = base.clone();
+    let load = 0.01 * c.operating.load_torque_n_m;
+    c.set_path("operating.load_torque_n_m", &load.to_string())?;
+    for i in 0..c.unbalance.planets.len() {
+        c.set_path(
+            &format!("unbalance.planets.{i}.multiple_of_permissible"),
+            "10",
+        )?;
+    }
+    c.set_path("unbalance.ring.multiple_of_permissible", "10")?;
+    Ok(c)
+}
