@@ -13,3 +13,4 @@
 //! → [`outputs`] → [`analysis`].
 
 pub mod geometry;
+pub mod shaft;
