@@ -24,6 +24,8 @@ pub mod eigen;
 pub mod element;
 pub mod modal;
 pub mod section;
+#[cfg(test)]
+mod validation;
 
 pub use assembly::ShaftMatrices;
 pub use bearing::{Bearing, SupportCoefficients};

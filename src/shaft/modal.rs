@@ -25,8 +25,9 @@
 //! when `< −10⁻⁶`, else *none* (straight-line orbit); `sign(0) = +1`. Axial and torsional
 //! modes are *none*. Pairs that are degenerate to `10⁻⁶` relative (e.g. an axisymmetric rotor
 //! at `Ω = 0`) are recombined into the circular forward and backward modes at that node, so
-//! that the classification is deterministic. If the mode has no translation at any node, the
-//! tilt orbit `(θy, −θx)` is used instead.
+//! that the classification is deterministic. If no node translates by more than `10⁻⁶` of
+//! `|θ|·L` (`L` the shaft-line length), the tilt orbit `(θy, −θx)` of the most tilted node is
+//! used instead.
 
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
@@ -108,6 +109,8 @@ pub struct RotorModalModel {
     partitions: Vec<Partition>,
     n_dof: usize,
     n_nodes: usize,
+    /// Shaft-line length, the scale relating tilt to translation in the whirl test [m].
+    length_scale_m: f64,
     analysis: AnalysisConfig,
 }
 
@@ -226,6 +229,12 @@ impl RotorModalModel {
             partitions,
             n_dof: line.dof_count(),
             n_nodes,
+            length_scale_m: line
+                .node_z_m
+                .last()
+                .copied()
+                .unwrap_or(1.0)
+                .max(f64::MIN_POSITIVE),
             analysis: line.analysis,
         })
     }
@@ -280,7 +289,7 @@ impl RotorModalModel {
                 .collect();
             part_modes.sort_by(|a, b| a.0.im.total_cmp(&b.0.im));
             if p.kind == ModeKind::Lateral {
-                split_degenerate_pairs(&mut part_modes, self.n_nodes);
+                split_degenerate_pairs(&mut part_modes, self.n_nodes, self.length_scale_m);
             }
             for (lambda, shape) in part_modes {
                 modes.push(self.make_mode(speed_rad_s, p.kind, lambda, shape));
@@ -318,7 +327,9 @@ impl RotorModalModel {
         }
         let (whirl, ell, node) = match kind {
             ModeKind::Lateral => {
-                let (node, x, y) = orbit_point(&shape, self.n_nodes);
+                let site = orbit_site(&shape, self.n_nodes, self.length_scale_m);
+                let (x, y) = orbit_xy(&shape, site);
+                let node = site.node;
                 let e = ellipticity(x, y);
                 let sign = if speed_rad_s < 0.0 { -1.0 } else { 1.0 };
                 let rel = e * sign;
@@ -353,12 +364,18 @@ const WHIRL_TOL: f64 = 1e-6;
 /// Relative eigenvalue distance below which two lateral modes are treated as degenerate.
 const DEGENERATE_TOL: f64 = 1e-6;
 
-/// Node with the largest `|x|² + |y|²` and its `(X, Y)`; falls back to the tilt orbit
-/// `(θy, −θx)` if no node translates.
-fn orbit_point(
-    shape: &DVector<Complex<f64>>,
-    n_nodes: usize,
-) -> (usize, Complex<f64>, Complex<f64>) {
+/// Where a lateral orbit is read: a node and whether its translation `(x, y)` or its tilt
+/// `(θy, −θx)` is used.
+#[derive(Debug, Clone, Copy)]
+struct OrbitSite {
+    node: usize,
+    translation: bool,
+}
+
+/// The node with the largest `|x|² + |y|²`; if no node translates by more than `10⁻⁶` of
+/// the tilt-induced displacement `|θ| · length_scale_m`, the node with the largest tilt and
+/// the tilt orbit instead.
+fn orbit_site(shape: &DVector<Complex<f64>>, n_nodes: usize, length_scale_m: f64) -> OrbitSite {
     let amp = |n: usize, a: usize, b: usize| {
         shape[DOF_PER_NODE * n + a].norm_sqr() + shape[DOF_PER_NODE * n + b].norm_sqr()
     };
@@ -369,13 +386,27 @@ fn orbit_point(
         })
     };
     let (nt, vt) = best(0, 1);
-    if vt > 0.0 {
-        let o = DOF_PER_NODE * nt;
-        (nt, shape[o], shape[o + 1])
+    let (nr, vr) = best(3, 4);
+    if vt > 1e-12 * vr * length_scale_m * length_scale_m {
+        OrbitSite {
+            node: nt,
+            translation: true,
+        }
     } else {
-        let (nr, _) = best(3, 4);
-        let o = DOF_PER_NODE * nr;
-        (nr, shape[o + 4], -shape[o + 3])
+        OrbitSite {
+            node: nr,
+            translation: false,
+        }
+    }
+}
+
+/// `(X, Y)` of `u` at `site`.
+fn orbit_xy(u: &DVector<Complex<f64>>, site: OrbitSite) -> (Complex<f64>, Complex<f64>) {
+    let o = DOF_PER_NODE * site.node;
+    if site.translation {
+        (u[o], u[o + 1])
+    } else {
+        (u[o + 4], -u[o + 3])
     }
 }
 
@@ -391,7 +422,11 @@ fn ellipticity(x: Complex<f64>, y: Complex<f64>) -> f64 {
 
 /// Recombines numerically degenerate lateral pairs into circular forward/backward modes at
 /// their dominant node (`X − iY = 0` is forward, `X + iY = 0` backward).
-fn split_degenerate_pairs(modes: &mut [(Complex<f64>, DVector<Complex<f64>>)], n_nodes: usize) {
+fn split_degenerate_pairs(
+    modes: &mut [(Complex<f64>, DVector<Complex<f64>>)],
+    n_nodes: usize,
+    length_scale_m: f64,
+) {
     let mut i = 0;
     while i + 1 < modes.len() {
         let (l1, l2) = (modes[i].0, modes[i + 1].0);
@@ -400,9 +435,9 @@ fn split_degenerate_pairs(modes: &mut [(Complex<f64>, DVector<Complex<f64>>)], n
             let u2 = modes[i + 1].1.clone();
             let sum =
                 u1.map(|c| Complex::new(c.norm(), 0.0)) + u2.map(|c| Complex::new(c.norm(), 0.0));
-            let (node, _, _) = orbit_point(&sum, n_nodes);
-            let (x1, y1) = pick(&u1, node, &sum, n_nodes);
-            let (x2, y2) = pick(&u2, node, &sum, n_nodes);
+            let site = orbit_site(&sum, n_nodes, length_scale_m);
+            let (x1, y1) = orbit_xy(&u1, site);
+            let (x2, y2) = orbit_xy(&u2, site);
             let i_unit = Complex::new(0.0, 1.0);
             let (a1, a2) = (x1 - i_unit * y1, x2 - i_unit * y2);
             let (b1, b2) = (x1 + i_unit * y1, x2 + i_unit * y2);
@@ -417,22 +452,6 @@ fn split_degenerate_pairs(modes: &mut [(Complex<f64>, DVector<Complex<f64>>)], n
         } else {
             i += 1;
         }
-    }
-}
-
-/// `(X, Y)` of `u` at `node`, using translations if `reference` translates there, else the
-/// tilt orbit `(θy, −θx)`.
-fn pick(
-    u: &DVector<Complex<f64>>,
-    node: usize,
-    reference: &DVector<Complex<f64>>,
-    _n_nodes: usize,
-) -> (Complex<f64>, Complex<f64>) {
-    let o = DOF_PER_NODE * node;
-    if reference[o].norm() + reference[o + 1].norm() > 0.0 {
-        (u[o], u[o + 1])
-    } else {
-        (u[o + 4], -u[o + 3])
     }
 }
 
