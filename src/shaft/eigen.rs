@@ -4,9 +4,10 @@
 //! double-shift QR) but no eigenvectors of non-symmetric matrices (its `Eigen` module is
 //! disabled). This module takes `A = Q T Qᵀ` from nalgebra and computes each wanted
 //! eigenvector of the quasi-triangular `T` by back-substitution over its 1×1 and 2×2 diagonal
-//! blocks, in complex arithmetic, the way LAPACK `dtrevc` does (tiny pivots are replaced by
-//! `ε‖T‖`, and the partial vector is rescaled against overflow); the eigenvector of `A` is
-//! `Q v`.
+//! blocks, in complex arithmetic, as LAPACK `dtrevc` does (the partial vector is rescaled
+//! against overflow), except that a singular block (a repeated eigenvalue) is solved in the
+//! minimum-norm sense so that semi-simple repeated eigenvalues get independent eigenvectors;
+//! the eigenvector of `A` is `Q v`.
 
 use nalgebra::{Complex, DMatrix, DVector, Schur};
 
@@ -63,33 +64,54 @@ fn block_eigenvalues(t: &DMatrix<f64>) -> Vec<(Complex<f64>, usize, usize)> {
     out
 }
 
-/// Solves `(B − λI) x = r` for a 1×1 or 2×2 real block `B` at rows `s..s+size` of `t`,
-/// replacing a tiny pivot by `smin` (a tiny determinant by `smin · tnorm`).
+/// Relative size (to `‖T‖`) below which `B − λI` of a diagonal block counts as singular, i.e.
+/// the block holds (numerically) the same eigenvalue `λ` again.
+const SINGULAR_TOL: f64 = 1e-10;
+
+/// Solves `(B − λI) x = r` for a 1×1 or 2×2 real block `B` at rows `s..s+size` of `t`.
+///
+/// If `B − λI` is (numerically) singular, `λ` is a repeated eigenvalue and the minimum-norm
+/// solution `x = (B − λI)⁺ r` is taken: for a semi-simple eigenvalue (the usual case in
+/// rotordynamics, e.g. the degenerate x/y pairs of an axisymmetric rotor at rest) `r` lies in
+/// the range and this yields an eigenvector independent of the first one, instead of the
+/// near-parallel vector that LAPACK-style pivot perturbation gives. For a defective eigenvalue
+/// it is the least-squares choice.
 fn solve_block(
     t: &DMatrix<f64>,
     s: usize,
     size: usize,
     lambda: Complex<f64>,
     r: [Complex<f64>; 2],
-    smin: f64,
     tnorm: f64,
 ) -> [Complex<f64>; 2] {
+    let zero = Complex::new(0.0, 0.0);
+    let tol = SINGULAR_TOL * tnorm;
     if size == 1 {
-        let mut d = Complex::new(t[(s, s)], 0.0) - lambda;
-        if d.norm() < smin {
-            d = Complex::new(smin, 0.0);
+        let d = Complex::new(t[(s, s)], 0.0) - lambda;
+        if d.norm() <= tol {
+            [zero, zero]
+        } else {
+            [r[0] / d, zero]
         }
-        [r[0] / d, Complex::new(0.0, 0.0)]
     } else {
         let a = Complex::new(t[(s, s)], 0.0) - lambda;
         let b = Complex::new(t[(s, s + 1)], 0.0);
         let c = Complex::new(t[(s + 1, s)], 0.0);
         let d = Complex::new(t[(s + 1, s + 1)], 0.0) - lambda;
-        let mut det = a * d - b * c;
-        if det.norm() < smin * tnorm {
-            det = Complex::new(smin * tnorm, 0.0);
+        let det = a * d - b * c;
+        let fro2 = a.norm_sqr() + b.norm_sqr() + c.norm_sqr() + d.norm_sqr();
+        if det.norm() <= tol * fro2.sqrt() {
+            // Rank ≤ 1: pseudo-inverse A⁺ = Aᴴ / ‖A‖_F².
+            if fro2 == 0.0 {
+                return [zero, zero];
+            }
+            [
+                (a.conj() * r[0] + c.conj() * r[1]) / fro2,
+                (b.conj() * r[0] + d.conj() * r[1]) / fro2,
+            ]
+        } else {
+            [(d * r[0] - b * r[1]) / det, (a * r[1] - c * r[0]) / det]
         }
-        [(d * r[0] - b * r[1]) / det, (a * r[1] - c * r[0]) / det]
     }
 }
 
@@ -112,7 +134,6 @@ pub fn real_eigenpairs(
         .ok_or(EigenError::NotConverged { size: n })?;
     let (q, t) = schur.unpack();
     let tnorm = t.amax().max(f64::MIN_POSITIVE);
-    let smin = f64::EPSILON * tnorm;
     let blocks = block_eigenvalues(&t);
     // Block starts in order, for the upward sweep.
     let mut starts: Vec<(usize, usize)> = Vec::new();
@@ -152,7 +173,7 @@ pub fn real_eigenpairs(
                 }
                 *rk = -acc;
             }
-            let x = solve_block(&t, js, jsize, lambda, r, smin, tnorm);
+            let x = solve_block(&t, js, jsize, lambda, r, tnorm);
             v[js] = x[0];
             if jsize == 2 {
                 v[js + 1] = x[1];
@@ -214,6 +235,38 @@ mod tests {
             assert!(residual(&a, p) < 1e-10 * anorm, "λ = {}", p.value);
         }
         assert!(pairs.iter().any(|p| p.value.im.abs() > 1e-3));
+    }
+
+    /// Two identical oscillators mixed by an orthogonal similarity: the repeated (semi-simple)
+    /// complex eigenvalue gets two independent eigenvectors (the minimum-norm back-substitution).
+    #[test]
+    fn repeated_semisimple_eigenvalue_gets_independent_eigenvectors() {
+        let (w, z) = (50.0_f64, 0.02_f64);
+        let mut a = DMatrix::zeros(4, 4);
+        for o in [0, 2] {
+            a[(o, o + 1)] = 1.0;
+            a[(o + 1, o)] = -w * w;
+            a[(o + 1, o + 1)] = -2.0 * z * w;
+        }
+        let (c, s) = (0.6_f64, 0.8_f64);
+        let mut r = DMatrix::identity(4, 4);
+        for (i, j) in [(0, 2), (1, 3)] {
+            r[(i, i)] = c;
+            r[(j, j)] = c;
+            r[(i, j)] = -s;
+            r[(j, i)] = s;
+        }
+        let a = &r * a * r.transpose();
+        let pairs = real_eigenpairs(a.clone(), |l| l.im > 0.0, 60).expect("converges");
+        assert_eq!(pairs.len(), 2);
+        for p in &pairs {
+            assert!(residual(&a, p) < 1e-9 * w * w);
+        }
+        let overlap = pairs[0].vector.dotc(&pairs[1].vector).norm();
+        assert!(
+            overlap < 0.9,
+            "eigenvectors nearly parallel: |<v1, v2>| = {overlap}"
+        );
     }
 
     /// Companion-like oscillator `[[0, 1], [−ω², −2ζω]]`: λ = −ζω ± iω√(1−ζ²).

@@ -518,3 +518,46 @@ analysis: { max_modes: 6 }
     let err = shaft_modes_from_yaml(yaml, &[f64::NAN]).expect_err("NaN speed");
     assert!(err.to_string().contains("speeds_rad_s[0]"));
 }
+
+/// The shipped planet-shaft config parses and validates; at rest this axisymmetric rotor's
+/// lateral modes come in degenerate pairs that the classifier resolves into one circular
+/// forward and one circular backward mode each (|e| = 1), and at the planet's operating speed
+/// (194.6 Hz = 1222.7 rad/s, Zhang et al. 2025 §4) the forward mode of each pair lies above the
+/// backward one.
+#[test]
+fn planet_shaft_config_pairs_resolve_into_forward_and_backward() {
+    let yaml = include_str!("../../config/shaft_planet.yaml");
+    let l = ShaftLineConfig::from_yaml_str(yaml)
+        .and_then(|c| c.validate())
+        .expect("valid");
+    let model = RotorModalModel::new(&l).expect("model");
+    let lat = |w: f64| -> Vec<RotorMode> {
+        model
+            .modes_at(w)
+            .expect("modes")
+            .into_iter()
+            .filter(|m| m.kind == ModeKind::Lateral)
+            .collect()
+    };
+    let rest = lat(0.0);
+    assert!(rest.len() >= 6);
+    for pair in rest.chunks(2).take(3) {
+        let mut w: Vec<Whirl> = pair.iter().map(|m| m.whirl).collect();
+        w.sort_by_key(|x| *x as u8);
+        assert_eq!(w, vec![Whirl::Forward, Whirl::Backward]);
+        assert!(
+            pair.iter()
+                .all(|m| (m.orbit_ellipticity.abs() - 1.0).abs() < 1e-6)
+        );
+    }
+    let run = lat(1222.7);
+    let first = |w: Whirl, n: usize| {
+        run.iter()
+            .filter(|m| m.whirl == w)
+            .nth(n)
+            .map(|m| m.frequency_hz)
+    };
+    for n in 0..2 {
+        assert!(first(Whirl::Forward, n) > first(Whirl::Backward, n));
+    }
+}
