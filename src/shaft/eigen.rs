@@ -115,12 +115,23 @@ fn solve_block(
     }
 }
 
-/// Eigenpairs of the real square matrix `a` whose eigenvalue satisfies `want`; eigenvalues
-/// are returned in Schur order (unsorted). `max_iter_per_dim` bounds the QR sweeps
-/// (total budget `max_iter_per_dim · n`).
+/// Eigenpairs of the real square matrix `a` whose eigenvalue satisfies `want`, in Schur
+/// order (unsorted). `max_iter_per_dim` bounds the QR sweeps (total budget
+/// `max_iter_per_dim · n`).
 pub fn real_eigenpairs(
     a: DMatrix<f64>,
     want: impl Fn(Complex<f64>) -> bool,
+    max_iter_per_dim: usize,
+) -> Result<Vec<EigenPair>, EigenError> {
+    real_eigenpairs_lowest(a, want, None, max_iter_per_dim)
+}
+
+/// As [`real_eigenpairs`], but computes eigenvectors only for the `max_count` wanted
+/// eigenvalues of smallest `|Im λ|` (all if `None`); returned sorted by `|Im λ|`.
+pub fn real_eigenpairs_lowest(
+    a: DMatrix<f64>,
+    want: impl Fn(Complex<f64>) -> bool,
+    max_count: Option<usize>,
     max_iter_per_dim: usize,
 ) -> Result<Vec<EigenPair>, EigenError> {
     let n = a.nrows();
@@ -142,12 +153,15 @@ pub fn real_eigenpairs(
             starts.push((s, size));
         }
     }
+    let mut chosen: Vec<(Complex<f64>, usize, usize)> =
+        blocks.iter().copied().filter(|b| want(b.0)).collect();
+    if let Some(k) = max_count {
+        chosen.sort_by(|x, y| x.0.im.abs().total_cmp(&y.0.im.abs()));
+        chosen.truncate(k);
+    }
     let zero = Complex::new(0.0, 0.0);
     let mut out = Vec::new();
-    for &(lambda, s, size) in &blocks {
-        if !want(lambda) {
-            continue;
-        }
+    for &(lambda, s, size) in &chosen {
         let mut v = DVector::from_element(n, zero);
         if size == 1 {
             v[s] = Complex::new(1.0, 0.0);

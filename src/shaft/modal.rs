@@ -33,7 +33,7 @@ use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 
 use super::config::{AnalysisConfig, ShaftLine, ShaftLineConfig};
-use super::eigen::real_eigenpairs;
+use super::eigen::real_eigenpairs_lowest;
 use super::{DOF_PER_NODE, ShaftError};
 
 /// Sense of the orbit of a mode relative to the spin.
@@ -87,6 +87,12 @@ pub struct RotorMode {
     pub shape: DVector<Complex<f64>>,
 }
 
+/// Eigenvalue and physical shape of one mode before classification.
+type RawMode = (Complex<f64>, DVector<Complex<f64>>);
+
+/// DOF groups of one partition: name and global DOF indices.
+type Groups = Vec<(&'static str, Vec<usize>)>;
+
 /// One projected partition.
 #[derive(Debug, Clone)]
 struct Partition {
@@ -100,6 +106,9 @@ struct Partition {
     g_r: DMatrix<f64>,
     /// Balancing scale `s` [rad/s].
     scale: f64,
+    /// Eigenvalues and shapes if the partition does not depend on speed (`G_r = 0`, e.g.
+    /// axial and torsion): solved once in [`RotorModalModel::new`].
+    cached: Option<Vec<RawMode>>,
 }
 
 /// Speed-independent part of the modal analysis of a shaft line: the projected matrices.
@@ -164,7 +173,7 @@ impl RotorModalModel {
             v.sort_unstable();
             v
         };
-        let groups: Vec<(ModeKind, Vec<(&'static str, Vec<usize>)>)> = vec![
+        let groups: Vec<(ModeKind, Groups)> = vec![
             (
                 ModeKind::Lateral,
                 vec![
@@ -223,9 +232,10 @@ impl RotorModalModel {
                 c_r,
                 g_r,
                 scale,
+                cached: None,
             });
         }
-        Ok(Self {
+        let mut model = Self {
             partitions,
             n_dof: line.dof_count(),
             n_nodes,
@@ -236,7 +246,56 @@ impl RotorModalModel {
                 .unwrap_or(1.0)
                 .max(f64::MIN_POSITIVE),
             analysis: line.analysis,
-        })
+        };
+        for i in 0..model.partitions.len() {
+            if model.partitions[i].g_r.amax() == 0.0 {
+                let solved = model.solve_partition(&model.partitions[i], 0.0)?;
+                model.partitions[i].cached = Some(solved);
+            }
+        }
+        Ok(model)
+    }
+
+    /// Eigenvalues (`Im λ > 0`, above `min_frequency_hz`, the lowest `max_modes + 1`) and
+    /// physical shapes of one partition at `speed_rad_s`, sorted by frequency.
+    fn solve_partition(&self, p: &Partition, speed_rad_s: f64) -> Result<Vec<RawMode>, ShaftError> {
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let f_min = self.analysis.min_frequency_hz;
+        let m = p.basis.ncols();
+        let s = p.scale;
+        let mut a = DMatrix::zeros(2 * m, 2 * m);
+        for i in 0..m {
+            a[(i, m + i)] = s;
+            for j in 0..m {
+                a[(m + i, j)] = -p.k_r[(i, j)] / s;
+                a[(m + i, m + j)] = -(p.c_r[(i, j)] + speed_rad_s * p.g_r[(i, j)]);
+            }
+        }
+        // One extra so that a degenerate pair is never cut in half by `max_modes`.
+        let count = self.analysis.max_modes.map(|n| n + 1);
+        let pairs = real_eigenpairs_lowest(a, |l| l.im > 0.0 && l.im / two_pi >= f_min, count, 100)
+            .map_err(|source| ShaftError::Eigen {
+                speed_rad_s,
+                source,
+            })?;
+        let phi_c = p.basis.map(|v| Complex::new(v, 0.0));
+        let mut out: Vec<RawMode> = pairs
+            .into_iter()
+            .map(|pair| {
+                let y = pair.vector.rows(0, m).into_owned();
+                let qp = &phi_c * y;
+                let mut shape = DVector::from_element(self.n_dof, Complex::new(0.0, 0.0));
+                for (i, &g) in p.dofs.iter().enumerate() {
+                    shape[g] = qp[i];
+                }
+                (pair.value, shape)
+            })
+            .collect();
+        out.sort_by(|a, b| a.0.im.total_cmp(&b.0.im));
+        if p.kind == ModeKind::Lateral {
+            split_degenerate_pairs(&mut out, self.n_nodes, self.length_scale_m);
+        }
+        Ok(out)
     }
 
     /// Number of state-space unknowns solved per speed (sum over partitions).
@@ -254,44 +313,13 @@ impl RotorModalModel {
                 rule: "must be finite",
             });
         }
-        let two_pi = 2.0 * std::f64::consts::PI;
-        let f_min = self.analysis.min_frequency_hz;
         let mut modes = Vec::new();
         for p in &self.partitions {
-            let m = p.basis.ncols();
-            let s = p.scale;
-            let mut a = DMatrix::zeros(2 * m, 2 * m);
-            for i in 0..m {
-                a[(i, m + i)] = s;
-                for j in 0..m {
-                    a[(m + i, j)] = -p.k_r[(i, j)] / s;
-                    a[(m + i, m + j)] = -(p.c_r[(i, j)] + speed_rad_s * p.g_r[(i, j)]);
-                }
-            }
-            let pairs = real_eigenpairs(a, |l| l.im > 0.0 && l.im / two_pi >= f_min, 100).map_err(
-                |source| ShaftError::Eigen {
-                    speed_rad_s,
-                    source,
-                },
-            )?;
-            let mut part_modes: Vec<(Complex<f64>, DVector<Complex<f64>>)> = pairs
-                .into_iter()
-                .map(|pair| {
-                    let y = pair.vector.rows(0, m).into_owned();
-                    let phi_c = p.basis.map(|v| Complex::new(v, 0.0));
-                    let qp = phi_c * y;
-                    let mut shape = DVector::from_element(self.n_dof, Complex::new(0.0, 0.0));
-                    for (i, &g) in p.dofs.iter().enumerate() {
-                        shape[g] = qp[i];
-                    }
-                    (pair.value, shape)
-                })
-                .collect();
-            part_modes.sort_by(|a, b| a.0.im.total_cmp(&b.0.im));
-            if p.kind == ModeKind::Lateral {
-                split_degenerate_pairs(&mut part_modes, self.n_nodes, self.length_scale_m);
-            }
-            for (lambda, shape) in part_modes {
+            let solved = match &p.cached {
+                Some(c) => c.clone(),
+                None => self.solve_partition(p, speed_rad_s)?,
+            };
+            for (lambda, shape) in solved {
                 modes.push(self.make_mode(speed_rad_s, p.kind, lambda, shape));
             }
         }
@@ -422,11 +450,7 @@ fn ellipticity(x: Complex<f64>, y: Complex<f64>) -> f64 {
 
 /// Recombines numerically degenerate lateral pairs into circular forward/backward modes at
 /// their dominant node (`X − iY = 0` is forward, `X + iY = 0` backward).
-fn split_degenerate_pairs(
-    modes: &mut [(Complex<f64>, DVector<Complex<f64>>)],
-    n_nodes: usize,
-    length_scale_m: f64,
-) {
+fn split_degenerate_pairs(modes: &mut [RawMode], n_nodes: usize, length_scale_m: f64) {
     let mut i = 0;
     while i + 1 < modes.len() {
         let (l1, l2) = (modes[i].0, modes[i + 1].0);
