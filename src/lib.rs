@@ -19,6 +19,7 @@ pub mod mesh;
 pub mod model;
 pub mod outputs;
 pub mod report;
+pub mod shaft;
 pub mod simulation;
 pub mod solver;
 
