@@ -47,8 +47,8 @@ impl Row {
     #[inline(always)]
     pub fn dot(&self, x: &[f64]) -> f64 {
         let mut s = 0.0;
-        for i in 0..self.len {
-            s += self.coef[i] * x[self.idx[i] as usize];
+        for (c, &i) in self.coef[..self.len].iter().zip(&self.idx[..self.len]) {
+            s += c * x[i as usize];
         }
         s
     }
@@ -56,8 +56,8 @@ impl Row {
     /// `y[idx] += a · coef`.
     #[inline(always)]
     pub fn scatter(&self, a: f64, y: &mut [f64]) {
-        for i in 0..self.len {
-            y[self.idx[i] as usize] += a * self.coef[i];
+        for (c, &i) in self.coef[..self.len].iter().zip(&self.idx[..self.len]) {
+            y[i as usize] += a * c;
         }
     }
 
@@ -116,6 +116,8 @@ pub struct Body {
     pub unbalance_kg_m: f64,
     /// Unbalance angle in the body at t = 0 [rad].
     pub unbalance_phase_rad: f64,
+    /// `(sin, cos)` of the unbalance angle.
+    pub unbalance_phase_sin_cos: (f64, f64),
 }
 
 impl Body {
@@ -254,6 +256,8 @@ pub struct Excitation {
     pub basis: HarmonicBasis,
     /// Nominal spin angle of each body relative to the carrier frame (wrapped) [rad].
     pub body_angle_rad: Vec<f64>,
+    /// Unbalance force of each body in the frame `[f_x, f_y]` [N] (see [`Model::fill_time_terms`]).
+    pub unbalance_force_n: Vec<[f64; 2]>,
     /// Per-mesh multiplicative stiffness factor (1 = healthy); set by fault models.
     pub mesh_stiffness_factor: Vec<f64>,
     /// Per-mesh additional transmission error [m] (0 = healthy); set by fault models.
@@ -369,6 +373,7 @@ impl Model {
             absolute_speed_ratio: abs_ratio,
             unbalance_kg_m: unbalance,
             unbalance_phase_rad: phase,
+            unbalance_phase_sin_cos: phase.sin_cos(),
         };
         let bc = &config.bodies;
         bodies.push(mk(
@@ -900,6 +905,37 @@ impl Model {
         exc.mesh_angle_rad = mesh_angle;
         exc.basis.set(mesh_angle, self.max_order);
         exc.body_angle_rad.copy_from_slice(body_angles);
+        self.fill_time_terms(exc);
+    }
+
+    /// Computes the time-only terms of `exc` from its speed, acceleration and angles:
+    /// the unbalance forces `U [ω² cos φ + ω̇ sin φ, ω² sin φ − ω̇ cos φ]` at each body's nominal
+    /// angle plus its unbalance phase. Bodies at the same nominal angle (the planets) share
+    /// one `sin_cos`.
+    pub fn fill_time_terms(&self, exc: &mut Excitation) {
+        let w = exc.sun_speed_rad_s;
+        let al = exc.sun_accel_rad_s2;
+        let mut last = f64::NAN;
+        let (mut s0, mut c0) = (0.0, 1.0);
+        for (bi, b) in self.bodies.iter().enumerate() {
+            if b.unbalance_kg_m == 0.0 {
+                exc.unbalance_force_n[bi] = [0.0, 0.0];
+                continue;
+            }
+            let ang = exc.body_angle_rad[bi];
+            if ang != last {
+                (s0, c0) = ang.sin_cos();
+                last = ang;
+            }
+            let (sp, cp) = b.unbalance_phase_sin_cos;
+            let (s, c) = (s0 * cp + c0 * sp, c0 * cp - s0 * sp);
+            let wb = b.frame_speed_ratio * w;
+            let ab = b.frame_speed_ratio * al;
+            exc.unbalance_force_n[bi] = [
+                b.unbalance_kg_m * (wb * wb * c + ab * s),
+                b.unbalance_kg_m * (wb * wb * s - ab * c),
+            ];
+        }
     }
 
     /// A fresh excitation buffer.
@@ -912,6 +948,7 @@ impl Model {
             mesh_angle_rad: 0.0,
             basis: HarmonicBasis::new(0.0, 0),
             body_angle_rad: vec![0.0; self.bodies.len()],
+            unbalance_force_n: vec![[0.0; 2]; self.bodies.len()],
             mesh_stiffness_factor: vec![1.0; self.meshes.len()],
             mesh_extra_te_m: vec![0.0; self.meshes.len()],
         }
@@ -977,11 +1014,7 @@ impl Model {
             if b.unbalance_kg_m == 0.0 {
                 continue;
             }
-            let wb = b.frame_speed_ratio * w;
-            let ab = b.frame_speed_ratio * al;
-            let (s, c) = (exc.body_angle_rad[bi] + b.unbalance_phase_rad).sin_cos();
-            let fx = b.unbalance_kg_m * (wb * wb * c + ab * s);
-            let fy = b.unbalance_kg_m * (wb * wb * s - ab * c);
+            let [fx, fy] = exc.unbalance_force_n[bi];
             if let Some(ix) = b.dof_index[0] {
                 acc[ix] += fx;
             }

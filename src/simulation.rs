@@ -195,6 +195,7 @@ fn excitation_at(
     for (i, b) in model.bodies().iter().enumerate() {
         exc.body_angle_rad[i] = angles0[i] + b.frame_speed_ratio * dphi;
     }
+    model.fill_time_terms(exc);
 }
 
 impl Simulation {
@@ -438,8 +439,13 @@ impl Simulation {
             self.v_prev.copy_from_slice(&self.v);
             let (model, exc, scratch) = (&self.model, &mut self.exc, &mut self.scratch_mesh);
             let (t0, mesh0, angles0) = (self.time_s, self.mesh_angle, &self.body_angle);
+            // RK4's two midpoint stages share their time: compute the excitation once
+            let mut last_tau = f64::NAN;
             let mut f = |tau: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
-                excitation_at(model, exc, &iv, t0, mesh0, angles0, tau);
+                if tau != last_tau {
+                    excitation_at(model, exc, &iv, t0, mesh0, angles0, tau);
+                    last_tau = tau;
+                }
                 model.accelerations(exc, q, v, a, scratch);
             };
             if let Some(d) = self.dopri.as_mut() {

@@ -96,7 +96,12 @@ enum Command {
         #[arg(long)]
         config: PathBuf,
         /// Comma-separated spin speeds [rad/s], e.g. `0,1222.7`.
-        #[arg(long, value_delimiter = ',', required = true, allow_hyphen_values = true)]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            required = true,
+            allow_hyphen_values = true
+        )]
         speeds: Vec<f64>,
         /// JSON on stdout (`{"modes": [...]}`) instead of a table.
         #[arg(long)]
@@ -188,7 +193,11 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 outln!(
                     "{:>4} {:>10} {:>14} {:>5} {:>8}",
-                    "#", "f [Hz]", "class", "mult", "dominant"
+                    "#",
+                    "f [Hz]",
+                    "class",
+                    "mult",
+                    "dominant"
                 );
                 for (i, m) in modes.iter().enumerate() {
                     outln!(
@@ -564,7 +573,11 @@ fn shaft_modes(config: &Path, speeds: &[f64], json: bool) -> Result<()> {
     } else {
         outln!(
             "{:>12} {:>12} {:>9} {:>10} {:>10}",
-            "speed_rad_s", "freq_hz", "whirl", "kind", "zeta"
+            "speed_rad_s",
+            "freq_hz",
+            "whirl",
+            "kind",
+            "zeta"
         );
         for m in &report.modes {
             outln!(
