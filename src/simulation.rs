@@ -157,6 +157,9 @@ pub struct Simulation {
     spin_angle: Vec<f64>,
     spin_speed: Vec<f64>,
     vib_dofs: Vec<usize>,
+    /// Per-DOF multiple of the runaway limit: vibratory spin angles carry the static shaft
+    /// twist and get a looser limit (×100, in rad).
+    runaway_scale: Vec<f64>,
 }
 
 /// Linear ramp of the inputs over one sample interval.
@@ -233,6 +236,11 @@ impl Simulation {
             spin_angle: vec![0.0; nb],
             spin_speed: vec![0.0; nb],
             vib_dofs,
+            runaway_scale: model
+                .dof_labels()
+                .iter()
+                .map(|l| if l.ends_with(".rz") { 100.0 } else { 1.0 })
+                .collect(),
             model,
         };
         sim.reset();
@@ -494,15 +502,12 @@ impl Simulation {
                 self.rollback();
                 return Err(SimError::NonFinite { time_s, dof });
             }
-            if let Some((i, x)) = self.q.iter().enumerate().find(|(i, x)| {
-                // vibratory spin angles carry the static shaft twist: a looser limit
-                let lim = if self.model.dof_labels()[*i].ends_with(".rz") {
-                    100.0 * runaway
-                } else {
-                    runaway
-                };
-                x.abs() > lim
-            }) {
+            if let Some((i, x)) = self
+                .q
+                .iter()
+                .enumerate()
+                .find(|(i, x)| x.abs() > runaway * self.runaway_scale[*i])
+            {
                 let (dof, value, time_s) = (self.model.dof_labels()[i].clone(), *x, self.time_s);
                 self.rollback();
                 return Err(SimError::Runaway { time_s, dof, value });
