@@ -18,7 +18,15 @@ fn benches(c: &mut Criterion) {
     let q = sim.view().displacement.to_vec();
     let v = sim.view().velocity.to_vec();
     let mut exc = model.new_excitation();
-    model.excitation_into(&mut exc, 0.0, 942.48, 0.0, 9840.0, 0.3, &vec![0.0; model.bodies().len()]);
+    model.excitation_into(
+        &mut exc,
+        0.0,
+        942.48,
+        0.0,
+        9840.0,
+        0.3,
+        &vec![0.0; model.bodies().len()],
+    );
     let basis = HarmonicBasis::new(0.3, model.max_harmonic_order());
 
     c.bench_function("mesh_forces_20_meshes", |b| {

@@ -226,8 +226,8 @@ pub struct SupportsConfig {
     /// Sun to housing (floating sun: soft spline support). The sun's rz entry is ignored:
     /// the input shaft holds the sun in rotation.
     pub sun: SupportConfig,
-    /// Ring to housing (star) — in `planetary` the ring is the held member and this is its
-    /// mounting, including rz.
+    /// Ring to housing (its rz entry is ignored: the ring turns in `star` and is held in
+    /// `planetary`).
     pub ring: SupportConfig,
     /// Carrier to housing (`planetary` only; the star carrier is rigidly fixed).
     pub carrier: SupportConfig,

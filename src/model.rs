@@ -431,7 +431,11 @@ impl Model {
                 BodyKind::Ring => &bc.ring.dofs,
                 BodyKind::Carrier => &bc.carrier.dofs,
             };
-            let active = cfg_dofs.clone().unwrap_or_else(|| global_dofs.clone());
+            let mut active = cfg_dofs.clone().unwrap_or_else(|| global_dofs.clone());
+            // the held member of a planetary arrangement (the ring) does not turn
+            if !star && b.kind == BodyKind::Ring {
+                active.retain(|d| *d != Dof::Rz);
+            }
             for d in Dof::ALL {
                 if active.contains(&d) {
                     b.dof_index[d.index()] = Some(mass.len());
@@ -672,14 +676,9 @@ impl Model {
         let global = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let s = &config.supports;
         add_support("sun_support".into(), sun_i, None, &s.sun, global, true);
-        add_support(
-            "ring_support".into(),
-            ring_i,
-            None,
-            &s.ring,
-            global,
-            star, // in star the ring turns: no rz mount; in planetary it is held
-        );
+        // the ring's rz is never a support row: in star it turns (output), in planetary it
+        // is held (not a DOF)
+        add_support("ring_support".into(), ring_i, None, &s.ring, global, true);
         if let Some(ci) = carrier_i {
             add_support("carrier_support".into(), ci, None, &s.carrier, global, true);
         }
