@@ -115,6 +115,12 @@ pub struct GearboxConfig {
     pub solver: SolverConfig,
     /// Output processing.
     pub outputs: OutputsConfig,
+    /// Injected faults (empty = healthy gearbox); see [`crate::faults`].
+    #[serde(default)]
+    pub faults: Vec<crate::faults::FaultConfig>,
+    /// Virtual sensors (housing accelerometers, tachometers); see [`crate::sensors`].
+    #[serde(default)]
+    pub sensors: crate::sensors::SensorsConfig,
 }
 
 /// Gear-set geometry (paper Table 3).
@@ -743,6 +749,8 @@ impl GearboxConfig {
                 "must hold at least one sample and be <= 100 s",
             ));
         }
+        crate::faults::validate(self)?;
+        crate::sensors::validate(self)?;
         Ok(())
     }
 }

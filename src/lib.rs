@@ -10,14 +10,18 @@
 //! `gearbox_twin_node` ROS 2 node) are thin adapters over it.
 //!
 //! Data flows: [`config`] → [`geometry`] → [`mesh`] → [`model`] → [`solver`] → [`simulation`]
-//! → [`outputs`] → [`analysis`].
+//! → [`outputs`] → [`analysis`] → [`sensors`] → [`indicators`]; [`faults`] act inside the
+//! excitation at every solver stage.
 
 pub mod analysis;
 pub mod config;
+pub mod faults;
 pub mod geometry;
+pub mod indicators;
 pub mod mesh;
 pub mod model;
 pub mod outputs;
+pub mod sensors;
 pub mod simulation;
 pub mod solver;
 

@@ -235,6 +235,7 @@ pub struct Model {
     vibration_channels: Vec<(String, String, usize)>,
     vibration_names: Vec<String>,
     vibration_frames: Vec<String>,
+    faults: crate::faults::FaultSet,
 }
 
 /// Time-only excitation at one instant: nominal kinematics, loads, mesh-angle basis.
@@ -258,6 +259,13 @@ pub struct Excitation {
     pub mesh_stiffness_factor: Vec<f64>,
     /// Per-mesh additional transmission error [m] (0 = healthy); set by fault models.
     pub mesh_extra_te_m: Vec<f64>,
+    /// Per-mesh backlash change [m] (0 = healthy); set by fault models.
+    pub mesh_backlash_change_m: Vec<f64>,
+    /// Extra generalized force per DOF [N, N m] (fault unbalance); used only when
+    /// `extra_force_active`.
+    pub dof_extra_force: Vec<f64>,
+    /// Whether `dof_extra_force` holds anything.
+    pub extra_force_active: bool,
 }
 
 /// Per-evaluation mesh quantities written by [`Model::accelerations`].
@@ -752,7 +760,8 @@ impl Model {
         let planet_names = (1..=n_planets).map(|i| format!("planet{i}")).collect();
         let mesh_names = meshes.iter().map(|m| m.name.clone()).collect();
         let support_names = supports.iter().map(|s| s.name.clone()).collect();
-        Ok(Model {
+        let mut model = Model {
+            faults: crate::faults::FaultSet::default(),
             config: config.clone(),
             geometry: geo,
             ratios,
@@ -776,7 +785,14 @@ impl Model {
             output_spin,
             output_sign,
             max_order,
-        })
+        };
+        model.faults = crate::faults::FaultSet::new(&config.faults, &model);
+        Ok(model)
+    }
+
+    /// The configured faults, prepared for this model.
+    pub fn faults(&self) -> &crate::faults::FaultSet {
+        &self.faults
     }
 
     /// The config the model was built from.
@@ -914,6 +930,9 @@ impl Model {
             body_angle_rad: vec![0.0; self.bodies.len()],
             mesh_stiffness_factor: vec![1.0; self.meshes.len()],
             mesh_extra_te_m: vec![0.0; self.meshes.len()],
+            mesh_backlash_change_m: vec![0.0; self.meshes.len()],
+            dof_extra_force: vec![0.0; self.mass.len()],
+            extra_force_active: false,
         }
     }
 
@@ -946,7 +965,7 @@ impl Model {
                 * exc.mesh_stiffness_factor[i];
             let delta =
                 m.row.dot(q) + m.transmission_error.eval(&exc.basis) + exc.mesh_extra_te_m[i];
-            let (g, state) = backlash(delta, m.backlash_m);
+            let (g, state) = backlash(delta, m.backlash_m + exc.mesh_backlash_change_m[i]);
             let f = match state {
                 ContactState::Separated => 0.0,
                 ContactState::Drive => {
@@ -1012,6 +1031,11 @@ impl Model {
             let h = ip * ratio * w;
             acc[ix] -= h * v[iy];
             acc[iy] += h * v[ix];
+        }
+        if exc.extra_force_active {
+            for (a, f) in acc.iter_mut().zip(&exc.dof_extra_force) {
+                *a += f;
+            }
         }
         for (a, im) in acc.iter_mut().zip(&self.inv_mass) {
             *a *= im;

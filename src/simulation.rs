@@ -13,7 +13,9 @@ use crate::config::{ConfigError, GearboxConfig, SolverMethod};
 use crate::mesh::ContactState;
 use crate::model::{Excitation, MeshOutputs, Model};
 use crate::outputs::Energies;
+use crate::sensors::{SensorBank, SensorChannel};
 use crate::solver::{Dopri5, Rk4};
+use crate::faults::FaultState;
 
 /// Operating inputs.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -112,6 +114,9 @@ pub struct SampleView<'a> {
     pub acceleration: &'a [f64],
     /// Mesh angle Φ (wrapped) [rad].
     pub mesh_angle_rad: f64,
+    /// Virtual sensor channels ([`Simulation::sensor_channels`] order); empty when the
+    /// config has no sensors.
+    pub sensors: &'a [f64],
 }
 
 /// Receives samples.
@@ -157,6 +162,7 @@ pub struct Simulation {
     spin_angle: Vec<f64>,
     spin_speed: Vec<f64>,
     vib_dofs: Vec<usize>,
+    sensors: Option<Box<SensorBank>>,
 }
 
 /// Linear ramp of the inputs over one sample interval.
@@ -195,6 +201,8 @@ fn excitation_at(
     for (i, b) in model.bodies().iter().enumerate() {
         exc.body_angle_rad[i] = angles0[i] + b.frame_speed_ratio * dphi;
     }
+    // fault models act inside the dynamics, at every stage time
+    model.faults().apply(exc);
 }
 
 impl Simulation {
@@ -232,6 +240,7 @@ impl Simulation {
             spin_angle: vec![0.0; nb],
             spin_speed: vec![0.0; nb],
             vib_dofs,
+            sensors: SensorBank::new(&model).map(Box::new),
             model,
         };
         sim.reset();
@@ -269,6 +278,9 @@ impl Simulation {
             )),
         };
         self.evaluate_end(0.0);
+        if let Some(b) = self.sensors.as_mut() {
+            b.reset();
+        }
         self.q_prev.copy_from_slice(&self.q);
         self.v_prev.copy_from_slice(&self.v);
     }
@@ -356,6 +368,10 @@ impl Simulation {
             return Err(ConfigError::Structural("bodies".into()));
         }
         let method_changed = model.config().solver.method != self.model.config().solver.method;
+        match self.sensors.as_mut() {
+            Some(b) if b.config() == &model.config().sensors => b.refresh(&model),
+            _ => self.sensors = SensorBank::new(&model).map(Box::new),
+        }
         self.model = model;
         if method_changed {
             self.dopri = None;
@@ -512,6 +528,10 @@ impl Simulation {
                     dof: "acceleration".into(),
                 });
             }
+            if let Some(mut b) = self.sensors.take() {
+                b.update(&self.view());
+                self.sensors = Some(b);
+            }
             sink.sample(&self.view());
         }
         Ok(())
@@ -541,7 +561,23 @@ impl Simulation {
             velocity: &self.v,
             acceleration: &self.a,
             mesh_angle_rad: self.mesh_angle,
+            sensors: self.sensors.as_ref().map_or(&[], |b| b.values()),
         }
+    }
+
+    /// Virtual sensor channels (names, frame ids, units), in [`SampleView::sensors`] order.
+    pub fn sensor_channels(&self) -> &[SensorChannel] {
+        self.sensors.as_ref().map_or(&[], |b| b.channels())
+    }
+
+    /// The sensor bank, if the config has sensors.
+    pub fn sensor_bank(&self) -> Option<&SensorBank> {
+        self.sensors.as_deref()
+    }
+
+    /// Ground truth: the configured faults and their state now.
+    pub fn fault_state(&self) -> FaultState {
+        self.model.faults().state(self.time_s)
     }
 
     /// Energies at the current instant.

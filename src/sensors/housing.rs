@@ -1,0 +1,357 @@
+//! Transmission path: the forces that the gear set's supports put into the housing, a rigid
+//! casing on mounts, and local structural resonances reached through a position-dependent
+//! path (docs/sensors.md).
+
+use std::f64::consts::{PI, TAU};
+
+use crate::geometry::Arrangement;
+use crate::model::{MeshKind, Model, Row};
+use crate::simulation::SampleView;
+
+use super::HousingConfig;
+
+/// A second-order oscillator `ẍ + 2ζω ẋ + ω² x = u`, discretised exactly for an input held
+/// over each sample (zero-order hold): `[x, v]_{k+1} = Φ [x, v]_k + Γ u_k`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sdof {
+    phi: [[f64; 2]; 2],
+    gamma: [f64; 2],
+    w2: f64,
+    two_sigma: f64,
+    x: f64,
+    v: f64,
+    started: bool,
+}
+
+impl Sdof {
+    /// Oscillator of natural frequency `f_hz`, damping ratio `zeta` (0 < ζ < 1) sampled at `fs`.
+    pub fn new(f_hz: f64, zeta: f64, fs: f64) -> Sdof {
+        let w = TAU * f_hz;
+        let sigma = zeta * w;
+        let wd = w * (1.0 - zeta * zeta).sqrt();
+        let t = 1.0 / fs;
+        let e = (-sigma * t).exp();
+        let (s, c) = (wd * t).sin_cos();
+        let phi = [
+            [e * (c + sigma / wd * s), e * s / wd],
+            [-w * w * e * s / wd, e * (c - sigma / wd * s)],
+        ];
+        Sdof {
+            gamma: [(1.0 - phi[0][0]) / (w * w), phi[0][1]],
+            phi,
+            w2: w * w,
+            two_sigma: 2.0 * sigma,
+            x: 0.0,
+            v: 0.0,
+            started: false,
+        }
+    }
+
+    /// Acceleration at this sample for input `u` (force / mass), then advances one sample.
+    /// The first call starts from the static deflection `u / ω²` (no start-up ringing).
+    #[inline]
+    pub fn step(&mut self, u: f64) -> f64 {
+        if !self.started {
+            self.x = u / self.w2;
+            self.v = 0.0;
+            self.started = true;
+        }
+        let a = u - self.two_sigma * self.v - self.w2 * self.x;
+        let (x, v) = (self.x, self.v);
+        self.x = self.phi[0][0] * x + self.phi[0][1] * v + self.gamma[0] * u;
+        self.v = self.phi[1][0] * x + self.phi[1][1] * v + self.gamma[1] * u;
+        a
+    }
+
+    /// Back to rest (restarts from the static deflection at the next step).
+    pub fn reset(&mut self) {
+        self.started = false;
+    }
+}
+
+/// One support row whose reaction goes into the housing.
+#[derive(Debug, Clone, PartialEq)]
+struct HousingRow {
+    row: Row,
+    k: f64,
+    c: f64,
+    /// Unit axis in the carrier frame (force direction, or moment axis).
+    axis: [f64; 3],
+    /// Application point in the carrier frame [m].
+    point: [f64; 3],
+    moment: bool,
+    /// Local source (planet) it belongs to, if any.
+    source: Option<usize>,
+}
+
+/// A local source: a force entering the housing at an angle around the axis.
+#[derive(Debug, Clone, PartialEq)]
+struct LocalSource {
+    /// Angle in the carrier frame [rad].
+    angle: f64,
+    /// Ring–planet meshes whose force on the ring is this source (planetary).
+    meshes: Vec<usize>,
+}
+
+/// The housing: rigid casing on mounts (6 oscillators) plus the local path inputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HousingPath {
+    rows: Vec<HousingRow>,
+    sources: Vec<LocalSource>,
+    mesh_normals: Vec<[f64; 3]>,
+    carrier_body: Option<usize>,
+    rigid: [Sdof; 6],
+    inertia: [f64; 6],
+    /// Housing-frame rigid acceleration of the casing centre [m/s²] and angular
+    /// acceleration [rad/s²] of the last sample.
+    pub lin: [f64; 3],
+    /// Angular acceleration of the casing [rad/s²].
+    pub ang: [f64; 3],
+    /// Source angles in the housing frame [rad] of the last sample.
+    pub source_angle: Vec<f64>,
+    /// Source force vectors (on the housing) in the housing frame [N].
+    pub source_force: Vec<[f64; 3]>,
+    /// Sensor mounting radius [m].
+    pub radius_m: f64,
+}
+
+fn rot(c: f64, s: f64, v: [f64; 3]) -> [f64; 3] {
+    [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
+}
+
+pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+impl HousingPath {
+    /// Builds the path for `model` with housing data `h` at sample rate `fs`.
+    pub fn new(model: &Model, h: &HousingConfig, fs: f64) -> HousingPath {
+        let cfg = model.config();
+        let star = cfg.gears.arrangement == Arrangement::Star;
+        let mut rows = Vec::new();
+        let mut sources = Vec::new();
+        let global = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let srows = model.support_rows();
+        let a = model.geometry().centre_distance_m;
+        for sup in model.supports() {
+            let (frame, axial, source, centre) = if sup.name == "sun_support" {
+                (global, cfg.supports.sun.axial_position_m, None, [0.0; 3])
+            } else if sup.name == "ring_support" {
+                (global, cfg.supports.ring.axial_position_m, None, [0.0; 3])
+            } else if sup.name == "carrier_support" {
+                (global, cfg.supports.carrier.axial_position_m, None, [0.0; 3])
+            } else if star && sup.name.starts_with("planet") && sup.name.contains("_bearing_") {
+                // star: the carrier is the housing's torsion bracket, so planet bearing
+                // reactions enter the housing at the planet's position
+                let pi: usize = sup.name["planet".len()..sup.name.find('_').unwrap()]
+                    .parse::<usize>()
+                    .unwrap()
+                    - 1;
+                let psi = cfg.gears.planet_angles_deg[pi].to_radians();
+                let (s, c) = psi.sin_cos();
+                let axial = if sup.name.ends_with("left") {
+                    cfg.supports.planet_bearing_left.axial_position_m
+                } else {
+                    cfg.supports.planet_bearing_right.axial_position_m
+                };
+                while sources.len() <= pi {
+                    sources.push(LocalSource {
+                        angle: 0.0,
+                        meshes: Vec::new(),
+                    });
+                }
+                sources[pi].angle = psi;
+                (
+                    [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]],
+                    axial,
+                    Some(pi),
+                    [a * c, a * s, 0.0],
+                )
+            } else {
+                continue;
+            };
+            for (j, lab) in sup.row_labels.iter().enumerate() {
+                let r = &srows[sup.first_row + j];
+                let (k, moment) = match *lab {
+                    "x" => (0, false),
+                    "y" => (1, false),
+                    "z" => (2, false),
+                    "rx" => (0, true),
+                    "ry" => (1, true),
+                    _ => continue, // rz: torsional, not into the housing here
+                };
+                rows.push(HousingRow {
+                    row: r.row,
+                    k: r.stiffness,
+                    c: r.damping,
+                    axis: frame[k],
+                    point: [centre[0], centre[1], centre[2] + axial],
+                    moment,
+                    source,
+                });
+            }
+        }
+        if !star {
+            // planetary: the ring is held by the housing; each ring–planet mesh force is
+            // a local source that turns with the carrier
+            for (mi, m) in model.meshes().iter().enumerate() {
+                if m.kind != MeshKind::RingPlanet {
+                    continue;
+                }
+                while sources.len() <= m.planet {
+                    sources.push(LocalSource {
+                        angle: 0.0,
+                        meshes: Vec::new(),
+                    });
+                }
+                sources[m.planet].angle = cfg.gears.planet_angles_deg[m.planet].to_radians();
+                sources[m.planet].meshes.push(mi);
+            }
+        }
+        let ms = &h.mount_stiffness;
+        let inertia = [
+            h.mass_kg,
+            h.mass_kg,
+            h.mass_kg,
+            h.diametral_inertia_kg_m2,
+            h.diametral_inertia_kg_m2,
+            h.polar_inertia_kg_m2,
+        ];
+        let rigid = std::array::from_fn(|i| {
+            let f = (ms[i] / inertia[i]).sqrt() / TAU;
+            Sdof::new(f, h.mount_damping_ratio, fs)
+        });
+        let n = sources.len();
+        HousingPath {
+            rows,
+            sources,
+            mesh_normals: model.meshes().iter().map(|m| m.normal).collect(),
+            carrier_body: model
+                .bodies()
+                .iter()
+                .position(|b| b.kind == crate::model::BodyKind::Carrier),
+            rigid,
+            inertia,
+            lin: [0.0; 3],
+            ang: [0.0; 3],
+            source_angle: vec![0.0; n],
+            source_force: vec![[0.0; 3]; n],
+            radius_m: h.sensor_radius_m,
+        }
+    }
+
+    /// Restarts the casing from rest.
+    pub fn reset(&mut self) {
+        for s in self.rigid.iter_mut() {
+            s.reset();
+        }
+    }
+
+    /// Evaluates the housing inputs of sample `s` and advances the casing one sample.
+    pub fn update(&mut self, s: &SampleView<'_>) {
+        let th = self
+            .carrier_body
+            .map_or(0.0, |i| s.spin_angle_rad[i]);
+        let (sn, cs) = th.sin_cos();
+        let mut f = [0.0; 3];
+        let mut m = [0.0; 3];
+        for sf in self.source_force.iter_mut() {
+            *sf = [0.0; 3];
+        }
+        for r in &self.rows {
+            let val = r.k * r.row.dot(s.displacement) + r.c * r.row.dot(s.velocity);
+            let axis = rot(cs, sn, r.axis);
+            if r.moment {
+                for i in 0..3 {
+                    m[i] += val * axis[i];
+                }
+            } else {
+                let fv = [val * axis[0], val * axis[1], val * axis[2]];
+                let p = rot(cs, sn, r.point);
+                let mm = cross(p, fv);
+                for i in 0..3 {
+                    f[i] += fv[i];
+                    m[i] += mm[i];
+                }
+                if let Some(k) = r.source {
+                    for i in 0..3 {
+                        self.source_force[k][i] += fv[i];
+                    }
+                }
+            }
+        }
+        for (k, src) in self.sources.iter().enumerate() {
+            self.source_angle[k] = (src.angle + th).rem_euclid(TAU);
+            for &mi in &src.meshes {
+                // force on the ring is −F n (n: force on the planet)
+                let n = rot(cs, sn, self.mesh_normals[mi]);
+                let fm = s.mesh_force_n[mi];
+                for i in 0..3 {
+                    self.source_force[k][i] -= fm * n[i];
+                }
+            }
+        }
+        for i in 0..3 {
+            self.lin[i] = self.rigid[i].step(f[i] / self.inertia[i]);
+            self.ang[i] = self.rigid[3 + i].step(m[i] / self.inertia[3 + i]);
+        }
+    }
+
+    /// Rigid-casing acceleration at point `p` (housing frame) along `d`:
+    /// `d · (a_c + α × p)` (rotation rates are tiny: no centripetal term).
+    #[inline]
+    pub fn rigid_acceleration(&self, p: [f64; 3], d: [f64; 3]) -> f64 {
+        let t = cross(self.ang, p);
+        (0..3).map(|i| d[i] * (self.lin[i] + t[i])).sum()
+    }
+}
+
+/// Path weight of a source at angular distance `delta` from the sensor: a Gaussian of width
+/// `sigma` over a floor (McFadden & Smith 1985 model the path as a window that peaks when the
+/// planet passes the sensor).
+#[inline]
+pub fn path_weight(delta: f64, sigma: f64, floor: f64) -> f64 {
+    let d = (delta + PI).rem_euclid(TAU) - PI;
+    floor + (1.0 - floor) * (-0.5 * (d / sigma) * (d / sigma)).exp()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sdof_matches_static_gain_and_free_decay_rate() {
+        let fs = 51200.0;
+        let mut s = Sdof::new(100.0, 0.05, fs);
+        // constant input: starts at static deflection, acceleration zero
+        for _ in 0..100 {
+            assert!(s.step(3.0).abs() < 1e-9);
+        }
+        // step change: ringing decays with envelope e^{-ζωt}
+        let mut peak1: f64 = 0.0;
+        let mut peak2: f64 = 0.0;
+        let n = (fs / 100.0) as usize;
+        for i in 0..(20 * n) {
+            let a = s.step(0.0).abs();
+            if i < n {
+                peak1 = peak1.max(a);
+            } else if i >= 10 * n && i < 11 * n {
+                peak2 = peak2.max(a);
+            }
+        }
+        let expected = (-0.05 * TAU * 100.0 * 10.0 / 100.0f64).exp();
+        assert!((peak2 / peak1 / expected - 1.0).abs() < 0.03, "{}", peak2 / peak1);
+    }
+
+    #[test]
+    fn path_weight_peaks_at_the_sensor() {
+        let s = 30f64.to_radians();
+        assert!((path_weight(0.0, s, 0.1) - 1.0).abs() < 1e-12);
+        assert!((path_weight(TAU, s, 0.1) - 1.0).abs() < 1e-12);
+        assert!((path_weight(PI, s, 0.1) - 0.1).abs() < 1e-6);
+    }
+}
