@@ -182,6 +182,9 @@ pub struct MemberIndicators {
     pub fm0: f64,
     /// FM4: kurtosis of the difference signal (Stewart 1977).
     pub fm4: f64,
+    /// FM4 of the difference signal without the orders below Z/2 (the shaft-order and
+    /// support-resonance band), i.e. of the tooth-meshing band only.
+    pub fm4_high_orders: f64,
     /// Kurtosis of the residual signal (McFadden 1987).
     pub residual_kurtosis: f64,
 }
@@ -235,8 +238,13 @@ pub fn member_indicators(member: &str, tsa: &Tsa, teeth: usize) -> MemberIndicat
         inv.process(&mut s, &mut out).expect("fft sizes");
         out
     };
+    let mut hp = diff.clone();
+    for c in hp.iter_mut().take(teeth / 2) {
+        *c = zero;
+    }
     let r = back(resid);
     let d = back(diff);
+    let dh = back(hp);
     let max = tsa.average.iter().cloned().fold(f64::MIN, f64::max);
     let min = tsa.average.iter().cloned().fold(f64::MAX, f64::min);
     MemberIndicators {
@@ -245,6 +253,7 @@ pub fn member_indicators(member: &str, tsa: &Tsa, teeth: usize) -> MemberIndicat
         tsa_rms: rms(&tsa.average),
         fm0: if mesh_sum > 0.0 { (max - min) / mesh_sum } else { 0.0 },
         fm4: kurtosis(&d),
+        fm4_high_orders: kurtosis(&dh),
         residual_kurtosis: kurtosis(&r),
     }
 }

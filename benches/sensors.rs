@@ -1,0 +1,73 @@
+//! Cost of the virtual sensors and condition indicators against the engine step at the
+//! default 51.2 kHz: `cargo bench --no-default-features --bench sensors`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use gearbox_twin::indicators;
+use gearbox_twin::sensors::{AccelerometerConfig, Direction, Shaft, TachSignal, TachometerConfig};
+use gearbox_twin::simulation::NullSink;
+use gearbox_twin::{GearboxConfig, Model, SampleView, Simulation};
+
+fn with_sensors() -> GearboxConfig {
+    let mut c = GearboxConfig::embedded_default();
+    c.sensors.accelerometers = (0..4)
+        .map(|i| AccelerometerConfig {
+            name: format!("acc{i}"),
+            frame_id: None,
+            angle_deg: 18.0 + 90.0 * i as f64,
+            axial_m: 0.0,
+            direction: if i == 0 { Direction::Triaxial } else { Direction::Radial },
+            sensitivity: 1.0,
+            range_m_s2: 5e3,
+            noise_density_m_s2_rthz: 5e-4,
+            bias_m_s2: 0.0,
+            cutoff_hz: 20_000.0,
+            filter_order: 4,
+        })
+        .collect();
+    c.sensors.tachometers = vec![
+        TachometerConfig {
+            name: "tach_in".into(),
+            frame_id: None,
+            shaft: Shaft::Input,
+            signal: TachSignal::Angle,
+            pulses_per_rev: 1,
+        },
+        TachometerConfig {
+            name: "tach_out".into(),
+            frame_id: None,
+            shaft: Shaft::Output,
+            signal: TachSignal::Pulse,
+            pulses_per_rev: 1,
+        },
+    ];
+    c
+}
+
+fn bench(c: &mut Criterion) {
+    let n = 5120; // 0.1 s
+    let mut g = c.benchmark_group("sensors_vs_engine_0.1s");
+    g.sample_size(10);
+    let mut plain = Simulation::new(Model::new(&GearboxConfig::embedded_default()).unwrap());
+    g.bench_function("engine_only", |b| b.iter(|| plain.advance(n, &mut NullSink).unwrap()));
+    let mut sens = Simulation::new(Model::new(&with_sensors()).unwrap());
+    g.bench_function("engine_with_6_accel_channels_2_tachs", |b| {
+        b.iter(|| sens.advance(n, &mut NullSink).unwrap())
+    });
+    // indicators over a 0.1 s window of one channel (published at a low rate: once per window)
+    let mut x = Vec::with_capacity(n);
+    let mut a = Vec::with_capacity(n);
+    let model = sens.model().clone();
+    sens.advance(n, &mut |s: &SampleView<'_>| {
+        x.push(s.sensors[0]);
+        a.push(s.sensors[6]);
+    })
+    .unwrap();
+    let ang = indicators::unwrap_angles(&a);
+    g.bench_function("indicators_one_channel_per_0.1s_window", |b| {
+        b.iter(|| indicators::compute(&model, &x, 51200.0, &ang))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
