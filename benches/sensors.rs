@@ -15,7 +15,11 @@ fn with_sensors() -> GearboxConfig {
             frame_id: None,
             angle_deg: 18.0 + 90.0 * i as f64,
             axial_m: 0.0,
-            direction: if i == 0 { Direction::Triaxial } else { Direction::Radial },
+            direction: if i == 0 {
+                Direction::Triaxial
+            } else {
+                Direction::Radial
+            },
             sensitivity: 1.0,
             range_m_s2: 5e3,
             noise_density_m_s2_rthz: 5e-4,
@@ -48,7 +52,9 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("sensors_vs_engine_0.1s");
     g.sample_size(10);
     let mut plain = Simulation::new(Model::new(&GearboxConfig::embedded_default()).unwrap());
-    g.bench_function("engine_only", |b| b.iter(|| plain.advance(n, &mut NullSink).unwrap()));
+    g.bench_function("engine_only", |b| {
+        b.iter(|| plain.advance(n, &mut NullSink).unwrap())
+    });
     let mut sens = Simulation::new(Model::new(&with_sensors()).unwrap());
     g.bench_function("engine_with_6_accel_channels_2_tachs", |b| {
         b.iter(|| sens.advance(n, &mut NullSink).unwrap())

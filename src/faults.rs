@@ -191,12 +191,7 @@ impl FaultConfig {
     pub fn label(&self) -> String {
         self.name.clone().unwrap_or_else(|| {
             if self.kind.is_local() {
-                format!(
-                    "{}@{}#{}",
-                    self.kind.name(),
-                    self.member.name(),
-                    self.tooth
-                )
+                format!("{}@{}#{}", self.kind.name(), self.member.name(), self.tooth)
             } else {
                 format!("{}@{}", self.kind.name(), self.member.name())
             }
@@ -306,7 +301,11 @@ pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
             }
         }
         if !f.phase_deg.is_finite() {
-            return Err(inv(p("phase_deg"), f.phase_deg.to_string(), "must be finite"));
+            return Err(inv(
+                p("phase_deg"),
+                f.phase_deg.to_string(),
+                "must be finite",
+            ));
         }
         let e = f.extent_mesh_periods;
         if !(e.is_finite() && (0.05..=2.0).contains(&e)) {
@@ -401,7 +400,11 @@ impl FaultSet {
                 Member::Planet(_) => g.planet_teeth,
                 Member::Carrier => 1,
             } as f64;
-            let dir = if b.frame_speed_ratio >= 0.0 { 1.0 } else { -1.0 };
+            let dir = if b.frame_speed_ratio >= 0.0 {
+                1.0
+            } else {
+                -1.0
+            };
             let mut taps = Vec::new();
             for (mi, m) in model.meshes().iter().enumerate() {
                 let psi = g.planet_angles_deg[m.planet].to_radians();
@@ -416,7 +419,12 @@ impl FaultSet {
                     MeshKind::SunPlanet => geo.contact_ratio_sun_planet,
                     MeshKind::RingPlanet => geo.contact_ratio_ring_planet,
                 };
-                let eps = eps_a + if tan_beta > 0.0 { geo.overlap_ratio } else { 0.0 };
+                let eps = eps_a
+                    + if tan_beta > 0.0 {
+                        geo.overlap_ratio
+                    } else {
+                        0.0
+                    };
                 // helix-half phase (model.rs: 2 z_h tan β / m_t rad of mesh angle)
                 let half_phase = 2.0 * m.point_m[2] * tan_beta / mt;
                 taps.push(MeshTap {
@@ -631,7 +639,12 @@ mod tests {
 
     #[test]
     fn member_names_round_trip() {
-        for m in [Member::Sun, Member::Ring, Member::Planet(4), Member::Carrier] {
+        for m in [
+            Member::Sun,
+            Member::Ring,
+            Member::Planet(4),
+            Member::Carrier,
+        ] {
             assert_eq!(Member::try_from(m.name()).unwrap(), m);
         }
         assert!(Member::try_from("planet0".to_string()).is_err());

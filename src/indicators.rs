@@ -59,7 +59,9 @@ pub fn kurtosis(x: &[f64]) -> f64 {
 
 /// Amplitudes at `h f0`, h = 1..=n (largest bin within ±2 bins).
 pub fn harmonic_amplitudes(spec: &Spectrum, f0: f64, n: usize) -> Vec<f64> {
-    (1..=n).map(|h| spec.amplitude_near(h as f64 * f0, 2)).collect()
+    (1..=n)
+        .map(|h| spec.amplitude_near(h as f64 * f0, 2))
+        .collect()
 }
 
 /// Sideband energy `Σ_{h=1..harmonics} Σ_{j=1..orders} A(h f_m ± j spacing)²` [unit²].
@@ -133,12 +135,20 @@ pub struct Tsa {
 /// TSA of `x` against the member angle `angle_rev` [revolutions] (monotonic, either
 /// direction), resampled by linear interpolation at `points_per_rev` points per revolution.
 /// `None` when the window holds less than one whole revolution.
-pub fn time_synchronous_average(x: &[f64], angle_rev: &[f64], points_per_rev: usize) -> Option<Tsa> {
+pub fn time_synchronous_average(
+    x: &[f64],
+    angle_rev: &[f64],
+    points_per_rev: usize,
+) -> Option<Tsa> {
     let n = x.len().min(angle_rev.len());
     if n < 2 {
         return None;
     }
-    let sgn = if angle_rev[n - 1] >= angle_rev[0] { 1.0 } else { -1.0 };
+    let sgn = if angle_rev[n - 1] >= angle_rev[0] {
+        1.0
+    } else {
+        -1.0
+    };
     let a = |i: usize| sgn * angle_rev[i];
     let start = a(0).ceil();
     let revs = (a(n - 1) - start).floor();
@@ -156,7 +166,11 @@ pub fn time_synchronous_average(x: &[f64], angle_rev: &[f64], points_per_rev: us
                 i += 1;
             }
             let (a0, a1) = (a(i), a((i + 1).min(n - 1)));
-            let f = if a1 > a0 { ((target - a0) / (a1 - a0)).clamp(0.0, 1.0) } else { 0.0 };
+            let f = if a1 > a0 {
+                ((target - a0) / (a1 - a0)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             *s += x[i] + f * (x[(i + 1).min(n - 1)] - x[i]);
         }
     }
@@ -251,7 +265,11 @@ pub fn member_indicators(member: &str, tsa: &Tsa, teeth: usize) -> MemberIndicat
         member: member.to_string(),
         revolutions: tsa.revolutions,
         tsa_rms: rms(&tsa.average),
-        fm0: if mesh_sum > 0.0 { (max - min) / mesh_sum } else { 0.0 },
+        fm0: if mesh_sum > 0.0 {
+            (max - min) / mesh_sum
+        } else {
+            0.0
+        },
         fm4: kurtosis(&d),
         fm4_high_orders: kurtosis(&dh),
         residual_kurtosis: kurtosis(&r),
@@ -412,7 +430,12 @@ mod tests {
         let t2 = time_synchronous_average(&faulty, &ang, 256).unwrap();
         let h = member_indicators("x", &t, 20);
         let f = member_indicators("x", &t2, 20);
-        assert!(f.fm4 > 10.0 && f.fm4 > 2.0 * h.fm4.max(1.0), "{} {}", h.fm4, f.fm4);
+        assert!(
+            f.fm4 > 10.0 && f.fm4 > 2.0 * h.fm4.max(1.0),
+            "{} {}",
+            h.fm4,
+            f.fm4
+        );
         assert!((h.fm0 - 2.0).abs() < 0.05, "{}", h.fm0);
     }
 
@@ -436,6 +459,10 @@ mod tests {
             })
             .collect();
         let e = band_envelope(&x, fs, 1500.0, 2500.0);
-        assert!((e[2500] - (1.0 + 0.5 * (TAU * 20.0 * 0.25).cos())).abs() < 0.01, "{}", e[2500]);
+        assert!(
+            (e[2500] - (1.0 + 0.5 * (TAU * 20.0 * 0.25).cos())).abs() < 0.01,
+            "{}",
+            e[2500]
+        );
     }
 }

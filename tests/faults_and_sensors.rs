@@ -7,10 +7,10 @@
 use gearbox_twin::analysis::spectrum::{Spectrum, amplitude_spectrum};
 use gearbox_twin::faults::{FaultConfig, FaultKind, Member};
 use gearbox_twin::geometry::{Arrangement, CharacteristicFrequencies};
-use std::sync::OnceLock;
 use gearbox_twin::indicators::{self, ConditionIndicators};
 use gearbox_twin::sensors::{AccelerometerConfig, Direction, Shaft, TachSignal, TachometerConfig};
 use gearbox_twin::{GearboxConfig, Model, SampleView, Simulation};
+use std::sync::OnceLock;
 
 const SETTLE_S: f64 = 0.05;
 const RUN_S: f64 = 0.35;
@@ -102,7 +102,12 @@ impl Run {
         indicators::unwrap_angles(self.channel("tach_in"))
     }
     fn indicators(&self, name: &str) -> ConditionIndicators {
-        indicators::compute(&self.model, self.channel(name), self.fs, &self.input_angle())
+        indicators::compute(
+            &self.model,
+            self.channel(name),
+            self.fs,
+            &self.input_angle(),
+        )
     }
     fn spectrum(&self, name: &str) -> Spectrum {
         amplitude_spectrum(self.channel(name), self.fs)
@@ -122,7 +127,11 @@ fn run(cfg: &GearboxConfig) -> Run {
     let model = Model::new(cfg).unwrap();
     let mut sim = Simulation::new(model.clone());
     let fs = sim.sample_rate_hz();
-    let names: Vec<String> = sim.sensor_channels().iter().map(|c| c.name.clone()).collect();
+    let names: Vec<String> = sim
+        .sensor_channels()
+        .iter()
+        .map(|c| c.name.clone())
+        .collect();
     let skip = (SETTLE_S * fs) as u64;
     let mut ch = vec![Vec::new(); names.len()];
     let mut physics = Vec::new();
@@ -165,7 +174,6 @@ fn sideband_ratio(s: &Spectrum, f_mesh: f64, spacing: f64) -> f64 {
     }
     best
 }
-
 
 fn healthy() -> &'static Run {
     static R: OnceLock<Run> = OnceLock::new();
@@ -218,9 +226,18 @@ fn crack_sidebands_sit_at_the_member_fault_frequency_and_healthy_shows_none() {
     ] {
         let r = cracked(m, 0.4);
         let s = r.spectrum("acc_clean");
-        let (a, b) = (sideband_sum(&s, f.mesh_hz, sp), sideband_sum(&sh, f.mesh_hz, sp));
-        println!("{m:?}: sidebands {a:.4} vs healthy {b:.4}, floor ratio {:.2}", sideband_ratio(&s, f.mesh_hz, sp));
-        assert!(a > 10.0 * b, "{m:?}: sideband sum {a} not > 10 x healthy {b}");
+        let (a, b) = (
+            sideband_sum(&s, f.mesh_hz, sp),
+            sideband_sum(&sh, f.mesh_hz, sp),
+        );
+        println!(
+            "{m:?}: sidebands {a:.4} vs healthy {b:.4}, floor ratio {:.2}",
+            sideband_ratio(&s, f.mesh_hz, sp)
+        );
+        assert!(
+            a > 10.0 * b,
+            "{m:?}: sideband sum {a} not > 10 x healthy {b}"
+        );
         assert!(sideband_ratio(&s, f.mesh_hz, sp) > 10.0, "{m:?}");
     }
 }
@@ -238,13 +255,19 @@ fn fm0_of_the_sun_rises_monotonically_with_crack_severity_and_healthy_is_seed_st
     };
     let h1 = sun(healthy());
     let h2 = sun(&run(&config(2)));
-    println!("healthy fm0 {:.3} {:.3} fm4 {:.3} {:.3}", h1.fm0, h2.fm0, h1.fm4, h2.fm4);
+    println!(
+        "healthy fm0 {:.3} {:.3} fm4 {:.3} {:.3}",
+        h1.fm0, h2.fm0, h1.fm4, h2.fm4
+    );
     assert!((h1.fm0 - h2.fm0).abs() < 0.05 * h1.fm0);
     assert!((h1.fm4 - h2.fm4).abs() < 0.1 * h1.fm4);
     let mut prev = h1.fm0;
     for sev in [0.1, 0.2, 0.4] {
         let m = sun(&cracked(Member::Sun, sev));
-        println!("severity {sev}: fm0 {:.3} fm4 {:.3} residual kurtosis {:.3}", m.fm0, m.fm4, m.residual_kurtosis);
+        println!(
+            "severity {sev}: fm0 {:.3} fm4 {:.3} residual kurtosis {:.3}",
+            m.fm0, m.fm4, m.residual_kurtosis
+        );
         assert!(m.fm0 > 1.3 * prev, "fm0 {} after {prev}", m.fm0);
         prev = m.fm0;
     }
@@ -269,15 +292,26 @@ fn planet_pass_modulation_in_planetary_and_not_in_star() {
     let h = healthy();
     let fsr = h.freqs();
     let depth = |r: &Run, f_mesh: f64, f_mod: f64| {
-        let e = indicators::band_envelope(r.channel("acc_clean"), r.fs, f_mesh - 1000.0, f_mesh + 1000.0);
+        let e = indicators::band_envelope(
+            r.channel("acc_clean"),
+            r.fs,
+            f_mesh - 1000.0,
+            f_mesh + 1000.0,
+        );
         let mean = e.iter().sum::<f64>() / e.len() as f64;
         let s = amplitude_spectrum(&e, r.fs);
-        (s.amplitude_near(f_mod, 2) / mean, indicators::rms(&e.iter().map(|v| v - mean).collect::<Vec<_>>()) / mean)
+        (
+            s.amplitude_near(f_mod, 2) / mean,
+            indicators::rms(&e.iter().map(|v| v - mean).collect::<Vec<_>>()) / mean,
+        )
     };
     let (line_p, std_p) = depth(&p, fp.mesh_hz, fp.planet_pass_hz);
     // star: the same probe at the planetary's planet-pass frequency and overall
     let (line_s, std_s) = depth(h, fsr.mesh_hz, fp.planet_pass_hz);
-    println!("planetary: pp {:.1} Hz line {line_p:.3} std {std_p:.3}; star line {line_s:.3} std {std_s:.3}", fp.planet_pass_hz);
+    println!(
+        "planetary: pp {:.1} Hz line {line_p:.3} std {std_p:.3}; star line {line_s:.3} std {std_s:.3}",
+        fp.planet_pass_hz
+    );
     assert_eq!(fsr.planet_pass_hz, 0.0);
     assert!(line_p > 0.1, "{line_p}");
     assert!(line_p > 5.0 * line_s, "{line_p} vs {line_s}");
@@ -297,10 +331,19 @@ fn determinism_same_seed_identical_other_seed_differs_only_in_noise() {
     let c = run(&config(7));
     assert_eq!(a.physics, c.physics);
     assert_eq!(a.channel("acc_clean"), c.channel("acc_clean"));
-    let d: Vec<f64> = a.channel("acc").iter().zip(c.channel("acc")).map(|(p, q)| p - q).collect();
+    let d: Vec<f64> = a
+        .channel("acc")
+        .iter()
+        .zip(c.channel("acc"))
+        .map(|(p, q)| p - q)
+        .collect();
     let sigma = 5e-3 * (0.5 * a.fs).sqrt();
     let s = indicators::rms(&d);
-    assert!((s / (2f64.sqrt() * sigma) - 1.0).abs() < 0.05, "{s} vs {}", 2f64.sqrt() * sigma);
+    assert!(
+        (s / (2f64.sqrt() * sigma) - 1.0).abs() < 0.05,
+        "{s} vs {}",
+        2f64.sqrt() * sigma
+    );
 }
 
 /// The accelerometer chain: bias adds its value, clipping holds the range, the white noise
@@ -309,7 +352,12 @@ fn determinism_same_seed_identical_other_seed_differs_only_in_noise() {
 fn clipping_bias_and_noise_density_are_as_configured() {
     let h = healthy();
     let clean = h.channel("acc_clean");
-    let bias: Vec<f64> = h.channel("acc_bias").iter().zip(clean).map(|(b, c)| b - c).collect();
+    let bias: Vec<f64> = h
+        .channel("acc_bias")
+        .iter()
+        .zip(clean)
+        .map(|(b, c)| b - c)
+        .collect();
     assert!(bias.iter().all(|d| (d - 3.0).abs() < 1e-9));
     let clip = h.channel("acc_clip");
     let top = clip.iter().cloned().fold(f64::MIN, f64::max);
@@ -322,7 +370,12 @@ fn clipping_bias_and_noise_density_are_as_configured() {
             assert_eq!(c, v);
         }
     }
-    let noise: Vec<f64> = h.channel("acc_noisy").iter().zip(clean).map(|(b, c)| b - c).collect();
+    let noise: Vec<f64> = h
+        .channel("acc_noisy")
+        .iter()
+        .zip(clean)
+        .map(|(b, c)| b - c)
+        .collect();
     let s = amplitude_spectrum(&noise, h.fs);
     // amplitude spectrum with Hann: PSD = A² N_eff... use the periodogram directly
     let n = noise.len() as f64;
@@ -342,7 +395,11 @@ fn clipping_bias_and_noise_density_are_as_configured() {
         assert!(h.names.contains(&format!("acc_tri_{suffix}")));
     }
     // tachometer: one pulse per sun revolution (150 Hz)
-    let pulses = h.channel("tach_in_pulse").iter().filter(|p| **p > 0.5).count() as f64;
+    let pulses = h
+        .channel("tach_in_pulse")
+        .iter()
+        .filter(|p| **p > 0.5)
+        .count() as f64;
     let expect = 150.0 * clean.len() as f64 / h.fs;
     assert!((pulses - expect).abs() <= 1.0, "{pulses} vs {expect}");
 }
@@ -359,7 +416,8 @@ fn fault_state_follows_onset_and_ramp_and_run_time_faults_reach_the_signal() {
     let mut sim = Simulation::new(Model::new(&c).unwrap());
     assert!(!sim.fault_state().faults[0].active);
     let fs = sim.sample_rate_hz();
-    sim.advance((0.02 * fs) as usize, &mut |_: &SampleView<'_>| {}).unwrap();
+    sim.advance((0.02 * fs) as usize, &mut |_: &SampleView<'_>| {})
+        .unwrap();
     let st = sim.fault_state();
     assert!(st.faults[0].active);
     assert_eq!(st.faults[0].name, "tooth_crack@planet2#0");
@@ -376,7 +434,11 @@ fn fault_state_follows_onset_and_ramp_and_run_time_faults_reach_the_signal() {
     let st = sim.fault_state();
     assert_eq!(st.active().count(), 1);
     assert_eq!(st.faults[0].member, "sun");
-    let i = sim.sensor_channels().iter().position(|c| c.name == "acc_clean").unwrap();
+    let i = sim
+        .sensor_channels()
+        .iter()
+        .position(|c| c.name == "acc_clean")
+        .unwrap();
     let mut x = Vec::new();
     let skip = (SETTLE_S * fs) as u64;
     sim.advance((RUN_S * fs) as usize, &mut |s: &SampleView<'_>| {
@@ -388,7 +450,10 @@ fn fault_state_follows_onset_and_ramp_and_run_time_faults_reach_the_signal() {
     let f = healthy().freqs();
     let sh = amplitude_spectrum(healthy().channel("acc_clean"), fs);
     let s = amplitude_spectrum(&x, fs);
-    assert!(sideband_sum(&s, f.mesh_hz, f.sun_fault_hz) > 3.0 * sideband_sum(&sh, f.mesh_hz, f.sun_fault_hz));
+    assert!(
+        sideband_sum(&s, f.mesh_hz, f.sun_fault_hz)
+            > 3.0 * sideband_sum(&sh, f.mesh_hz, f.sun_fault_hz)
+    );
 }
 
 /// Faults act on the physics only: a spall, wear, eccentricity, pin error, unbalance and a
@@ -402,8 +467,10 @@ fn every_fault_kind_changes_the_dynamics() {
     let base = GearboxConfig::embedded_default();
     let mut sim0 = Simulation::new(Model::new(&base).unwrap());
     let mut q0 = Vec::new();
-    sim0.advance(400, &mut |s: &SampleView<'_>| q0.push(s.displacement.iter().sum::<f64>()))
-        .unwrap();
+    sim0.advance(400, &mut |s: &SampleView<'_>| {
+        q0.push(s.displacement.iter().sum::<f64>())
+    })
+    .unwrap();
     for (k, m, s) in [
         ("spall", "sun", 2e-5),
         ("missing_tooth", "planet3", 1.0),
@@ -417,9 +484,15 @@ fn every_fault_kind_changes_the_dynamics() {
         c.set_path("faults", &yaml(k, m, s)).unwrap();
         let mut sim = Simulation::new(Model::new(&c).unwrap());
         let mut q = Vec::new();
-        sim.advance(400, &mut |s: &SampleView<'_>| q.push(s.displacement.iter().sum::<f64>()))
-            .unwrap();
-        let diff = q.iter().zip(&q0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        sim.advance(400, &mut |s: &SampleView<'_>| {
+            q.push(s.displacement.iter().sum::<f64>())
+        })
+        .unwrap();
+        let diff = q
+            .iter()
+            .zip(&q0)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(diff > 0.0, "{k} did not change the dynamics");
     }
 }

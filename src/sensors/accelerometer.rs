@@ -117,7 +117,12 @@ impl AccelChannel {
             modes: h
                 .local_modes
                 .iter()
-                .map(|m| (Sdof::new(m.frequency_hz, m.damping_ratio, fs), 1.0 / m.modal_mass_kg))
+                .map(|m| {
+                    (
+                        Sdof::new(m.frequency_hz, m.damping_ratio, fs),
+                        1.0 / m.modal_mass_kg,
+                    )
+                })
                 .collect(),
             filter: (a.cutoff_hz > 0.0).then(|| Butterworth::new(a.filter_order, a.cutoff_hz, fs)),
             gain: a.sensitivity,

@@ -143,7 +143,12 @@ impl HousingPath {
             } else if sup.name == "ring_support" {
                 (global, cfg.supports.ring.axial_position_m, None, [0.0; 3])
             } else if sup.name == "carrier_support" {
-                (global, cfg.supports.carrier.axial_position_m, None, [0.0; 3])
+                (
+                    global,
+                    cfg.supports.carrier.axial_position_m,
+                    None,
+                    [0.0; 3],
+                )
             } else if star && sup.name.starts_with("planet") && sup.name.contains("_bearing_") {
                 // star: the carrier is the housing's torsion bracket, so planet bearing
                 // reactions enter the housing at the planet's position
@@ -253,9 +258,7 @@ impl HousingPath {
 
     /// Evaluates the housing inputs of sample `s` and advances the casing one sample.
     pub fn update(&mut self, s: &SampleView<'_>) {
-        let th = self
-            .carrier_body
-            .map_or(0.0, |i| s.spin_angle_rad[i]);
+        let th = self.carrier_body.map_or(0.0, |i| s.spin_angle_rad[i]);
         let (sn, cs) = th.sin_cos();
         let mut f = [0.0; 3];
         let mut m = [0.0; 3];
@@ -344,7 +347,11 @@ mod tests {
             }
         }
         let expected = (-0.05 * TAU * 100.0 * 10.0 / 100.0f64).exp();
-        assert!((peak2 / peak1 / expected - 1.0).abs() < 0.03, "{}", peak2 / peak1);
+        assert!(
+            (peak2 / peak1 / expected - 1.0).abs() < 0.03,
+            "{}",
+            peak2 / peak1
+        );
     }
 
     #[test]

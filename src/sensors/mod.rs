@@ -245,7 +245,10 @@ pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
     };
     let h = &s.housing;
     pos("sensors.housing.mass_kg".into(), h.mass_kg)?;
-    pos("sensors.housing.polar_inertia_kg_m2".into(), h.polar_inertia_kg_m2)?;
+    pos(
+        "sensors.housing.polar_inertia_kg_m2".into(),
+        h.polar_inertia_kg_m2,
+    )?;
     pos(
         "sensors.housing.diametral_inertia_kg_m2".into(),
         h.diametral_inertia_kg_m2,
@@ -260,7 +263,12 @@ pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
         1.0,
     )?;
     pos("sensors.housing.sensor_radius_m".into(), h.sensor_radius_m)?;
-    ratio("sensors.housing.path_width_deg".into(), h.path_width_deg, 0.0, 360.0)?;
+    ratio(
+        "sensors.housing.path_width_deg".into(),
+        h.path_width_deg,
+        0.0,
+        360.0,
+    )?;
     if !(h.path_floor.is_finite() && (0.0..=1.0).contains(&h.path_floor)) {
         return Err(inv(
             "sensors.housing.path_floor".into(),
@@ -278,10 +286,18 @@ pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
     for (i, a) in s.accelerometers.iter().enumerate() {
         let p = format!("sensors.accelerometers.{i}");
         if a.name.is_empty() || names.contains(&a.name.as_str()) {
-            return Err(inv(format!("{p}.name"), a.name.clone(), "must be non-empty and unique"));
+            return Err(inv(
+                format!("{p}.name"),
+                a.name.clone(),
+                "must be non-empty and unique",
+            ));
         }
         names.push(&a.name);
-        for (f, v) in [("angle_deg", a.angle_deg), ("axial_m", a.axial_m), ("bias_m_s2", a.bias_m_s2)] {
+        for (f, v) in [
+            ("angle_deg", a.angle_deg),
+            ("axial_m", a.axial_m),
+            ("bias_m_s2", a.bias_m_s2),
+        ] {
             if !v.is_finite() {
                 return Err(inv(format!("{p}.{f}"), v.to_string(), "must be finite"));
             }
@@ -309,7 +325,11 @@ pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
     for (i, t) in s.tachometers.iter().enumerate() {
         let p = format!("sensors.tachometers.{i}");
         if t.name.is_empty() || names.contains(&t.name.as_str()) {
-            return Err(inv(format!("{p}.name"), t.name.clone(), "must be non-empty and unique"));
+            return Err(inv(
+                format!("{p}.name"),
+                t.name.clone(),
+                "must be non-empty and unique",
+            ));
         }
         names.push(&t.name);
         if !(1..=1024).contains(&t.pulses_per_rev) {
@@ -429,7 +449,11 @@ impl SensorBank {
     /// Rebuilds the transmission path for a reconfigured model (same sensors), keeping the
     /// filter, noise and angle states.
     pub fn refresh(&mut self, model: &Model) {
-        let mut h = HousingPath::new(model, &self.cfg.housing, model.config().solver.sample_rate_hz);
+        let mut h = HousingPath::new(
+            model,
+            &self.cfg.housing,
+            model.config().solver.sample_rate_hz,
+        );
         std::mem::swap(&mut h, &mut self.housing);
         // keep the casing state: the oscillators are unchanged unless the housing changed
         if h.radius_m == self.housing.radius_m {

@@ -30,7 +30,11 @@ impl TachChannel {
             (Shaft::Output, Arrangement::Planetary) => BodyKind::Carrier,
         };
         TachChannel {
-            body: model.bodies().iter().position(|b| b.kind == kind).expect("shaft body"),
+            body: model
+                .bodies()
+                .iter()
+                .position(|b| b.kind == kind)
+                .expect("shaft body"),
             signal: t.signal,
             ppr: t.pulses_per_rev as f64,
             prev: None,
