@@ -10,9 +10,11 @@
 use std::f64::consts::TAU;
 
 use crate::config::{ConfigError, GearboxConfig, SolverMethod};
+use crate::faults::FaultState;
 use crate::mesh::ContactState;
 use crate::model::{Excitation, MeshOutputs, Model};
 use crate::outputs::Energies;
+use crate::sensors::{SensorBank, SensorChannel};
 use crate::solver::{Dopri5, Rk4};
 
 /// Operating inputs.
@@ -112,6 +114,9 @@ pub struct SampleView<'a> {
     pub acceleration: &'a [f64],
     /// Mesh angle Φ (wrapped) [rad].
     pub mesh_angle_rad: f64,
+    /// Virtual sensor channels ([`Simulation::sensor_channels`] order); empty when the
+    /// config has no sensors.
+    pub sensors: &'a [f64],
 }
 
 /// Receives samples.
@@ -160,6 +165,7 @@ pub struct Simulation {
     /// Per-DOF multiple of the runaway limit: vibratory spin angles carry the static shaft
     /// twist and get a looser limit (×100, in rad).
     runaway_scale: Vec<f64>,
+    sensors: Option<Box<SensorBank>>,
 }
 
 /// Linear ramp of the inputs over one sample interval.
@@ -199,6 +205,8 @@ fn excitation_at(
         exc.body_angle_rad[i] = angles0[i] + b.frame_speed_ratio * dphi;
     }
     model.fill_time_terms(exc);
+    // fault models act inside the dynamics, at every stage time
+    model.faults().apply(exc);
 }
 
 impl Simulation {
@@ -241,6 +249,7 @@ impl Simulation {
                 .iter()
                 .map(|l| if l.ends_with(".rz") { 100.0 } else { 1.0 })
                 .collect(),
+            sensors: SensorBank::new(&model).map(Box::new),
             model,
         };
         sim.reset();
@@ -278,6 +287,9 @@ impl Simulation {
             )),
         };
         self.evaluate_end(0.0);
+        if let Some(b) = self.sensors.as_mut() {
+            b.reset();
+        }
         self.q_prev.copy_from_slice(&self.q);
         self.v_prev.copy_from_slice(&self.v);
     }
@@ -365,6 +377,10 @@ impl Simulation {
             return Err(ConfigError::Structural("bodies".into()));
         }
         let method_changed = model.config().solver.method != self.model.config().solver.method;
+        match self.sensors.as_mut() {
+            Some(b) if b.config() == &model.config().sensors => b.refresh(&model),
+            _ => self.sensors = SensorBank::new(&model).map(Box::new),
+        }
         self.model = model;
         if method_changed {
             self.dopri = None;
@@ -523,6 +539,10 @@ impl Simulation {
                     dof: "acceleration".into(),
                 });
             }
+            if let Some(mut b) = self.sensors.take() {
+                b.update(&self.view());
+                self.sensors = Some(b);
+            }
             sink.sample(&self.view());
         }
         Ok(())
@@ -552,7 +572,23 @@ impl Simulation {
             velocity: &self.v,
             acceleration: &self.a,
             mesh_angle_rad: self.mesh_angle,
+            sensors: self.sensors.as_ref().map_or(&[], |b| b.values()),
         }
+    }
+
+    /// Virtual sensor channels (names, frame ids, units), in [`SampleView::sensors`] order.
+    pub fn sensor_channels(&self) -> &[SensorChannel] {
+        self.sensors.as_ref().map_or(&[], |b| b.channels())
+    }
+
+    /// The sensor bank, if the config has sensors.
+    pub fn sensor_bank(&self) -> Option<&SensorBank> {
+        self.sensors.as_deref()
+    }
+
+    /// Ground truth: the configured faults and their state now.
+    pub fn fault_state(&self) -> FaultState {
+        self.model.faults().state(self.time_s)
     }
 
     /// Energies at the current instant.
