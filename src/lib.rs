@@ -13,3 +13,8 @@
 //! → [`outputs`] → [`analysis`].
 
 pub mod geometry;
+pub mod messages;
+
+/// The ROS 2 adapter (feature `ros`, on by default).
+#[cfg(feature = "ros")]
+pub mod ros;

@@ -1,0 +1,14 @@
+//! The ROS 2 adapter: the `gearbox_twin_node` node over ros2-client / RustDDS.
+//!
+//! - [`args`]: `--ros-args` parsing and name resolution (namespace, remaps).
+//! - [`params`]: ROS parameters ↔ engine configuration and node settings, parameter files.
+//! - [`physics`]: the physics thread (pacing, batching, drop-and-count).
+//! - [`node`]: DDS participant, topics, services, parameters, diagnostics.
+//!
+//! Nothing here opens DDS unless [`node::run`] is called, so `cargo test` runs without a
+//! network.
+
+pub mod args;
+pub mod node;
+pub mod params;
+pub mod physics;

@@ -1,0 +1,469 @@
+//! The node's parameters: the engine configuration under `gearbox.*` (every scalar leaf of
+//! [`GearboxConfig`]) and the node's own settings ([`NodeSettings`]), loaded from ROS parameter
+//! YAML files (`<node>: ros__parameters: ...`) and `-p` overrides over the embedded default,
+//! and validated again on every run-time set.
+
+use ros2_client::ParameterValue;
+use serde_yaml_ng::Value;
+
+use crate::config::GearboxConfig;
+use crate::model::Model;
+
+/// Prefix of the parameters that map onto the engine configuration.
+pub const GEARBOX_PREFIX: &str = "gearbox.";
+
+/// How simulated time relates to the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeMode {
+    /// Paced to the wall clock; stamps are wall-clock time (the default).
+    Realtime,
+    /// As fast as the machine allows; stamps are simulated time, published on `/clock`.
+    Fast,
+    /// Follow a `/clock` (rosgraph_msgs/msg/Clock) that someone else publishes.
+    External,
+}
+
+impl TimeMode {
+    pub fn parse(s: &str) -> Option<TimeMode> {
+        match s {
+            "realtime" => Some(TimeMode::Realtime),
+            "fast" => Some(TimeMode::Fast),
+            "external" => Some(TimeMode::External),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeMode::Realtime => "realtime",
+            TimeMode::Fast => "fast",
+            TimeMode::External => "external",
+        }
+    }
+}
+
+/// The node's own settings (everything that is not engine physics). ROS parameter names in
+/// brackets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeSettings {
+    /// [`time_mode`] realtime | fast | external. Default realtime. Read-only at run time.
+    pub time_mode: TimeMode,
+    /// [`frame_id`] header frame of the batches. Default `gearbox_housing`.
+    pub frame_id: String,
+    /// [`publish.vibration_batch_s`] length of one vibration batch [s]. Default 0.02.
+    pub vibration_batch_s: f64,
+    /// [`publish.mesh_force_rate_hz`] sample rate of published mesh forces [Hz]; the engine's
+    /// samples are decimated by round(sample_rate / this). Default 5120.
+    pub mesh_force_rate_hz: f64,
+    /// [`publish.mesh_force_batch_s`] length of one mesh-force batch [s]. Default 0.02.
+    pub mesh_force_batch_s: f64,
+    /// [`publish.load_sharing_window_s`] load-sharing evaluation window [s]. Default 0.1.
+    pub load_sharing_window_s: f64,
+    /// [`publish.energy_rate_hz`] rate of `energies` messages [Hz]. Default 10.
+    pub energy_rate_hz: f64,
+    /// [`publish.joint_state_rate_hz`] rate of `joint_states` messages [Hz]. Default 50.
+    pub joint_state_rate_hz: f64,
+    /// [`realtime.chunk_s`] simulated time advanced between two looks at commands and the
+    /// clock [s]; bounds the input-to-output latency. Default 0.005.
+    pub chunk_s: f64,
+    /// [`realtime.max_lag_s`] in realtime mode, the lag behind the wall clock beyond which the
+    /// node stops catching up and re-anchors its clock (a "slip") [s]. Default 0.25.
+    pub max_lag_s: f64,
+    /// [`inputs.max_speed_rad_s`] largest accepted input speed [rad/s]. Default 3000.
+    pub max_speed_rad_s: f64,
+    /// [`inputs.max_torque_n_m`] largest accepted load torque [N·m]. Default 50000.
+    pub max_torque_n_m: f64,
+    /// [`inputs.max_rate_hz`] input message rate per topic beyond which a flood is reported
+    /// [1/s] (only the latest value per physics chunk takes effect anyway). Default 200.
+    pub max_input_rate_hz: f64,
+    /// [`inputs.initial_speed_rad_s`] input speed at start [rad/s]. Default 0.
+    pub initial_speed_rad_s: f64,
+    /// [`inputs.initial_torque_n_m`] load torque at start [N·m]. Default 0.
+    pub initial_torque_n_m: f64,
+}
+
+impl Default for NodeSettings {
+    fn default() -> Self {
+        NodeSettings {
+            time_mode: TimeMode::Realtime,
+            frame_id: "gearbox_housing".into(),
+            vibration_batch_s: 0.02,
+            mesh_force_rate_hz: 5120.0,
+            mesh_force_batch_s: 0.02,
+            load_sharing_window_s: 0.1,
+            energy_rate_hz: 10.0,
+            joint_state_rate_hz: 50.0,
+            chunk_s: 0.005,
+            max_lag_s: 0.25,
+            max_speed_rad_s: 3000.0,
+            max_torque_n_m: 50_000.0,
+            max_input_rate_hz: 200.0,
+            initial_speed_rad_s: 0.0,
+            initial_torque_n_m: 0.0,
+        }
+    }
+}
+
+fn as_f64(v: &ParameterValue) -> Option<f64> {
+    match v {
+        ParameterValue::Double(d) => Some(*d),
+        ParameterValue::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+fn in_range(name: &str, v: f64, lo: f64, hi: f64) -> Result<f64, String> {
+    if !v.is_finite() {
+        return Err(format!("{name} = {v} must be finite"));
+    }
+    if v < lo || v > hi {
+        return Err(format!("{name} = {v} must be within [{lo}, {hi}]"));
+    }
+    Ok(v)
+}
+
+impl NodeSettings {
+    /// Names and current values of all settings, as ROS parameters.
+    pub fn parameters(&self) -> Vec<(String, ParameterValue)> {
+        use ParameterValue::{Double, String as S};
+        vec![
+            ("time_mode".into(), S(self.time_mode.name().into())),
+            ("frame_id".into(), S(self.frame_id.clone())),
+            ("publish.vibration_batch_s".into(), Double(self.vibration_batch_s)),
+            ("publish.mesh_force_rate_hz".into(), Double(self.mesh_force_rate_hz)),
+            ("publish.mesh_force_batch_s".into(), Double(self.mesh_force_batch_s)),
+            ("publish.load_sharing_window_s".into(), Double(self.load_sharing_window_s)),
+            ("publish.energy_rate_hz".into(), Double(self.energy_rate_hz)),
+            ("publish.joint_state_rate_hz".into(), Double(self.joint_state_rate_hz)),
+            ("realtime.chunk_s".into(), Double(self.chunk_s)),
+            ("realtime.max_lag_s".into(), Double(self.max_lag_s)),
+            ("inputs.max_speed_rad_s".into(), Double(self.max_speed_rad_s)),
+            ("inputs.max_torque_n_m".into(), Double(self.max_torque_n_m)),
+            ("inputs.max_rate_hz".into(), Double(self.max_input_rate_hz)),
+            ("inputs.initial_speed_rad_s".into(), Double(self.initial_speed_rad_s)),
+            ("inputs.initial_torque_n_m".into(), Double(self.initial_torque_n_m)),
+        ]
+    }
+
+    /// Does `name` belong to the node settings?
+    pub fn is_setting(name: &str) -> bool {
+        NodeSettings::default().parameters().iter().any(|(n, _)| n == name)
+    }
+
+    /// Set one setting from a parameter value, checking type and range.
+    pub fn set(&mut self, name: &str, value: &ParameterValue) -> Result<(), String> {
+        let num = |lo: f64, hi: f64| -> Result<f64, String> {
+            let v = as_f64(value)
+                .ok_or_else(|| format!("{name} must be a number, got {value:?}"))?;
+            in_range(name, v, lo, hi)
+        };
+        match name {
+            "time_mode" => match value {
+                ParameterValue::String(s) => {
+                    self.time_mode = TimeMode::parse(s).ok_or_else(|| {
+                        format!("time_mode = '{s}' must be one of realtime, fast, external")
+                    })?
+                }
+                _ => return Err(format!("time_mode must be a string, got {value:?}")),
+            },
+            "frame_id" => match value {
+                ParameterValue::String(s) => self.frame_id = s.clone(),
+                _ => return Err(format!("frame_id must be a string, got {value:?}")),
+            },
+            "publish.vibration_batch_s" => self.vibration_batch_s = num(1e-3, 1.0)?,
+            "publish.mesh_force_rate_hz" => self.mesh_force_rate_hz = num(1.0, 1e6)?,
+            "publish.mesh_force_batch_s" => self.mesh_force_batch_s = num(1e-3, 1.0)?,
+            "publish.load_sharing_window_s" => self.load_sharing_window_s = num(1e-3, 10.0)?,
+            "publish.energy_rate_hz" => self.energy_rate_hz = num(0.1, 1000.0)?,
+            "publish.joint_state_rate_hz" => self.joint_state_rate_hz = num(0.1, 1000.0)?,
+            "realtime.chunk_s" => self.chunk_s = num(1e-4, 0.1)?,
+            "realtime.max_lag_s" => self.max_lag_s = num(0.01, 60.0)?,
+            "inputs.max_speed_rad_s" => self.max_speed_rad_s = num(0.0, 1e5)?,
+            "inputs.max_torque_n_m" => self.max_torque_n_m = num(0.0, 1e8)?,
+            "inputs.max_rate_hz" => self.max_input_rate_hz = num(1.0, 1e6)?,
+            "inputs.initial_speed_rad_s" => {
+                self.initial_speed_rad_s = num(0.0, self.max_speed_rad_s)?
+            }
+            "inputs.initial_torque_n_m" => {
+                self.initial_torque_n_m = num(0.0, self.max_torque_n_m)?
+            }
+            _ => return Err(format!("unknown parameter '{name}'")),
+        }
+        Ok(())
+    }
+}
+
+/// Engine configuration plus node settings: everything the parameters describe.
+#[derive(Debug, Clone)]
+pub struct NodeConfig {
+    pub gearbox: GearboxConfig,
+    pub settings: NodeSettings,
+}
+
+/// A YAML scalar or scalar list as a ROS parameter value (`None` for null and maps).
+pub fn yaml_to_parameter(v: &Value) -> Option<ParameterValue> {
+    match v {
+        Value::Bool(b) => Some(ParameterValue::Boolean(*b)),
+        Value::Number(n) => {
+            if let Some(i) = n.as_i64() {
+                Some(ParameterValue::Integer(i))
+            } else {
+                n.as_f64().map(ParameterValue::Double)
+            }
+        }
+        Value::String(s) => Some(ParameterValue::String(s.clone())),
+        Value::Sequence(seq) => {
+            if seq.iter().all(|x| matches!(x, Value::Bool(_))) && !seq.is_empty() {
+                Some(ParameterValue::BooleanArray(seq.iter().filter_map(Value::as_bool).collect()))
+            } else if seq.iter().all(|x| x.as_i64().is_some()) && !seq.is_empty() {
+                Some(ParameterValue::IntegerArray(seq.iter().filter_map(Value::as_i64).collect()))
+            } else if seq.iter().all(|x| x.as_f64().is_some()) {
+                Some(ParameterValue::DoubleArray(seq.iter().filter_map(Value::as_f64).collect()))
+            } else if seq.iter().all(|x| x.as_str().is_some()) {
+                Some(ParameterValue::StringArray(
+                    seq.iter().filter_map(|x| x.as_str().map(str::to_string)).collect(),
+                ))
+            } else {
+                None
+            }
+        }
+        Value::Tagged(t) => yaml_to_parameter(&t.value),
+        Value::Null | Value::Mapping(_) => None,
+    }
+}
+
+fn f64_yaml(d: f64) -> String {
+    // `{:?}` keeps a decimal point or exponent, so YAML reads the text back as a float.
+    format!("{d:?}")
+}
+
+/// A ROS parameter value as YAML text for [`GearboxConfig::set_path`].
+pub fn parameter_to_yaml(v: &ParameterValue) -> Result<String, String> {
+    let quote = |s: &str| serde_yaml_ng::to_string(&Value::String(s.to_string()))
+        .map(|t| t.trim_end().to_string())
+        .map_err(|e| e.to_string());
+    Ok(match v {
+        ParameterValue::NotSet => return Err("a value is required (parameters cannot be unset)".into()),
+        ParameterValue::Boolean(b) => b.to_string(),
+        ParameterValue::Integer(i) => i.to_string(),
+        ParameterValue::Double(d) => {
+            if !d.is_finite() {
+                return Err(format!("value {d} must be finite"));
+            }
+            f64_yaml(*d)
+        }
+        ParameterValue::String(s) => quote(s)?,
+        ParameterValue::ByteArray(a) => format!("{a:?}"),
+        ParameterValue::BooleanArray(a) => format!("{a:?}"),
+        ParameterValue::IntegerArray(a) => format!("{a:?}"),
+        ParameterValue::DoubleArray(a) => {
+            if a.iter().any(|d| !d.is_finite()) {
+                return Err("array values must be finite".into());
+            }
+            format!("[{}]", a.iter().map(|d| f64_yaml(*d)).collect::<Vec<_>>().join(", "))
+        }
+        ParameterValue::StringArray(a) => {
+            let items: Result<Vec<String>, String> = a.iter().map(|s| quote(s)).collect();
+            format!("[{}]", items?.join(", "))
+        }
+    })
+}
+
+impl NodeConfig {
+    /// Embedded engine default and default settings.
+    pub fn embedded_default() -> NodeConfig {
+        NodeConfig { gearbox: GearboxConfig::embedded_default(), settings: NodeSettings::default() }
+    }
+
+    /// Apply one parameter (from a file, `-p`, or a run-time set), validating it: engine
+    /// parameters through [`GearboxConfig::set_path`] and a trial [`Model::new`]. With
+    /// `running`, structural engine parameters and `time_mode` are refused.
+    pub fn apply(&mut self, name: &str, value: &ParameterValue, running: bool) -> Result<(), String> {
+        if let Some(path) = name.strip_prefix(GEARBOX_PREFIX) {
+            if running && GearboxConfig::is_structural(path) {
+                return Err(format!(
+                    "{name} is structural (tooth counts, planet count, degrees of freedom): \
+                     it cannot change at run time; restart the node with a new configuration"
+                ));
+            }
+            let text = parameter_to_yaml(value).map_err(|e| format!("{name}: {e}"))?;
+            let mut trial = self.gearbox.clone();
+            trial.set_path(path, &text).map_err(|e| format!("{name}: {e}"))?;
+            Model::new(&trial).map_err(|e| format!("{name} = {text} refused: {e}"))?;
+            self.gearbox = trial;
+            Ok(())
+        } else if NodeSettings::is_setting(name) {
+            if running && name == "time_mode" {
+                return Err("time_mode is read-only at run time; restart the node to change it".into());
+            }
+            let mut trial = self.settings.clone();
+            trial.set(name, value)?;
+            self.settings = trial;
+            Ok(())
+        } else {
+            Err(format!("unknown parameter '{name}'"))
+        }
+    }
+
+    /// All parameters with their current values: node settings, then engine leaves.
+    pub fn parameters(&self) -> Vec<(String, ParameterValue)> {
+        let mut out = self.settings.parameters();
+        for (path, v) in self.gearbox.leaf_paths() {
+            if let Some(p) = yaml_to_parameter(&v) {
+                out.push((format!("{GEARBOX_PREFIX}{path}"), p));
+            }
+        }
+        out
+    }
+}
+
+/// Does a params-file key (`gearbox_twin`, `/ns/gearbox_twin`, `/**`, `/**/gearbox_twin`,
+/// `ns/*`) select this node? Follows rcl's wildcard rules for `*` (one token) and `**` (any).
+pub fn node_key_matches(key: &str, fq_node_name: &str, base_name: &str) -> bool {
+    if !key.contains('/') {
+        return key == base_name || key == "*" || key == "**";
+    }
+    let key_toks: Vec<&str> = key.trim_start_matches('/').split('/').collect();
+    let name_toks: Vec<&str> = fq_node_name.trim_start_matches('/').split('/').collect();
+    fn m(k: &[&str], n: &[&str]) -> bool {
+        match (k.first(), n.first()) {
+            (None, None) => true,
+            (Some(&"**"), _) => m(&k[1..], n) || (!n.is_empty() && m(k, &n[1..])),
+            (Some(kt), Some(nt)) => (*kt == "*" || kt == nt) && m(&k[1..], &n[1..]),
+            _ => false,
+        }
+    }
+    m(&key_toks, &name_toks)
+}
+
+/// Flatten a `ros__parameters` map into dotted names, in document order.
+fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
+    match v {
+        Value::Mapping(map) => {
+            for (k, v) in map {
+                let key = match k {
+                    Value::String(s) => s.clone(),
+                    other => serde_yaml_ng::to_string(other).unwrap_or_default().trim().to_string(),
+                };
+                let name = if prefix.is_empty() { key } else { format!("{prefix}.{key}") };
+                flatten(&name, v, out);
+            }
+        }
+        other => out.push((prefix.to_string(), other.clone())),
+    }
+}
+
+/// Parse a ROS 2 parameter file and return the parameters that apply to this node, in order.
+pub fn parameters_from_file_text(
+    text: &str,
+    fq_node_name: &str,
+    base_name: &str,
+) -> Result<Vec<(String, Value)>, String> {
+    let doc: Value = serde_yaml_ng::from_str(text).map_err(|e| format!("not valid YAML: {e}"))?;
+    let Value::Mapping(top) = doc else {
+        return Err("top level must be a map of node names".into());
+    };
+    let mut out = Vec::new();
+    for (k, v) in &top {
+        let Some(key) = k.as_str() else {
+            return Err("node keys must be strings".into());
+        };
+        if !node_key_matches(key, fq_node_name, base_name) {
+            continue;
+        }
+        let params = v
+            .get("ros__parameters")
+            .ok_or_else(|| format!("entry '{key}' has no 'ros__parameters' map"))?;
+        if !params.is_mapping() {
+            return Err(format!("'{key}: ros__parameters' must be a map"));
+        }
+        flatten("", params, &mut out);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn node_keys_match_like_rcl() {
+        let fq = "/plant/gb1/gearbox_twin";
+        assert!(node_key_matches("gearbox_twin", fq, "gearbox_twin"));
+        assert!(node_key_matches("/**", fq, "gearbox_twin"));
+        assert!(node_key_matches("/**/gearbox_twin", fq, "gearbox_twin"));
+        assert!(node_key_matches("/plant/*/gearbox_twin", fq, "gearbox_twin"));
+        assert!(node_key_matches("/plant/gb1/gearbox_twin", fq, "gearbox_twin"));
+        assert!(!node_key_matches("/plant/gearbox_twin", fq, "gearbox_twin"));
+        assert!(!node_key_matches("other", fq, "gearbox_twin"));
+    }
+
+    #[test]
+    fn parameter_files_flatten_in_order_and_select_the_node() {
+        let text = "
+/**:
+  ros__parameters:
+    time_mode: fast
+gearbox_twin:
+  ros__parameters:
+    publish:
+      energy_rate_hz: 5.0
+other_node:
+  ros__parameters:
+    time_mode: external
+";
+        let p = parameters_from_file_text(text, "/gearbox_twin", "gearbox_twin").unwrap();
+        let names: Vec<&str> = p.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["time_mode", "publish.energy_rate_hz"]);
+        assert!(parameters_from_file_text("gearbox_twin: [1", "/g", "g").is_err());
+        assert!(parameters_from_file_text("gearbox_twin: {x: 1}", "/gearbox_twin", "gearbox_twin").is_err());
+    }
+
+    #[test]
+    fn settings_validate_type_and_range() {
+        let mut s = NodeSettings::default();
+        assert!(s.set("publish.energy_rate_hz", &ParameterValue::Double(20.0)).is_ok());
+        assert_eq!(s.energy_rate_hz, 20.0);
+        assert!(s.set("publish.energy_rate_hz", &ParameterValue::Double(f64::NAN)).is_err());
+        assert!(s.set("publish.energy_rate_hz", &ParameterValue::Double(-1.0)).is_err());
+        assert!(s.set("publish.energy_rate_hz", &ParameterValue::String("x".into())).is_err());
+        assert!(s.set("time_mode", &ParameterValue::String("warp".into())).is_err());
+        assert!(s.set("nope", &ParameterValue::Double(1.0)).is_err());
+    }
+
+    #[test]
+    fn parameter_values_become_yaml_the_config_reads_back() {
+        assert_eq!(parameter_to_yaml(&ParameterValue::Double(5e-5)).unwrap(), "5e-5");
+        assert_eq!(parameter_to_yaml(&ParameterValue::Double(100.0)).unwrap(), "100.0");
+        assert_eq!(parameter_to_yaml(&ParameterValue::Integer(3)).unwrap(), "3");
+        assert!(parameter_to_yaml(&ParameterValue::Double(f64::INFINITY)).is_err());
+        assert!(parameter_to_yaml(&ParameterValue::NotSet).is_err());
+        let v: Value = serde_yaml_ng::from_str(&parameter_to_yaml(&ParameterValue::Double(5e-5)).unwrap()).unwrap();
+        assert_eq!(v.as_f64(), Some(5e-5));
+        let s = parameter_to_yaml(&ParameterValue::String("a: b".into())).unwrap();
+        let v: Value = serde_yaml_ng::from_str(&s).unwrap();
+        assert_eq!(v.as_str(), Some("a: b"));
+    }
+
+    #[test]
+    fn node_config_declares_every_leaf_and_refuses_structural_changes_at_run_time() {
+        let mut c = NodeConfig::embedded_default();
+        let params = c.parameters();
+        assert!(params.iter().any(|(n, _)| n == "time_mode"));
+        let leaves = c.gearbox.leaf_paths().len();
+        assert!(params.iter().filter(|(n, _)| n.starts_with(GEARBOX_PREFIX)).count() <= leaves);
+        let structural = c
+            .gearbox
+            .leaf_paths()
+            .into_iter()
+            .map(|(p, _)| p)
+            .find(|p| GearboxConfig::is_structural(p))
+            .expect("some structural leaf");
+        let name = format!("{GEARBOX_PREFIX}{structural}");
+        let value = params.iter().find(|(n, _)| *n == name).unwrap().1.clone();
+        assert!(c.apply(&name, &value, true).is_err());
+        assert!(c.apply("time_mode", &ParameterValue::String("fast".into()), true).is_err());
+        assert!(c.apply("time_mode", &ParameterValue::String("fast".into()), false).is_ok());
+        assert!(c.apply("gearbox.no.such.leaf", &ParameterValue::Double(1.0), true).is_err());
+    }
+}
