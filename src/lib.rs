@@ -12,9 +12,20 @@
 //! Data flows: [`config`] → [`geometry`] → [`mesh`] → [`model`] → [`solver`] → [`simulation`]
 //! → [`outputs`] → [`analysis`].
 
+pub mod analysis;
+pub mod config;
 pub mod geometry;
+pub mod mesh;
 pub mod messages;
+pub mod model;
+pub mod outputs;
+pub mod simulation;
+pub mod solver;
 
 /// The ROS 2 adapter (feature `ros`, on by default).
 #[cfg(feature = "ros")]
 pub mod ros;
+
+pub use config::{ConfigError, GearboxConfig};
+pub use model::Model;
+pub use simulation::{Inputs, OutputSink, SampleView, SimError, Simulation};
