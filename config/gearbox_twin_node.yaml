@@ -17,19 +17,25 @@ gearbox_twin:
       vibration_batch_s: 0.02        # [s] one VibrationBatch per 20 ms (1024 samples at 51.2 kHz)
       mesh_force_rate_hz: 5120.0     # [Hz] mesh forces decimated from the engine sample rate
       mesh_force_batch_s: 0.02       # [s]
-      load_sharing_window_s: 0.1     # [s] one LoadSharing per window
       energy_rate_hz: 10.0           # [Hz]
       joint_state_rate_hz: 50.0      # [Hz]
     realtime:
       chunk_s: 0.005                 # [s] simulated time between two looks at inputs/commands
       max_lag_s: 0.25                # [s] lag beyond which the clock is re-anchored (a "slip")
     inputs:
-      max_speed_rad_s: 3000.0        # [rad/s] larger input_speed values are rejected
-      max_torque_n_m: 50000.0        # [N·m] larger load_torque values are rejected
       max_rate_hz: 200.0             # [1/s] input messages per topic beyond this: flood warning
-      initial_speed_rad_s: 0.0       # [rad/s] until the first input_speed message
-      initial_torque_n_m: 0.0        # [N·m] until the first load_torque message
-    # Engine configuration overrides (same tree as the engine's YAML config), e.g.:
-    # gearbox:
-    #   meshes:
-    #     backlash_m: 4.0e-5
+    # Engine configuration (same tree as config/default_gearbox.yaml, whose values stand
+    # behind everything not given here). The node starts at gearbox.operating's speed and
+    # torque; input_speed / load_torque messages beyond operating.max_* are rejected, and so
+    # are negative ones. The load-sharing window is gearbox.outputs.load_sharing_window_s.
+    gearbox:
+      operating:
+        input_speed_rpm: 9000.0      # [rpm] at start (paper Table 4)
+        load_torque_n_m: 9840.0      # [N·m] at start (paper Table 4, rated)
+        max_input_speed_rad_s: 2100.0
+        max_load_torque_n_m: 50000.0
+      meshes:
+        sun_planet:
+          backlash_m: 200.0e-6       # [m] settable at run time
+        ring_planet:
+          backlash_m: 200.0e-6

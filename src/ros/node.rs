@@ -183,7 +183,11 @@ fn handle_input(
     } else if value < 0.0 {
         Some(format!("{} = {value} {unit} is negative", KIND_NAMES[kind]))
     } else if value > limit {
-        let param = if kind == 0 { "inputs.max_speed_rad_s" } else { "inputs.max_torque_n_m" };
+        let param = if kind == 0 {
+            "gearbox.operating.max_input_speed_rad_s"
+        } else {
+            "gearbox.operating.max_load_torque_n_m"
+        };
         Some(format!("{} = {value} {unit} exceeds {param} = {limit}", KIND_NAMES[kind]))
     } else {
         None
@@ -360,9 +364,6 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     }
 
     let (cfg, startup_warnings) = load_config(&ros_args, &resolver);
-    for w in &startup_warnings {
-        log.warn(w);
-    }
     let model = Model::new(&cfg.gearbox).context("building the gearbox model")?;
     let settings = cfg.settings.clone();
     let mode = settings.time_mode;
@@ -424,6 +425,10 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
         .new_node(node_name, options)
         .map_err(|e| anyhow!("cannot create node: {e}"))?;
     *log.rosout.lock().expect("logger lock") = Some(node.logging_handle());
+    // Logged once rosout exists (they also stay in the diagnostics' configuration status).
+    for w in &startup_warnings {
+        log.warn(&format!("configuration: {w}"));
+    }
 
     // Topics.
     let pub_qos = qos_reliable(10);
@@ -494,7 +499,10 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     let spinner = node.spinner().map_err(|e| anyhow!("spinner: {e:?}"))?;
 
     // Physics.
-    let targets = Arc::new(Targets::new(settings.initial_speed_rad_s, settings.initial_torque_n_m));
+    // Start at the configured operating point (the engine's own initial state).
+    let op = cfg.gearbox.operating.clone();
+    let initial_speed = op.input_speed_rpm * std::f64::consts::PI / 30.0;
+    let targets = Arc::new(Targets::new(initial_speed, op.load_torque_n_m));
     let stats = Arc::new(Mutex::new(Stats::default()));
     let finished = Arc::new(AtomicBool::new(false));
     let (out_tx, out_rx) = mpsc::sync_channel::<Output>(64);
@@ -561,7 +569,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     ));
 
     let input_state = Mutex::new(InputState {
-        target: [settings.initial_speed_rad_s, settings.initial_torque_n_m],
+        target: [initial_speed, op.load_torque_n_m],
         ..InputState::default()
     });
     let config_state = Mutex::new(ConfigState {
@@ -576,7 +584,8 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     let exit_reason = rt.block_on(async {
         let limits = || {
             let c = shared_cfg.lock().expect("config lock");
-            (c.settings.max_speed_rad_s, c.settings.max_torque_n_m, c.settings.max_input_rate_hz)
+            let op = &c.gearbox.operating;
+            (op.max_input_speed_rad_s, op.max_load_torque_n_m, c.settings.max_input_rate_hz)
         };
         let speed_loop = async {
             let mut s = pin!(s_speed.async_stream());

@@ -57,8 +57,6 @@ pub struct NodeSettings {
     pub mesh_force_rate_hz: f64,
     /// [`publish.mesh_force_batch_s`] length of one mesh-force batch [s]. Default 0.02.
     pub mesh_force_batch_s: f64,
-    /// [`publish.load_sharing_window_s`] load-sharing evaluation window [s]. Default 0.1.
-    pub load_sharing_window_s: f64,
     /// [`publish.energy_rate_hz`] rate of `energies` messages [Hz]. Default 10.
     pub energy_rate_hz: f64,
     /// [`publish.joint_state_rate_hz`] rate of `joint_states` messages [Hz]. Default 50.
@@ -69,17 +67,9 @@ pub struct NodeSettings {
     /// [`realtime.max_lag_s`] in realtime mode, the lag behind the wall clock beyond which the
     /// node stops catching up and re-anchors its clock (a "slip") [s]. Default 0.25.
     pub max_lag_s: f64,
-    /// [`inputs.max_speed_rad_s`] largest accepted input speed [rad/s]. Default 3000.
-    pub max_speed_rad_s: f64,
-    /// [`inputs.max_torque_n_m`] largest accepted load torque [N·m]. Default 50000.
-    pub max_torque_n_m: f64,
     /// [`inputs.max_rate_hz`] input message rate per topic beyond which a flood is reported
     /// [1/s] (only the latest value per physics chunk takes effect anyway). Default 200.
     pub max_input_rate_hz: f64,
-    /// [`inputs.initial_speed_rad_s`] input speed at start [rad/s]. Default 0.
-    pub initial_speed_rad_s: f64,
-    /// [`inputs.initial_torque_n_m`] load torque at start [N·m]. Default 0.
-    pub initial_torque_n_m: f64,
 }
 
 impl Default for NodeSettings {
@@ -90,16 +80,11 @@ impl Default for NodeSettings {
             vibration_batch_s: 0.02,
             mesh_force_rate_hz: 5120.0,
             mesh_force_batch_s: 0.02,
-            load_sharing_window_s: 0.1,
             energy_rate_hz: 10.0,
             joint_state_rate_hz: 50.0,
             chunk_s: 0.005,
             max_lag_s: 0.25,
-            max_speed_rad_s: 3000.0,
-            max_torque_n_m: 50_000.0,
             max_input_rate_hz: 200.0,
-            initial_speed_rad_s: 0.0,
-            initial_torque_n_m: 0.0,
         }
     }
 }
@@ -132,16 +117,11 @@ impl NodeSettings {
             ("publish.vibration_batch_s".into(), Double(self.vibration_batch_s)),
             ("publish.mesh_force_rate_hz".into(), Double(self.mesh_force_rate_hz)),
             ("publish.mesh_force_batch_s".into(), Double(self.mesh_force_batch_s)),
-            ("publish.load_sharing_window_s".into(), Double(self.load_sharing_window_s)),
             ("publish.energy_rate_hz".into(), Double(self.energy_rate_hz)),
             ("publish.joint_state_rate_hz".into(), Double(self.joint_state_rate_hz)),
             ("realtime.chunk_s".into(), Double(self.chunk_s)),
             ("realtime.max_lag_s".into(), Double(self.max_lag_s)),
-            ("inputs.max_speed_rad_s".into(), Double(self.max_speed_rad_s)),
-            ("inputs.max_torque_n_m".into(), Double(self.max_torque_n_m)),
             ("inputs.max_rate_hz".into(), Double(self.max_input_rate_hz)),
-            ("inputs.initial_speed_rad_s".into(), Double(self.initial_speed_rad_s)),
-            ("inputs.initial_torque_n_m".into(), Double(self.initial_torque_n_m)),
         ]
     }
 
@@ -173,20 +153,11 @@ impl NodeSettings {
             "publish.vibration_batch_s" => self.vibration_batch_s = num(1e-3, 1.0)?,
             "publish.mesh_force_rate_hz" => self.mesh_force_rate_hz = num(1.0, 1e6)?,
             "publish.mesh_force_batch_s" => self.mesh_force_batch_s = num(1e-3, 1.0)?,
-            "publish.load_sharing_window_s" => self.load_sharing_window_s = num(1e-3, 10.0)?,
             "publish.energy_rate_hz" => self.energy_rate_hz = num(0.1, 1000.0)?,
             "publish.joint_state_rate_hz" => self.joint_state_rate_hz = num(0.1, 1000.0)?,
             "realtime.chunk_s" => self.chunk_s = num(1e-4, 0.1)?,
             "realtime.max_lag_s" => self.max_lag_s = num(0.01, 60.0)?,
-            "inputs.max_speed_rad_s" => self.max_speed_rad_s = num(0.0, 1e5)?,
-            "inputs.max_torque_n_m" => self.max_torque_n_m = num(0.0, 1e8)?,
             "inputs.max_rate_hz" => self.max_input_rate_hz = num(1.0, 1e6)?,
-            "inputs.initial_speed_rad_s" => {
-                self.initial_speed_rad_s = num(0.0, self.max_speed_rad_s)?
-            }
-            "inputs.initial_torque_n_m" => {
-                self.initial_torque_n_m = num(0.0, self.max_torque_n_m)?
-            }
             _ => return Err(format!("unknown parameter '{name}'")),
         }
         Ok(())
@@ -228,7 +199,10 @@ pub fn yaml_to_parameter(v: &Value) -> Option<ParameterValue> {
             }
         }
         Value::Tagged(t) => yaml_to_parameter(&t.value),
-        Value::Null | Value::Mapping(_) => None,
+        // A null leaf (e.g. "derive this value") is declared NOT_SET; any typed value may be
+        // set later, the engine's validation decides.
+        Value::Null => Some(ParameterValue::NotSet),
+        Value::Mapping(_) => None,
     }
 }
 

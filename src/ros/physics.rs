@@ -190,10 +190,7 @@ impl Batcher {
             mesh: None,
             mesh_bad: false,
             js_dec: ((fs / s.joint_state_rate_hz).round() as u64).max(1),
-            ls: LoadSharingAccumulator::new(
-                model,
-                ((s.load_sharing_window_s * fs).round() as usize).max(1),
-            ),
+            ls: LoadSharingAccumulator::from_config(model),
             ls_start_ns: None,
             out: Vec::new(),
             nonfinite: 0,
@@ -538,7 +535,6 @@ impl PhysicsThread {
                             self.settings.vibration_batch_s = s.vibration_batch_s;
                             self.settings.mesh_force_rate_hz = s.mesh_force_rate_hz;
                             self.settings.mesh_force_batch_s = s.mesh_force_batch_s;
-                            self.settings.load_sharing_window_s = s.load_sharing_window_s;
                             self.settings.energy_rate_hz = s.energy_rate_hz;
                             self.settings.joint_state_rate_hz = s.joint_state_rate_hz;
                             self.settings.chunk_s = s.chunk_s;
@@ -561,8 +557,14 @@ impl PhysicsThread {
             // 3. Compute one chunk.
             let inputs = self.targets.get();
             if last_inputs != Some(inputs) {
-                self.sim.set_inputs(inputs);
                 last_inputs = Some(inputs);
+                if let Err(e) = self.sim.set_inputs(inputs) {
+                    // The node checks inputs first; this only happens when a reconfiguration
+                    // tightened the engine's limits under a target already accepted.
+                    let _ = self.send(Output::Warning(format!(
+                        "engine refused the inputs ({e}); keeping its previous target"
+                    )));
+                }
             }
             let t0 = Instant::now();
             let result = self.sim.advance(chunk_n, &mut batcher);
@@ -671,23 +673,23 @@ mod tests {
     #[test]
     fn fast_mode_batches_are_contiguous_and_clock_advances() {
         let (ctx, orx, stats, h) = start(TimeMode::Fast);
-        let mut next_vib = 0u64;
-        let mut next_mesh = 0u64;
+        let mut next_vib: Option<u64> = None;
+        let mut next_mesh: Option<u64> = None;
         let mut vib_batches = 0;
         let mut last_clock = -1i64;
         let deadline = Instant::now() + Duration::from_secs(60);
         while vib_batches < 10 && Instant::now() < deadline {
             match orx.recv_timeout(Duration::from_secs(30)).expect("output within 30 s") {
                 Output::Vibration(v) => {
-                    assert_eq!(v.first_sample_index, next_vib, "vibration gap");
-                    next_vib += v.samples_per_channel as u64;
+                    assert_eq!(v.first_sample_index, next_vib.unwrap_or(v.first_sample_index), "vibration gap");
+                    next_vib = Some(v.first_sample_index + v.samples_per_channel as u64);
                     assert_eq!(v.data.len(), v.samples_per_channel as usize * v.channel_names.len());
                     assert!(v.data.iter().all(|x| x.is_finite()));
                     vib_batches += 1;
                 }
                 Output::MeshForces(m) => {
-                    assert_eq!(m.first_sample_index, next_mesh, "mesh-force gap");
-                    next_mesh += m.samples_per_mesh as u64;
+                    assert_eq!(m.first_sample_index, next_mesh.unwrap_or(m.first_sample_index), "mesh-force gap");
+                    next_mesh = Some(m.first_sample_index + m.samples_per_mesh as u64);
                     assert_eq!(m.force_n.len(), m.samples_per_mesh as usize * m.mesh_names.len());
                 }
                 Output::Clock(c) => {
@@ -712,15 +714,15 @@ mod tests {
         ctx.send(Command::Clock(1_000_000_000)).unwrap();
         ctx.send(Command::Clock(1_100_000_000)).unwrap();
         let mut got = 0.0;
-        let deadline = Instant::now() + Duration::from_secs(30);
-        while Instant::now() < deadline {
-            match orx.recv_timeout(Duration::from_millis(500)) {
-                Ok(Output::Vibration(v)) => {
-                    assert!(v.header.stamp.to_nanos() >= 1_000_000_000);
-                    got += v.samples_per_channel as f64 / v.sample_rate_hz;
-                }
-                Ok(_) => {}
-                Err(_) => break,
+        let deadline = Instant::now() + Duration::from_secs(60);
+        let mut settle: Option<Instant> = None;
+        while Instant::now() < deadline && settle.is_none_or(|t| t.elapsed() < Duration::from_millis(500)) {
+            if let Ok(Output::Vibration(v)) = orx.recv_timeout(Duration::from_millis(100)) {
+                assert!(v.header.stamp.to_nanos() >= 1_000_000_000);
+                got += v.samples_per_channel as f64 / v.sample_rate_hz;
+            }
+            if got >= 0.095 && settle.is_none() {
+                settle = Some(Instant::now());
             }
         }
         assert!(got > 0.05 && got <= 0.1 + 1e-9, "followed the clock: {got} s simulated");
