@@ -6,7 +6,9 @@
 # 2. runs pytest on tests/interop with the venv's python inside ONE private network namespace
 #    (launch_scripts/netns.sh: loopback only), bounded by `timeout`.
 # Extra arguments go to pytest, e.g. `tests/interop/run.sh -k golden -x`.
-# Environment: GEARBOX_TWIN_VENV (venv path), GEARBOX_TWIN_INTEROP_TIMEOUT (seconds, default 300).
+# Environment: GEARBOX_TWIN_VENV (venv path), GEARBOX_TWIN_INTEROP_TIMEOUT (seconds, default 900),
+#              GEARBOX_TWIN_NODE_BIN (node binary; default: build the release one),
+#              GEARBOX_TWIN_SOAK_S (soak length, >= 60 s).
 # Exit: pytest's exit code; "no tests collected" (pytest's 5) is turned into a failure (1);
 #       124 if the time limit was hit.
 set -euo pipefail
@@ -14,10 +16,18 @@ set -euo pipefail
 here="$(cd -- "$(dirname -- "${BASH_SOURCE[0]}")" && pwd -P)"
 repo="$(cd -- "${here}/../.." && pwd -P)"
 venv="${GEARBOX_TWIN_VENV:-${repo}/.venv-ros}"
-limit="${GEARBOX_TWIN_INTEROP_TIMEOUT:-300}"
+limit="${GEARBOX_TWIN_INTEROP_TIMEOUT:-900}"
 export GEARBOX_TWIN_VENV="${venv}"
 
 "${repo}/launch_scripts/setup_ros_env.sh"
+
+# The node under test (tests/interop/test_node_*.py): the release build, unless
+# GEARBOX_TWIN_NODE_BIN names one. Building opens no DDS, so it happens outside the namespace.
+if [[ -z "${GEARBOX_TWIN_NODE_BIN:-}" ]]; then
+    echo "[interop] cargo build --release --bin gearbox_twin_node"
+    (cd "${repo}" && cargo build --release --bin gearbox_twin_node)
+    export GEARBOX_TWIN_NODE_BIN="${CARGO_TARGET_DIR:-${repo}/target}/release/gearbox_twin_node"
+fi
 
 # Quote the arguments for the command line that netns.sh evaluates.
 cmd="cd $(printf '%q' "${repo}") && exec $(printf '%q' "${venv}/bin/python") -m pytest"

@@ -1,0 +1,110 @@
+"""rclpy decodes every message the node publishes, with the types built from msg/
+(gearbox_twin_msgs) and the standard Jazzy packages, and the contents are consistent:
+sizes match the counts, names match the model, stamps and indices run on without gaps."""
+
+import math
+
+import numpy as np
+import pytest
+
+from node_helpers import Collector, NodeProcess, spin_until, unique_ns, wait_for_node
+
+
+@pytest.fixture(scope="module")
+def received(ros_venv, private_netns):
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from gearbox_twin_msgs.msg import Energies, LoadSharing, MeshForceBatch, VibrationBatch
+    from sensor_msgs.msg import JointState
+
+    ns = unique_ns("decode")
+    gb = NodeProcess(ns)
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("decode_probe", context=ctx)
+    cols = {
+        "vibration": Collector(node, VibrationBatch, gb.topic("vibration")),
+        "mesh_forces": Collector(node, MeshForceBatch, gb.topic("mesh_forces")),
+        "load_sharing": Collector(node, LoadSharing, gb.topic("load_sharing")),
+        "energies": Collector(node, Energies, gb.topic("energies")),
+        "joint_states": Collector(node, JointState, gb.topic("joint_states")),
+        "diagnostics": Collector(node, DiagnosticArray, "/diagnostics"),
+    }
+    assert wait_for_node(node, ns), gb.log_text()[-2000:]
+    ok = spin_until(
+        node,
+        lambda: all(len(c.msgs) >= 3 for c in cols.values()) and len(cols["vibration"].msgs) >= 50,
+        30.0,
+    )
+    out = {k: c.msgs for k, c in cols.items()}
+    node.destroy_node()
+    rclpy.shutdown(context=ctx)
+    assert gb.stop() == 0, gb.log_text()[-3000:]
+    assert ok, {k: len(v) for k, v in out.items()}
+    out["_fq"] = gb.fq_name
+    return out
+
+
+def test_vibration_batches(received):
+    msgs = received["vibration"]
+    for m in msgs:
+        nch = len(m.channel_names)
+        assert nch >= 1 and len(m.frame_ids) == nch and list(m.units) == ["m/s^2"] * nch
+        assert len(m.data) == nch * m.samples_per_channel
+        assert m.sample_rate_hz == 51200.0
+        assert np.all(np.isfinite(m.data))
+    gaps = [(a.first_sample_index, b.first_sample_index) for a, b in zip(msgs, msgs[1:]) if b.first_sample_index != a.first_sample_index + a.samples_per_channel]
+    assert not gaps, gaps[:5]
+    for a, b in zip(msgs, msgs[1:]):
+        dt = (b.header.stamp.sec - a.header.stamp.sec) + (b.header.stamp.nanosec - a.header.stamp.nanosec) * 1e-9
+        assert abs(dt - a.samples_per_channel / a.sample_rate_hz) < 1e-6
+
+
+def test_mesh_force_batches(received):
+    msgs = received["mesh_forces"]
+    for m in msgs:
+        nm = len(m.mesh_names)
+        assert nm == 20  # 5 planets x (sun, ring) x (left, right)
+        assert len(m.force_n) == len(m.deflection_m) == len(m.contact_state) == nm * m.samples_per_mesh
+        assert np.all(np.isfinite(m.force_n))
+        assert set(m.contact_state) <= {0, 1, 2}
+        assert m.sample_rate_hz == pytest.approx(5120.0)
+    for a, b in zip(msgs, msgs[1:]):
+        assert b.first_sample_index == a.first_sample_index + a.samples_per_mesh
+
+
+def test_load_sharing(received):
+    for m in received["load_sharing"]:
+        n = len(m.planet_names)
+        assert n == 5
+        for arr in (m.sun_left, m.sun_right, m.ring_left, m.ring_right, m.sun_left_mean, m.sun_right_mean, m.ring_left_mean, m.ring_right_mean):
+            assert len(arr) == n and all(math.isfinite(x) for x in arr)
+        assert m.window_s == pytest.approx(0.1)
+        assert m.b_s == pytest.approx(max(m.sun_left))
+
+
+def test_energies(received):
+    for m in received["energies"]:
+        assert len(m.body_names) == len(m.kinetic_energy_j) >= 7
+        assert len(m.support_names) == len(m.support_strain_energy_j) >= 1
+        assert len(m.mesh_names) == len(m.mesh_strain_energy_j) == 20
+        assert all(x >= 0 and math.isfinite(x) for x in list(m.kinetic_energy_j) + list(m.support_strain_energy_j) + list(m.mesh_strain_energy_j))
+
+
+def test_joint_states(received):
+    for m in received["joint_states"]:
+        assert "sun" in m.name and "ring" in m.name
+        assert len(m.position) == len(m.velocity) == len(m.name)
+        assert all(-math.pi - 1e-9 <= p <= math.pi + 1e-9 for p in m.position)
+    sun = received["joint_states"][-1].name.index("sun")
+    assert received["joint_states"][-1].velocity[sun] == pytest.approx(942.48, rel=0.01)
+
+
+def test_diagnostics(received):
+    mine = [m for m in received["diagnostics"] if any(s.hardware_id == received["_fq"] for s in m.status)]
+    assert mine
+    names = {s.name.rsplit(": ", 1)[1] for s in mine[-1].status}
+    assert names == {"timing", "solver", "inputs", "configuration"}
+    keys = {kv.key for s in mine[-1].status for kv in s.values}
+    for k in ("real_time_factor", "lag_s", "overruns", "dropped_batches", "solver_failures", "input_speed_rad_s", "load_torque_n_m"):
+        assert k in keys

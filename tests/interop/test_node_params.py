@@ -1,0 +1,145 @@
+"""Parameters from rclpy through the node's parameter services (rcl_interfaces
+SetParameters / GetParameters / ListParameters): valid sets apply, invalid ones are refused
+with a reason, structural ones and time_mode are refused at run time, and every refusal is
+logged to /rosout and counted in /diagnostics."""
+
+import pytest
+
+from node_helpers import Collector, NodeProcess, diag_values, reliable_qos, spin_until, unique_ns, wait_for_node
+
+
+@pytest.fixture(scope="module")
+def rig(ros_venv, private_netns):
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rcl_interfaces.msg import Log
+    from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+
+    ns = unique_ns("param")
+    gb = NodeProcess(ns)
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("param_probe", context=ctx)
+    r = type("Rig", (), {})()
+    r.gb, r.node = gb, node
+    r.set = node.create_client(SetParameters, f"{gb.fq_name}/set_parameters")
+    r.get = node.create_client(GetParameters, f"{gb.fq_name}/get_parameters")
+    r.list = node.create_client(ListParameters, f"{gb.fq_name}/list_parameters")
+    r.rosout = Collector(node, Log, "/rosout", qos=reliable_qos(100))
+    r.diag = Collector(node, DiagnosticArray, "/diagnostics", keep=20)
+    assert wait_for_node(node, ns), gb.log_text()[-2000:]
+    for c in (r.set, r.get, r.list):
+        assert spin_until(node, c.service_is_ready, 15.0), f"{c.srv_name} not ready"
+    yield r
+    node.destroy_node()
+    rclpy.shutdown(context=ctx)
+    assert gb.stop() == 0, gb.log_text()[-3000:]
+
+
+def call(r, client, request, timeout=10.0):
+    fut = client.call_async(request)
+    assert spin_until(r.node, fut.done, timeout), f"{client.srv_name}: no answer in {timeout} s"
+    return fut.result()
+
+
+def pvalue(v):
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+
+    pv = ParameterValue()
+    if isinstance(v, bool):
+        pv.type, pv.bool_value = ParameterType.PARAMETER_BOOL, v
+    elif isinstance(v, int):
+        pv.type, pv.integer_value = ParameterType.PARAMETER_INTEGER, v
+    elif isinstance(v, float):
+        pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, v
+    else:
+        pv.type, pv.string_value = ParameterType.PARAMETER_STRING, v
+    return pv
+
+
+def set_param(r, name, value):
+    from rcl_interfaces.msg import Parameter
+    from rcl_interfaces.srv import SetParameters
+
+    req = SetParameters.Request()
+    p = Parameter()
+    p.name, p.value = name, pvalue(value)
+    req.parameters = [p]
+    res = call(r, r.set, req)
+    assert len(res.results) == 1
+    return res.results[0]
+
+
+def get_param(r, name):
+    from rcl_interfaces.srv import GetParameters
+
+    req = GetParameters.Request()
+    req.names = [name]
+    return call(r, r.get, req).values[0]
+
+
+def test_list_contains_node_settings_and_engine_leaves(rig):
+    from rcl_interfaces.srv import ListParameters
+
+    names = set(call(rig, rig.list, ListParameters.Request()).result.names)
+    for n in (
+        "time_mode",
+        "publish.vibration_batch_s",
+        "gearbox.meshes.sun_planet.backlash_m",
+        "gearbox.gears.sun_teeth",
+        "gearbox.operating.torque_slew_n_m_s",
+        "use_sim_time",
+    ):
+        assert n in names, n
+    assert len([n for n in names if n.startswith("gearbox.")]) > 50
+
+
+def test_valid_sets_apply(rig):
+    r = set_param(rig, "gearbox.meshes.sun_planet.backlash_m", 5e-5)
+    assert r.successful, r.reason
+    assert get_param(rig, "gearbox.meshes.sun_planet.backlash_m").double_value == 5e-5
+    r = set_param(rig, "publish.energy_rate_hz", 20.0)
+    assert r.successful, r.reason
+    assert get_param(rig, "publish.energy_rate_hz").double_value == 20.0
+    assert spin_until(rig.node, lambda: "parameter set: gearbox.meshes.sun_planet.backlash_m" in rig.gb.log_text(), 5.0)
+
+
+@pytest.mark.parametrize(
+    "name,value,reason_part",
+    [
+        ("gearbox.meshes.sun_planet.backlash_m", -1.0, "backlash"),
+        ("gearbox.meshes.sun_planet.backlash_m", "wide", "type"),
+        ("publish.energy_rate_hz", -3.0, "within"),
+        ("publish.energy_rate_hz", float("nan"), "finite"),
+        ("gearbox.gears.sun_teeth", 50, "structural"),
+        ("gearbox.gears.planet_angles_deg.1", 91.0, "structural"),
+        ("time_mode", "fast", "read-only"),
+        ("no_such_parameter", 1.0, "undeclared"),
+    ],
+)
+def test_invalid_sets_are_refused_with_a_reason(rig, name, value, reason_part):
+    before = get_param(rig, name) if not name.startswith("no_such") else None
+    r = set_param(rig, name, value)
+    assert not r.successful, f"{name} = {value!r} was accepted"
+    assert reason_part.lower() in r.reason.lower(), r.reason
+    if before is not None:
+        after = get_param(rig, name)
+        assert after == before, "refused set changed the value"
+
+
+def test_refusals_are_logged_and_in_diagnostics(rig):
+    set_param(rig, "gearbox.gears.ring_teeth", 120)
+
+    def logged():
+        return any(m.level == 30 and "refused" in m.msg and "structural" in m.msg for m in rig.rosout.msgs)
+
+    assert spin_until(rig.node, logged, 10.0), [m.msg for m in rig.rosout.msgs][-5:]
+
+    def diag_counts():
+        for m in reversed(rig.diag.msgs):
+            vals, st = diag_values(m, ": configuration")
+            if vals and st.hardware_id == rig.gb.fq_name:
+                return int(vals["parameters_refused"]) >= 1 and st.level == 1
+        return False
+
+    assert spin_until(rig.node, diag_counts, 5.0)
