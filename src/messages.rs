@@ -31,8 +31,7 @@ pub fn from_cdr_le<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, cdr_
             "not a CDR little-endian payload (encapsulation header 00 01 expected)".into(),
         ));
     }
-    let (value, _consumed) =
-        cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes[4..])?;
+    let (value, _consumed) = cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes[4..])?;
     Ok(value)
 }
 
@@ -66,9 +65,15 @@ pub mod builtin_interfaces {
             }
             let sec = ns / 1_000_000_000;
             if sec > i32::MAX as i64 {
-                return Time { sec: i32::MAX, nanosec: 999_999_999 };
+                return Time {
+                    sec: i32::MAX,
+                    nanosec: 999_999_999,
+                };
             }
-            Time { sec: sec as i32, nanosec: (ns % 1_000_000_000) as u32 }
+            Time {
+                sec: sec as i32,
+                nanosec: (ns % 1_000_000_000) as u32,
+            }
         }
 
         /// Total nanoseconds.
@@ -85,8 +90,8 @@ pub mod builtin_interfaces {
 
 /// `std_msgs` package.
 pub mod std_msgs {
-    use super::*;
     pub use super::builtin_interfaces::Time;
+    use super::*;
 
     /// `std_msgs/msg/Header`.
     #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -318,7 +323,13 @@ mod tests {
     #[test]
     fn time_conversions_round_trip_and_saturate() {
         let t = Time::from_secs_f64(12.25);
-        assert_eq!(t, Time { sec: 12, nanosec: 250_000_000 });
+        assert_eq!(
+            t,
+            Time {
+                sec: 12,
+                nanosec: 250_000_000
+            }
+        );
         assert_eq!(Time::from_nanos(t.to_nanos()), t);
         assert_eq!(Time::from_secs_f64(f64::NAN), Time::default());
         assert_eq!(Time::from_secs_f64(-1.0), Time::default());
@@ -328,7 +339,10 @@ mod tests {
     #[test]
     fn cdr_round_trip_of_a_vibration_batch() {
         let m = VibrationBatch {
-            header: std_msgs::Header { stamp: Time { sec: 1, nanosec: 2 }, frame_id: "f".into() },
+            header: std_msgs::Header {
+                stamp: Time { sec: 1, nanosec: 2 },
+                frame_id: "f".into(),
+            },
             sample_rate_hz: 51200.0,
             first_sample_index: 7,
             samples_per_channel: 2,
@@ -357,30 +371,59 @@ mod tests {
         assert_eq!(
             fields(VIBRATION_BATCH_MSG),
             [
-                "header", "sample_rate_hz", "first_sample_index", "samples_per_channel",
-                "channel_names", "frame_ids", "units", "data"
+                "header",
+                "sample_rate_hz",
+                "first_sample_index",
+                "samples_per_channel",
+                "channel_names",
+                "frame_ids",
+                "units",
+                "data"
             ]
         );
         assert_eq!(
             fields(MESH_FORCE_BATCH_MSG),
             [
-                "header", "sample_rate_hz", "first_sample_index", "samples_per_mesh",
-                "mesh_names", "force_n", "deflection_m", "contact_state"
+                "header",
+                "sample_rate_hz",
+                "first_sample_index",
+                "samples_per_mesh",
+                "mesh_names",
+                "force_n",
+                "deflection_m",
+                "contact_state"
             ]
         );
         assert_eq!(
             fields(LOAD_SHARING_MSG),
             [
-                "header", "window_s", "planet_names", "sun_left", "sun_right", "ring_left",
-                "ring_right", "sun_left_mean", "sun_right_mean", "ring_left_mean",
-                "ring_right_mean", "b_s", "b_s_prime", "b_r", "b_r_prime"
+                "header",
+                "window_s",
+                "planet_names",
+                "sun_left",
+                "sun_right",
+                "ring_left",
+                "ring_right",
+                "sun_left_mean",
+                "sun_right_mean",
+                "ring_left_mean",
+                "ring_right_mean",
+                "b_s",
+                "b_s_prime",
+                "b_r",
+                "b_r_prime"
             ]
         );
         assert_eq!(
             fields(ENERGIES_MSG),
             [
-                "header", "body_names", "kinetic_energy_j", "support_names",
-                "support_strain_energy_j", "mesh_names", "mesh_strain_energy_j"
+                "header",
+                "body_names",
+                "kinetic_energy_j",
+                "support_names",
+                "support_strain_energy_j",
+                "mesh_names",
+                "mesh_strain_energy_j"
             ]
         );
     }

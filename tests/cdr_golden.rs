@@ -7,7 +7,9 @@
 //! stale against the `.msg` files; this test needs no ROS software.
 
 use gearbox_twin::messages::builtin_interfaces::Time;
-use gearbox_twin::messages::gearbox_twin_msgs::{Energies, LoadSharing, MeshForceBatch, VibrationBatch};
+use gearbox_twin::messages::gearbox_twin_msgs::{
+    Energies, LoadSharing, MeshForceBatch, VibrationBatch,
+};
 use gearbox_twin::messages::std_msgs::Header;
 use gearbox_twin::messages::{from_cdr_le, to_cdr_le};
 
@@ -15,7 +17,10 @@ fn golden(name: &str) -> Vec<u8> {
     let path = format!("{}/tests/data/cdr/{name}.hex", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let hex = text.trim();
-    assert!(hex.len().is_multiple_of(2), "{path}: odd number of hex digits");
+    assert!(
+        hex.len().is_multiple_of(2),
+        "{path}: odd number of hex digits"
+    );
     (0..hex.len())
         .step_by(2)
         .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).expect("hex digit"))
@@ -23,7 +28,13 @@ fn golden(name: &str) -> Vec<u8> {
 }
 
 fn header() -> Header {
-    Header { stamp: Time { sec: 12, nanosec: 345 }, frame_id: "gearbox".into() }
+    Header {
+        stamp: Time {
+            sec: 12,
+            nanosec: 345,
+        },
+        frame_id: "gearbox".into(),
+    }
 }
 
 fn s(v: &[&str]) -> Vec<String> {
@@ -37,7 +48,11 @@ where
     let ours = to_cdr_le(msg).unwrap();
     let theirs = golden(name);
     if ours != theirs {
-        let first = ours.iter().zip(&theirs).position(|(a, b)| a != b).unwrap_or(ours.len().min(theirs.len()));
+        let first = ours
+            .iter()
+            .zip(&theirs)
+            .position(|(a, b)| a != b)
+            .unwrap_or(ours.len().min(theirs.len()));
         panic!(
             "{name}: CDR differs from rclpy's at byte {first} (ours {} bytes, rclpy {} bytes)\n ours: {}\nrclpy: {}",
             ours.len(),
@@ -47,7 +62,10 @@ where
         );
     }
     let back: T = from_cdr_le(&theirs).unwrap();
-    assert_eq!(&back, msg, "{name}: decoding rclpy's bytes gives the sample back");
+    assert_eq!(
+        &back, msg,
+        "{name}: decoding rclpy's bytes gives the sample back"
+    );
 }
 
 fn hex(b: &[u8]) -> String {

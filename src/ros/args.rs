@@ -189,8 +189,8 @@ impl RosArgs {
     }
 
     fn add_remap(&mut self, rule: &str) -> Result<(), ArgError> {
-        let (lhs, to) =
-            split_assign(rule).ok_or_else(|| ArgError(format!("-r expects from:=to, got '{rule}'")))?;
+        let (lhs, to) = split_assign(rule)
+            .ok_or_else(|| ArgError(format!("-r expects from:=to, got '{rule}'")))?;
         if to.is_empty() {
             return Err(ArgError(format!("-r with an empty target: '{rule}'")));
         }
@@ -202,7 +202,11 @@ impl RosArgs {
             "__node" | "__name" => self.node_name = Some(to.to_string()),
             "__ns" => self.namespace = Some(to.to_string()),
             "" => return Err(ArgError(format!("-r with an empty source: '{rule}'"))),
-            _ => self.remaps.push(Remap { node, from: from.to_string(), to: to.to_string() }),
+            _ => self.remaps.push(Remap {
+                node,
+                from: from.to_string(),
+                to: to.to_string(),
+            }),
         }
         Ok(())
     }
@@ -221,9 +225,14 @@ pub struct NameResolver {
 impl NameResolver {
     /// Build from parsed arguments and the default node name. Validates both names.
     pub fn new(args: &RosArgs, default_node_name: &str) -> Result<NameResolver, ArgError> {
-        let node_name = args.node_name.clone().unwrap_or_else(|| default_node_name.to_string());
+        let node_name = args
+            .node_name
+            .clone()
+            .unwrap_or_else(|| default_node_name.to_string());
         if node_name.is_empty()
-            || !node_name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            || !node_name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_')
             || node_name.starts_with(|c: char| c.is_ascii_digit())
         {
             return Err(ArgError(format!(
@@ -238,12 +247,20 @@ impl NameResolver {
             ns.pop();
         }
         if ns.contains("//")
-            || !ns.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
-            || ns.split('/').any(|t| t.starts_with(|c: char| c.is_ascii_digit()))
+            || !ns
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
+            || ns
+                .split('/')
+                .any(|t| t.starts_with(|c: char| c.is_ascii_digit()))
         {
             return Err(ArgError(format!("invalid namespace '{ns}'")));
         }
-        Ok(NameResolver { namespace: ns, node_name, remaps: args.remaps.clone() })
+        Ok(NameResolver {
+            namespace: ns,
+            node_name,
+            remaps: args.remaps.clone(),
+        })
     }
 
     /// `/ns/node`.
@@ -339,7 +356,9 @@ mod tests {
 
     #[test]
     fn names_resolve_with_namespace_private_and_remaps() {
-        let a = parse("--ros-args -r __ns:=/gb2 -r vibration:=/sensors/vib -r gearbox_twin:mesh_forces:=mf -r other:energies:=e");
+        let a = parse(
+            "--ros-args -r __ns:=/gb2 -r vibration:=/sensors/vib -r gearbox_twin:mesh_forces:=mf -r other:energies:=e",
+        );
         let r = NameResolver::new(&a, "gearbox_twin").unwrap();
         assert_eq!(r.fully_qualified_node_name(), "/gb2/gearbox_twin");
         assert_eq!(r.resolve("vibration"), "/sensors/vib");
@@ -349,7 +368,10 @@ mod tests {
         assert_eq!(r.resolve("~/reset"), "/gb2/gearbox_twin/reset");
         let root = NameResolver::new(&parse("--ros-args"), "gearbox_twin").unwrap();
         assert_eq!(root.resolve("vibration"), "/vibration");
-        assert_eq!(NameResolver::split("/vibration"), ("/".into(), "vibration".into()));
+        assert_eq!(
+            NameResolver::split("/vibration"),
+            ("/".into(), "vibration".into())
+        );
         assert_eq!(NameResolver::split("/a/b/c"), ("/a/b".into(), "c".into()));
     }
 

@@ -64,7 +64,12 @@ pub struct Logger {
 
 impl Logger {
     fn new(level: LogLevel, stdout: bool, name: String) -> Logger {
-        Logger { level, stdout, name, rosout: Mutex::new(None) }
+        Logger {
+            level,
+            stdout,
+            name,
+            rosout: Mutex::new(None),
+        }
     }
 
     /// Log at `level`.
@@ -188,7 +193,10 @@ fn handle_input(
         } else {
             "gearbox.operating.max_load_torque_n_m"
         };
-        Some(format!("{} = {value} {unit} exceeds {param} = {limit}", KIND_NAMES[kind]))
+        Some(format!(
+            "{} = {value} {unit} exceeds {param} = {limit}",
+            KIND_NAMES[kind]
+        ))
     } else {
         None
     };
@@ -205,7 +213,8 @@ fn handle_input(
             s.rejected += 1;
             s.last_rejection = p.clone();
             // At most one warning per second and topic; the rest are counted.
-            let due = s.last_warn[kind].is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
+            let due =
+                s.last_warn[kind].is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
             if due {
                 let suppressed = std::mem::take(&mut s.suppressed[kind]);
                 s.last_warn[kind] = Some(now);
@@ -226,7 +235,10 @@ fn handle_input(
 }
 
 fn kv(key: &str, value: impl ToString) -> KeyValue {
-    KeyValue { key: key.to_string(), value: value.to_string() }
+    KeyValue {
+        key: key.to_string(),
+        value: value.to_string(),
+    }
 }
 
 fn qos_reliable(depth: usize) -> QosProfile {
@@ -285,7 +297,9 @@ fn load_config(args: &RosArgs, resolver: &NameResolver) -> (NodeConfig, Vec<Stri
     }
     // Entries are validated one by one; check the whole once more.
     if let Err(e) = Model::new(&cfg.gearbox) {
-        warnings.push(format!("configuration as a whole refused ({e}); using the embedded default"));
+        warnings.push(format!(
+            "configuration as a whole refused ({e}); using the embedded default"
+        ));
         cfg.gearbox = crate::config::GearboxConfig::embedded_default();
     }
     (cfg, warnings)
@@ -298,7 +312,9 @@ fn participant(log: &Logger) -> anyhow::Result<rustdds::DomainParticipant> {
         Ok(s) if !s.trim().is_empty() => match s.trim().parse::<u16>() {
             Ok(d) if d <= 232 => d,
             _ => {
-                log.warn(&format!("ROS_DOMAIN_ID = '{s}' is not a domain id 0..=232; using 0"));
+                log.warn(&format!(
+                    "ROS_DOMAIN_ID = '{s}' is not a domain id 0..=232; using 0"
+                ));
                 0
             }
         },
@@ -312,7 +328,9 @@ fn participant(log: &Logger) -> anyhow::Result<rustdds::DomainParticipant> {
             b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
         }
         "OFF" => {
-            log.warn("ROS_AUTOMATIC_DISCOVERY_RANGE=OFF is not supported by RustDDS; using LOCALHOST");
+            log.warn(
+                "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF is not supported by RustDDS; using LOCALHOST",
+            );
             b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
         }
         "" | "SUBNET" | "SYSTEM_DEFAULT" => {
@@ -320,16 +338,23 @@ fn participant(log: &Logger) -> anyhow::Result<rustdds::DomainParticipant> {
                 b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
             }
         }
-        other => log.warn(&format!("ROS_AUTOMATIC_DISCOVERY_RANGE = '{other}' not understood; using SUBNET")),
+        other => log.warn(&format!(
+            "ROS_AUTOMATIC_DISCOVERY_RANGE = '{other}' not understood; using SUBNET"
+        )),
     }
     if std::env::var("ROS_STATIC_PEERS").is_ok_and(|v| !v.trim().is_empty()) {
         log.warn("ROS_STATIC_PEERS is not supported by this node and is ignored");
     }
     log.info(&format!(
         "DDS domain {domain_id}, discovery range {}",
-        if range.is_empty() { "SUBNET (default)" } else { range.as_str() }
+        if range.is_empty() {
+            "SUBNET (default)"
+        } else {
+            range.as_str()
+        }
     ));
-    b.build().map_err(|e| anyhow!("cannot create the DDS participant: {e:?}"))
+    b.build()
+        .map_err(|e| anyhow!("cannot create the DDS participant: {e:?}"))
 }
 
 const USAGE: &str = "\
@@ -344,7 +369,11 @@ Parameters: see config/gearbox_twin_node.yaml.";
 /// Run the node until SIGINT/SIGTERM. `args` excludes the program name.
 pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     let ros_args = RosArgs::parse(args).map_err(|e| anyhow!("{e}\n\n{USAGE}"))?;
-    if ros_args.user_args.iter().any(|a| a == "--help" || a == "-h") {
+    if ros_args
+        .user_args
+        .iter()
+        .any(|a| a == "--help" || a == "-h")
+    {
         println!("{USAGE}");
         return Ok(());
     }
@@ -369,7 +398,8 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     let mode = settings.time_mode;
 
     let dp = participant(&log)?;
-    let context = Context::from_domain_participant(dp).map_err(|e| anyhow!("ROS context: {e:?}"))?;
+    let context =
+        Context::from_domain_participant(dp).map_err(|e| anyhow!("ROS context: {e:?}"))?;
 
     // Parameters: declared from the configuration; validated and applied by callbacks that
     // run inside the spinner task.
@@ -386,38 +416,40 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
         let shared_cfg = shared_cfg.clone();
         let running = running.clone();
         let param_tx = param_tx.clone();
-        options = options.parameter_validator(Box::new(move |name: &str, value: &ParameterValue| {
-            if !running.load(Ordering::SeqCst) {
-                return Ok(()); // declared values were validated while loading
-            }
-            let mut trial = shared_cfg.lock().expect("config lock").clone();
-            let r = trial.apply(name, value, true);
-            if let Err(e) = &r {
-                let _ = param_tx.send(ParamEvent::Refused(name.to_string(), e.clone()));
-            }
-            r
-        }));
+        options =
+            options.parameter_validator(Box::new(move |name: &str, value: &ParameterValue| {
+                if !running.load(Ordering::SeqCst) {
+                    return Ok(()); // declared values were validated while loading
+                }
+                let mut trial = shared_cfg.lock().expect("config lock").clone();
+                let r = trial.apply(name, value, true);
+                if let Err(e) = &r {
+                    let _ = param_tx.send(ParamEvent::Refused(name.to_string(), e.clone()));
+                }
+                r
+            }));
     }
     {
         let shared_cfg = shared_cfg.clone();
         let running = running.clone();
         let cmd_tx = cmd_tx.clone();
         let param_tx = param_tx.clone();
-        options = options.parameter_set_action(Box::new(move |name: &str, value: &ParameterValue| {
-            if !running.load(Ordering::SeqCst) {
-                return Ok(());
-            }
-            let mut c = shared_cfg.lock().expect("config lock");
-            c.apply(name, value, true)?;
-            let cmd = if name.starts_with(super::params::GEARBOX_PREFIX) {
-                Command::Reconfigure(Box::new(c.gearbox.clone()))
-            } else {
-                Command::Settings(Box::new(c.settings.clone()))
-            };
-            let _ = cmd_tx.send(cmd);
-            let _ = param_tx.send(ParamEvent::Applied(format!("{name} = {value:?}")));
-            Ok(())
-        }));
+        options =
+            options.parameter_set_action(Box::new(move |name: &str, value: &ParameterValue| {
+                if !running.load(Ordering::SeqCst) {
+                    return Ok(());
+                }
+                let mut c = shared_cfg.lock().expect("config lock");
+                c.apply(name, value, true)?;
+                let cmd = if name.starts_with(super::params::GEARBOX_PREFIX) {
+                    Command::Reconfigure(Box::new(c.gearbox.clone()))
+                } else {
+                    Command::Settings(Box::new(c.settings.clone()))
+                };
+                let _ = cmd_tx.send(cmd);
+                let _ = param_tx.send(ParamEvent::Applied(format!("{name} = {value:?}")));
+                Ok(())
+            }));
     }
     let node_name = NodeName::new(&resolver.namespace, &resolver.node_name)
         .map_err(|e| anyhow!("node name: {e}"))?;
@@ -438,12 +470,36 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
         node.create_topic(&name, MessageTypeName::new(pkg, ty), qos)
             .map_err(|e| anyhow!("topic {resolved}: {e:?}"))
     };
-    let t_vib = mk_topic(&node, "vibration", "gearbox_twin_msgs", "VibrationBatch", &pub_qos)?;
-    let t_mesh = mk_topic(&node, "mesh_forces", "gearbox_twin_msgs", "MeshForceBatch", &pub_qos)?;
-    let t_ls = mk_topic(&node, "load_sharing", "gearbox_twin_msgs", "LoadSharing", &pub_qos)?;
+    let t_vib = mk_topic(
+        &node,
+        "vibration",
+        "gearbox_twin_msgs",
+        "VibrationBatch",
+        &pub_qos,
+    )?;
+    let t_mesh = mk_topic(
+        &node,
+        "mesh_forces",
+        "gearbox_twin_msgs",
+        "MeshForceBatch",
+        &pub_qos,
+    )?;
+    let t_ls = mk_topic(
+        &node,
+        "load_sharing",
+        "gearbox_twin_msgs",
+        "LoadSharing",
+        &pub_qos,
+    )?;
     let t_en = mk_topic(&node, "energies", "gearbox_twin_msgs", "Energies", &pub_qos)?;
     let t_js = mk_topic(&node, "joint_states", "sensor_msgs", "JointState", &pub_qos)?;
-    let t_diag = mk_topic(&node, "/diagnostics", "diagnostic_msgs", "DiagnosticArray", &pub_qos)?;
+    let t_diag = mk_topic(
+        &node,
+        "/diagnostics",
+        "diagnostic_msgs",
+        "DiagnosticArray",
+        &pub_qos,
+    )?;
     let sub_qos = qos_reliable(10);
     let t_speed = mk_topic(&node, "input_speed", "std_msgs", "Float64", &sub_qos)?;
     let t_torque = mk_topic(&node, "load_torque", "std_msgs", "Float64", &sub_qos)?;
@@ -456,22 +512,50 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
         let what = what.to_string();
         move |e: ros2_client::CreateError| anyhow!("{what}: {e:?}")
     };
-    let p_vib = node.create_publisher::<VibrationBatch>(&t_vib, None).map_err(map_err("vibration"))?;
-    let p_mesh = node.create_publisher::<MeshForceBatch>(&t_mesh, None).map_err(map_err("mesh_forces"))?;
-    let p_ls = node.create_publisher::<LoadSharing>(&t_ls, None).map_err(map_err("load_sharing"))?;
-    let p_en = node.create_publisher::<Energies>(&t_en, None).map_err(map_err("energies"))?;
-    let p_js = node.create_publisher::<JointState>(&t_js, None).map_err(map_err("joint_states"))?;
-    let p_diag = node.create_publisher::<DiagnosticArray>(&t_diag, None).map_err(map_err("diagnostics"))?;
-    let s_speed = node.create_subscription::<Float64>(&t_speed, Some(sub_qos.clone())).map_err(map_err("input_speed"))?;
-    let s_torque = node.create_subscription::<Float64>(&t_torque, Some(sub_qos.clone())).map_err(map_err("load_torque"))?;
+    let p_vib = node
+        .create_publisher::<VibrationBatch>(&t_vib, None)
+        .map_err(map_err("vibration"))?;
+    let p_mesh = node
+        .create_publisher::<MeshForceBatch>(&t_mesh, None)
+        .map_err(map_err("mesh_forces"))?;
+    let p_ls = node
+        .create_publisher::<LoadSharing>(&t_ls, None)
+        .map_err(map_err("load_sharing"))?;
+    let p_en = node
+        .create_publisher::<Energies>(&t_en, None)
+        .map_err(map_err("energies"))?;
+    let p_js = node
+        .create_publisher::<JointState>(&t_js, None)
+        .map_err(map_err("joint_states"))?;
+    let p_diag = node
+        .create_publisher::<DiagnosticArray>(&t_diag, None)
+        .map_err(map_err("diagnostics"))?;
+    let s_speed = node
+        .create_subscription::<Float64>(&t_speed, Some(sub_qos.clone()))
+        .map_err(map_err("input_speed"))?;
+    let s_torque = node
+        .create_subscription::<Float64>(&t_torque, Some(sub_qos.clone()))
+        .map_err(map_err("load_torque"))?;
     let (p_clock, s_clock) = match mode {
         TimeMode::Fast => {
             let t = mk_topic(&node, "/clock", "rosgraph_msgs", "Clock", &clock_pub_qos)?;
-            (Some(node.create_publisher::<Clock>(&t, Some(clock_pub_qos.clone())).map_err(map_err("/clock"))?), None)
+            (
+                Some(
+                    node.create_publisher::<Clock>(&t, Some(clock_pub_qos.clone()))
+                        .map_err(map_err("/clock"))?,
+                ),
+                None,
+            )
         }
         TimeMode::External => {
             let t = mk_topic(&node, "/clock", "rosgraph_msgs", "Clock", &clock_sub_qos)?;
-            (None, Some(node.create_subscription::<Clock>(&t, Some(clock_sub_qos.clone())).map_err(map_err("/clock"))?))
+            (
+                None,
+                Some(
+                    node.create_subscription::<Clock>(&t, Some(clock_sub_qos.clone()))
+                        .map_err(map_err("/clock"))?,
+                ),
+            )
         }
         TimeMode::Realtime => (None, None),
     };
@@ -734,8 +818,12 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     log.info(&format!("shutting down ({exit_reason})"));
     running.store(false, Ordering::SeqCst);
     let _ = cmd_tx.send(Command::Shutdown);
-    physics.join().map_err(|_| anyhow!("physics thread panicked"))?;
-    publisher.join().map_err(|_| anyhow!("publisher thread panicked"))?;
+    physics
+        .join()
+        .map_err(|_| anyhow!("physics thread panicked"))?;
+    publisher
+        .join()
+        .map_err(|_| anyhow!("publisher thread panicked"))?;
     *log.rosout.lock().expect("logger lock") = None;
     node.stop_spinner();
     drop(node);
@@ -767,7 +855,13 @@ fn diagnostics(
     } else {
         Time::from_nanos(st.stamp_ns)
     };
-    let f = |x: f64| if x.is_finite() { format!("{x:.4}") } else { "n/a".into() };
+    let f = |x: f64| {
+        if x.is_finite() {
+            format!("{x:.4}")
+        } else {
+            "n/a".into()
+        }
+    };
     let hw = fq_name.to_string();
     // Timing.
     let (level, message) = if st.paused {
@@ -775,9 +869,15 @@ fn diagnostics(
     } else if st.waiting_for_clock {
         (DiagnosticStatus::WARN, "waiting for /clock".to_string())
     } else if mode == TimeMode::Realtime && rtf.is_finite() && rtf < 0.95 {
-        (DiagnosticStatus::WARN, format!("behind real time (RTF {rtf:.3})"))
+        (
+            DiagnosticStatus::WARN,
+            format!("behind real time (RTF {rtf:.3})"),
+        )
     } else if st.slips > 0 {
-        (DiagnosticStatus::WARN, format!("{} clock slips since start", st.slips))
+        (
+            DiagnosticStatus::WARN,
+            format!("{} clock slips since start", st.slips),
+        )
     } else {
         (DiagnosticStatus::OK, "keeping pace".to_string())
     };
@@ -809,9 +909,15 @@ fn diagnostics(
         },
         name: format!("{fq_name}: solver"),
         message: if st.solver_failures > 0 {
-            format!("{} solver failures; last: {}", st.solver_failures, st.last_solver_error)
+            format!(
+                "{} solver failures; last: {}",
+                st.solver_failures, st.last_solver_error
+            )
         } else if st.nonfinite_batches > 0 {
-            format!("{} batches withheld for non-finite values", st.nonfinite_batches)
+            format!(
+                "{} batches withheld for non-finite values",
+                st.nonfinite_batches
+            )
         } else {
             "healthy".into()
         },
@@ -829,12 +935,19 @@ fn diagnostics(
         .unwrap_or((f64::NAN, f64::NAN));
     let flooding = is.flooding.iter().any(|x| *x);
     let input = DiagnosticStatus {
-        level: if is.rejected > 0 || flooding { DiagnosticStatus::WARN } else { DiagnosticStatus::OK },
+        level: if is.rejected > 0 || flooding {
+            DiagnosticStatus::WARN
+        } else {
+            DiagnosticStatus::OK
+        },
         name: format!("{fq_name}: inputs"),
         message: if flooding {
             "input flood".into()
         } else if is.rejected > 0 {
-            format!("{} inputs rejected; last: {}", is.rejected, is.last_rejection)
+            format!(
+                "{} inputs rejected; last: {}",
+                is.rejected, is.last_rejection
+            )
         } else {
             "ok".into()
         },
@@ -861,9 +974,15 @@ fn diagnostics(
         },
         name: format!("{fq_name}: configuration"),
         message: if let Some(w) = cs.startup_warnings.first() {
-            format!("{} configuration problems at start; first: {w}", cs.startup_warnings.len())
+            format!(
+                "{} configuration problems at start; first: {w}",
+                cs.startup_warnings.len()
+            )
         } else if cs.refused > 0 {
-            format!("{} parameter sets refused; last: {}", cs.refused, cs.last_refusal)
+            format!(
+                "{} parameter sets refused; last: {}",
+                cs.refused, cs.last_refusal
+            )
         } else {
             "ok".into()
         },
@@ -876,7 +995,10 @@ fn diagnostics(
         ],
     };
     DiagnosticArray {
-        header: Header { stamp, frame_id: String::new() },
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
         status: vec![timing, solver, input, conf],
     }
 }

@@ -114,11 +114,23 @@ impl NodeSettings {
         vec![
             ("time_mode".into(), S(self.time_mode.name().into())),
             ("frame_id".into(), S(self.frame_id.clone())),
-            ("publish.vibration_batch_s".into(), Double(self.vibration_batch_s)),
-            ("publish.mesh_force_rate_hz".into(), Double(self.mesh_force_rate_hz)),
-            ("publish.mesh_force_batch_s".into(), Double(self.mesh_force_batch_s)),
+            (
+                "publish.vibration_batch_s".into(),
+                Double(self.vibration_batch_s),
+            ),
+            (
+                "publish.mesh_force_rate_hz".into(),
+                Double(self.mesh_force_rate_hz),
+            ),
+            (
+                "publish.mesh_force_batch_s".into(),
+                Double(self.mesh_force_batch_s),
+            ),
             ("publish.energy_rate_hz".into(), Double(self.energy_rate_hz)),
-            ("publish.joint_state_rate_hz".into(), Double(self.joint_state_rate_hz)),
+            (
+                "publish.joint_state_rate_hz".into(),
+                Double(self.joint_state_rate_hz),
+            ),
             ("realtime.chunk_s".into(), Double(self.chunk_s)),
             ("realtime.max_lag_s".into(), Double(self.max_lag_s)),
             ("inputs.max_rate_hz".into(), Double(self.max_input_rate_hz)),
@@ -127,14 +139,17 @@ impl NodeSettings {
 
     /// Does `name` belong to the node settings?
     pub fn is_setting(name: &str) -> bool {
-        NodeSettings::default().parameters().iter().any(|(n, _)| n == name)
+        NodeSettings::default()
+            .parameters()
+            .iter()
+            .any(|(n, _)| n == name)
     }
 
     /// Set one setting from a parameter value, checking type and range.
     pub fn set(&mut self, name: &str, value: &ParameterValue) -> Result<(), String> {
         let num = |lo: f64, hi: f64| -> Result<f64, String> {
-            let v = as_f64(value)
-                .ok_or_else(|| format!("{name} must be a number, got {value:?}"))?;
+            let v =
+                as_f64(value).ok_or_else(|| format!("{name} must be a number, got {value:?}"))?;
             in_range(name, v, lo, hi)
         };
         match name {
@@ -185,14 +200,22 @@ pub fn yaml_to_parameter(v: &Value) -> Option<ParameterValue> {
         Value::String(s) => Some(ParameterValue::String(s.clone())),
         Value::Sequence(seq) => {
             if seq.iter().all(|x| matches!(x, Value::Bool(_))) && !seq.is_empty() {
-                Some(ParameterValue::BooleanArray(seq.iter().filter_map(Value::as_bool).collect()))
+                Some(ParameterValue::BooleanArray(
+                    seq.iter().filter_map(Value::as_bool).collect(),
+                ))
             } else if seq.iter().all(|x| x.as_i64().is_some()) && !seq.is_empty() {
-                Some(ParameterValue::IntegerArray(seq.iter().filter_map(Value::as_i64).collect()))
+                Some(ParameterValue::IntegerArray(
+                    seq.iter().filter_map(Value::as_i64).collect(),
+                ))
             } else if seq.iter().all(|x| x.as_f64().is_some()) {
-                Some(ParameterValue::DoubleArray(seq.iter().filter_map(Value::as_f64).collect()))
+                Some(ParameterValue::DoubleArray(
+                    seq.iter().filter_map(Value::as_f64).collect(),
+                ))
             } else if seq.iter().all(|x| x.as_str().is_some()) {
                 Some(ParameterValue::StringArray(
-                    seq.iter().filter_map(|x| x.as_str().map(str::to_string)).collect(),
+                    seq.iter()
+                        .filter_map(|x| x.as_str().map(str::to_string))
+                        .collect(),
                 ))
             } else {
                 None
@@ -213,11 +236,15 @@ fn f64_yaml(d: f64) -> String {
 
 /// A ROS parameter value as YAML text for [`GearboxConfig::set_path`].
 pub fn parameter_to_yaml(v: &ParameterValue) -> Result<String, String> {
-    let quote = |s: &str| serde_yaml_ng::to_string(&Value::String(s.to_string()))
-        .map(|t| t.trim_end().to_string())
-        .map_err(|e| e.to_string());
+    let quote = |s: &str| {
+        serde_yaml_ng::to_string(&Value::String(s.to_string()))
+            .map(|t| t.trim_end().to_string())
+            .map_err(|e| e.to_string())
+    };
     Ok(match v {
-        ParameterValue::NotSet => return Err("a value is required (parameters cannot be unset)".into()),
+        ParameterValue::NotSet => {
+            return Err("a value is required (parameters cannot be unset)".into());
+        }
         ParameterValue::Boolean(b) => b.to_string(),
         ParameterValue::Integer(i) => i.to_string(),
         ParameterValue::Double(d) => {
@@ -234,7 +261,13 @@ pub fn parameter_to_yaml(v: &ParameterValue) -> Result<String, String> {
             if a.iter().any(|d| !d.is_finite()) {
                 return Err("array values must be finite".into());
             }
-            format!("[{}]", a.iter().map(|d| f64_yaml(*d)).collect::<Vec<_>>().join(", "))
+            format!(
+                "[{}]",
+                a.iter()
+                    .map(|d| f64_yaml(*d))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
         }
         ParameterValue::StringArray(a) => {
             let items: Result<Vec<String>, String> = a.iter().map(|s| quote(s)).collect();
@@ -246,13 +279,21 @@ pub fn parameter_to_yaml(v: &ParameterValue) -> Result<String, String> {
 impl NodeConfig {
     /// Embedded engine default and default settings.
     pub fn embedded_default() -> NodeConfig {
-        NodeConfig { gearbox: GearboxConfig::embedded_default(), settings: NodeSettings::default() }
+        NodeConfig {
+            gearbox: GearboxConfig::embedded_default(),
+            settings: NodeSettings::default(),
+        }
     }
 
     /// Apply one parameter (from a file, `-p`, or a run-time set), validating it: engine
     /// parameters through [`GearboxConfig::set_path`] and a trial [`Model::new`]. With
     /// `running`, structural engine parameters and `time_mode` are refused.
-    pub fn apply(&mut self, name: &str, value: &ParameterValue, running: bool) -> Result<(), String> {
+    pub fn apply(
+        &mut self,
+        name: &str,
+        value: &ParameterValue,
+        running: bool,
+    ) -> Result<(), String> {
         if let Some(path) = name.strip_prefix(GEARBOX_PREFIX) {
             if running && GearboxConfig::is_structural(path) {
                 return Err(format!(
@@ -262,13 +303,17 @@ impl NodeConfig {
             }
             let text = parameter_to_yaml(value).map_err(|e| format!("{name}: {e}"))?;
             let mut trial = self.gearbox.clone();
-            trial.set_path(path, &text).map_err(|e| format!("{name}: {e}"))?;
+            trial
+                .set_path(path, &text)
+                .map_err(|e| format!("{name}: {e}"))?;
             Model::new(&trial).map_err(|e| format!("{name} = {text} refused: {e}"))?;
             self.gearbox = trial;
             Ok(())
         } else if NodeSettings::is_setting(name) {
             if running && name == "time_mode" {
-                return Err("time_mode is read-only at run time; restart the node to change it".into());
+                return Err(
+                    "time_mode is read-only at run time; restart the node to change it".into(),
+                );
             }
             let mut trial = self.settings.clone();
             trial.set(name, value)?;
@@ -317,9 +362,16 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
             for (k, v) in map {
                 let key = match k {
                     Value::String(s) => s.clone(),
-                    other => serde_yaml_ng::to_string(other).unwrap_or_default().trim().to_string(),
+                    other => serde_yaml_ng::to_string(other)
+                        .unwrap_or_default()
+                        .trim()
+                        .to_string(),
                 };
-                let name = if prefix.is_empty() { key } else { format!("{prefix}.{key}") };
+                let name = if prefix.is_empty() {
+                    key
+                } else {
+                    format!("{prefix}.{key}")
+                };
                 flatten(&name, v, out);
             }
         }
@@ -366,8 +418,16 @@ mod tests {
         assert!(node_key_matches("gearbox_twin", fq, "gearbox_twin"));
         assert!(node_key_matches("/**", fq, "gearbox_twin"));
         assert!(node_key_matches("/**/gearbox_twin", fq, "gearbox_twin"));
-        assert!(node_key_matches("/plant/*/gearbox_twin", fq, "gearbox_twin"));
-        assert!(node_key_matches("/plant/gb1/gearbox_twin", fq, "gearbox_twin"));
+        assert!(node_key_matches(
+            "/plant/*/gearbox_twin",
+            fq,
+            "gearbox_twin"
+        ));
+        assert!(node_key_matches(
+            "/plant/gb1/gearbox_twin",
+            fq,
+            "gearbox_twin"
+        ));
         assert!(!node_key_matches("/plant/gearbox_twin", fq, "gearbox_twin"));
         assert!(!node_key_matches("other", fq, "gearbox_twin"));
     }
@@ -390,29 +450,58 @@ other_node:
         let names: Vec<&str> = p.iter().map(|(n, _)| n.as_str()).collect();
         assert_eq!(names, ["time_mode", "publish.energy_rate_hz"]);
         assert!(parameters_from_file_text("gearbox_twin: [1", "/g", "g").is_err());
-        assert!(parameters_from_file_text("gearbox_twin: {x: 1}", "/gearbox_twin", "gearbox_twin").is_err());
+        assert!(
+            parameters_from_file_text("gearbox_twin: {x: 1}", "/gearbox_twin", "gearbox_twin")
+                .is_err()
+        );
     }
 
     #[test]
     fn settings_validate_type_and_range() {
         let mut s = NodeSettings::default();
-        assert!(s.set("publish.energy_rate_hz", &ParameterValue::Double(20.0)).is_ok());
+        assert!(
+            s.set("publish.energy_rate_hz", &ParameterValue::Double(20.0))
+                .is_ok()
+        );
         assert_eq!(s.energy_rate_hz, 20.0);
-        assert!(s.set("publish.energy_rate_hz", &ParameterValue::Double(f64::NAN)).is_err());
-        assert!(s.set("publish.energy_rate_hz", &ParameterValue::Double(-1.0)).is_err());
-        assert!(s.set("publish.energy_rate_hz", &ParameterValue::String("x".into())).is_err());
-        assert!(s.set("time_mode", &ParameterValue::String("warp".into())).is_err());
+        assert!(
+            s.set("publish.energy_rate_hz", &ParameterValue::Double(f64::NAN))
+                .is_err()
+        );
+        assert!(
+            s.set("publish.energy_rate_hz", &ParameterValue::Double(-1.0))
+                .is_err()
+        );
+        assert!(
+            s.set(
+                "publish.energy_rate_hz",
+                &ParameterValue::String("x".into())
+            )
+            .is_err()
+        );
+        assert!(
+            s.set("time_mode", &ParameterValue::String("warp".into()))
+                .is_err()
+        );
         assert!(s.set("nope", &ParameterValue::Double(1.0)).is_err());
     }
 
     #[test]
     fn parameter_values_become_yaml_the_config_reads_back() {
-        assert_eq!(parameter_to_yaml(&ParameterValue::Double(5e-5)).unwrap(), "5e-5");
-        assert_eq!(parameter_to_yaml(&ParameterValue::Double(100.0)).unwrap(), "100.0");
+        assert_eq!(
+            parameter_to_yaml(&ParameterValue::Double(5e-5)).unwrap(),
+            "5e-5"
+        );
+        assert_eq!(
+            parameter_to_yaml(&ParameterValue::Double(100.0)).unwrap(),
+            "100.0"
+        );
         assert_eq!(parameter_to_yaml(&ParameterValue::Integer(3)).unwrap(), "3");
         assert!(parameter_to_yaml(&ParameterValue::Double(f64::INFINITY)).is_err());
         assert!(parameter_to_yaml(&ParameterValue::NotSet).is_err());
-        let v: Value = serde_yaml_ng::from_str(&parameter_to_yaml(&ParameterValue::Double(5e-5)).unwrap()).unwrap();
+        let v: Value =
+            serde_yaml_ng::from_str(&parameter_to_yaml(&ParameterValue::Double(5e-5)).unwrap())
+                .unwrap();
         assert_eq!(v.as_f64(), Some(5e-5));
         let s = parameter_to_yaml(&ParameterValue::String("a: b".into())).unwrap();
         let v: Value = serde_yaml_ng::from_str(&s).unwrap();
@@ -425,7 +514,13 @@ other_node:
         let params = c.parameters();
         assert!(params.iter().any(|(n, _)| n == "time_mode"));
         let leaves = c.gearbox.leaf_paths().len();
-        assert!(params.iter().filter(|(n, _)| n.starts_with(GEARBOX_PREFIX)).count() <= leaves);
+        assert!(
+            params
+                .iter()
+                .filter(|(n, _)| n.starts_with(GEARBOX_PREFIX))
+                .count()
+                <= leaves
+        );
         let structural = c
             .gearbox
             .leaf_paths()
@@ -436,8 +531,17 @@ other_node:
         let name = format!("{GEARBOX_PREFIX}{structural}");
         let value = params.iter().find(|(n, _)| *n == name).unwrap().1.clone();
         assert!(c.apply(&name, &value, true).is_err());
-        assert!(c.apply("time_mode", &ParameterValue::String("fast".into()), true).is_err());
-        assert!(c.apply("time_mode", &ParameterValue::String("fast".into()), false).is_ok());
-        assert!(c.apply("gearbox.no.such.leaf", &ParameterValue::Double(1.0), true).is_err());
+        assert!(
+            c.apply("time_mode", &ParameterValue::String("fast".into()), true)
+                .is_err()
+        );
+        assert!(
+            c.apply("time_mode", &ParameterValue::String("fast".into()), false)
+                .is_ok()
+        );
+        assert!(
+            c.apply("gearbox.no.such.leaf", &ParameterValue::Double(1.0), true)
+                .is_err()
+        );
     }
 }

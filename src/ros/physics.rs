@@ -11,6 +11,8 @@
 //!   clock, stamps jump forward by the lag, sample indices stay contiguous (no data is lost, the
 //!   backlog is simply not compressed into a burst).
 //! - fast: no pacing; stamps are simulated time and a `/clock` message follows every chunk.
+//!   Here (only) the thread waits for the publishing side instead of dropping, since simulated
+//!   time costs nothing to hold back.
 //! - external: a chunk is computed once the external `/clock` has passed its end; stamps are
 //!   external-clock time.
 //!
@@ -202,7 +204,10 @@ impl Batcher {
     }
 
     fn header(&self, ns: i64) -> Header {
-        Header { stamp: Time::from_nanos(ns), frame_id: self.frame_id.clone() }
+        Header {
+            stamp: Time::from_nanos(ns),
+            frame_id: self.frame_id.clone(),
+        }
     }
 
     /// Emit partial batches (so that indices stay contiguous across a rebuild or reset).
@@ -280,7 +285,11 @@ impl OutputSink for Batcher {
                 });
             }
             let m = self.mesh.as_mut().expect("created above");
-            if s.mesh_force_n.iter().chain(s.mesh_deflection_m).any(|x| !x.is_finite()) {
+            if s.mesh_force_n
+                .iter()
+                .chain(s.mesh_deflection_m)
+                .any(|x| !x.is_finite())
+            {
                 self.mesh_bad = true;
             }
             m.force_n.extend_from_slice(s.mesh_force_n);
@@ -295,11 +304,19 @@ impl OutputSink for Batcher {
 
         // Joint states.
         if s.index.is_multiple_of(self.js_dec) {
-            let finite = s.spin_angle_rad.iter().chain(s.spin_speed_rad_s).all(|x| x.is_finite());
+            let finite = s
+                .spin_angle_rad
+                .iter()
+                .chain(s.spin_speed_rad_s)
+                .all(|x| x.is_finite());
             if finite {
                 let wrap = |a: f64| {
                     let w = a.rem_euclid(std::f64::consts::TAU);
-                    if w > std::f64::consts::PI { w - std::f64::consts::TAU } else { w }
+                    if w > std::f64::consts::PI {
+                        w - std::f64::consts::TAU
+                    } else {
+                        w
+                    }
                 };
                 self.out.push(Output::JointState(JointState {
                     header: self.header(ns),
@@ -320,7 +337,12 @@ impl OutputSink for Batcher {
         if let Some(w) = self.ls.push(s) {
             let start = self.ls_start_ns.take().unwrap_or(ns);
             let values = [w.b_s, w.b_s_prime, w.b_r, w.b_r_prime];
-            if values.iter().chain(&w.sun_left).chain(&w.ring_left).all(|x| x.is_finite()) {
+            if values
+                .iter()
+                .chain(&w.sun_left)
+                .chain(&w.ring_left)
+                .all(|x| x.is_finite())
+            {
                 self.out.push(Output::LoadSharing(LoadSharing {
                     header: self.header(start),
                     window_s: w.window_s,
@@ -361,10 +383,16 @@ pub struct PhysicsThread {
 impl PhysicsThread {
     /// Start the thread.
     pub fn spawn(self) -> std::io::Result<std::thread::JoinHandle<()>> {
-        std::thread::Builder::new().name("gearbox_physics".into()).spawn(move || self.run())
+        std::thread::Builder::new()
+            .name("gearbox_physics".into())
+            .spawn(move || self.run())
     }
 
     fn send(&self, o: Output) -> bool {
+        if self.settings.time_mode == TimeMode::Fast {
+            // Simulated time is free in fast mode: wait for the publisher instead of dropping.
+            return self.outputs.send(o).is_ok();
+        }
         match self.outputs.try_send(o) {
             Ok(()) => true,
             Err(TrySendError::Full(_)) => {
@@ -406,7 +434,9 @@ impl PhysicsThread {
                     match mode {
                         TimeMode::Realtime => {
                             let due = anchor_wall
-                                + Duration::from_secs_f64((self.sim.time_s() + chunk_dt - anchor_sim).max(0.0));
+                                + Duration::from_secs_f64(
+                                    (self.sim.time_s() + chunk_dt - anchor_sim).max(0.0),
+                                );
                             let now = Instant::now();
                             if now < due {
                                 Some(due - now)
@@ -442,8 +472,13 @@ impl PhysicsThread {
                             let ready = clock_ns.is_some_and(|c| {
                                 (c - epoch_ns) as f64 >= (self.sim.time_s() + chunk_dt) * 1e9
                             });
-                            self.stats.lock().expect("stats lock").waiting_for_clock = clock_ns.is_none();
-                            if ready { None } else { Some(Duration::from_millis(100)) }
+                            self.stats.lock().expect("stats lock").waiting_for_clock =
+                                clock_ns.is_none();
+                            if ready {
+                                None
+                            } else {
+                                Some(Duration::from_millis(100))
+                            }
                         }
                     }
                 };
@@ -484,7 +519,9 @@ impl PhysicsThread {
                                 anchor_wall += d;
                                 if mode == TimeMode::Realtime {
                                     epoch_ns += d.as_nanos() as i64;
-                                } else if mode == TimeMode::External && let Some(c) = clock_ns {
+                                } else if mode == TimeMode::External
+                                    && let Some(c) = clock_ns
+                                {
                                     epoch_ns = c - (self.sim.time_s() * 1e9) as i64;
                                 }
                                 batcher.epoch_ns = epoch_ns;
@@ -496,7 +533,9 @@ impl PhysicsThread {
                             epoch_ns = match mode {
                                 TimeMode::Realtime => unix_now_ns(),
                                 TimeMode::Fast => epoch_ns + (self.sim.time_s() * 1e9) as i64,
-                                TimeMode::External => clock_ns.unwrap_or(epoch_ns + (self.sim.time_s() * 1e9) as i64),
+                                TimeMode::External => {
+                                    clock_ns.unwrap_or(epoch_ns + (self.sim.time_s() * 1e9) as i64)
+                                }
                             };
                             self.sim.reset();
                             last_inputs = None;
@@ -520,7 +559,8 @@ impl PhysicsThread {
                                         fs = new_fs;
                                     }
                                     let out = std::mem::take(&mut batcher.out);
-                                    batcher = Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+                                    batcher =
+                                        Batcher::new(&self.model, fs, &self.settings, epoch_ns);
                                     batcher.out = out;
                                 }
                                 Err(e) => {
@@ -617,7 +657,9 @@ impl PhysicsThread {
             }
             let stamp_ns = batcher.stamp_ns(t);
             if mode == TimeMode::Fast {
-                batcher.out.push(Output::Clock(Clock { clock: Time::from_nanos(stamp_ns) }));
+                batcher.out.push(Output::Clock(Clock {
+                    clock: Time::from_nanos(stamp_ns),
+                }));
             }
             {
                 let mut st = self.stats.lock().expect("stats lock");
@@ -648,11 +690,21 @@ mod tests {
     use super::*;
     use std::sync::mpsc;
 
-    fn start(mode: TimeMode) -> (mpsc::Sender<Command>, mpsc::Receiver<Output>, Arc<Mutex<Stats>>, std::thread::JoinHandle<()>) {
+    fn start(
+        mode: TimeMode,
+    ) -> (
+        mpsc::Sender<Command>,
+        mpsc::Receiver<Output>,
+        Arc<Mutex<Stats>>,
+        std::thread::JoinHandle<()>,
+    ) {
         let cfg = GearboxConfig::embedded_default();
         let model = Model::new(&cfg).unwrap();
         let sim = Simulation::new(model.clone());
-        let settings = NodeSettings { time_mode: mode, ..NodeSettings::default() };
+        let settings = NodeSettings {
+            time_mode: mode,
+            ..NodeSettings::default()
+        };
         let (ctx, crx) = mpsc::channel();
         let (otx, orx) = mpsc::sync_channel(100_000);
         let stats = Arc::new(Mutex::new(Stats::default()));
@@ -679,18 +731,35 @@ mod tests {
         let mut last_clock = -1i64;
         let deadline = Instant::now() + Duration::from_secs(60);
         while vib_batches < 10 && Instant::now() < deadline {
-            match orx.recv_timeout(Duration::from_secs(30)).expect("output within 30 s") {
+            match orx
+                .recv_timeout(Duration::from_secs(30))
+                .expect("output within 30 s")
+            {
                 Output::Vibration(v) => {
-                    assert_eq!(v.first_sample_index, next_vib.unwrap_or(v.first_sample_index), "vibration gap");
+                    assert_eq!(
+                        v.first_sample_index,
+                        next_vib.unwrap_or(v.first_sample_index),
+                        "vibration gap"
+                    );
                     next_vib = Some(v.first_sample_index + v.samples_per_channel as u64);
-                    assert_eq!(v.data.len(), v.samples_per_channel as usize * v.channel_names.len());
+                    assert_eq!(
+                        v.data.len(),
+                        v.samples_per_channel as usize * v.channel_names.len()
+                    );
                     assert!(v.data.iter().all(|x| x.is_finite()));
                     vib_batches += 1;
                 }
                 Output::MeshForces(m) => {
-                    assert_eq!(m.first_sample_index, next_mesh.unwrap_or(m.first_sample_index), "mesh-force gap");
+                    assert_eq!(
+                        m.first_sample_index,
+                        next_mesh.unwrap_or(m.first_sample_index),
+                        "mesh-force gap"
+                    );
                     next_mesh = Some(m.first_sample_index + m.samples_per_mesh as u64);
-                    assert_eq!(m.force_n.len(), m.samples_per_mesh as usize * m.mesh_names.len());
+                    assert_eq!(
+                        m.force_n.len(),
+                        m.samples_per_mesh as usize * m.mesh_names.len()
+                    );
                 }
                 Output::Clock(c) => {
                     assert!(c.clock.to_nanos() > last_clock);
@@ -710,13 +779,18 @@ mod tests {
     fn external_mode_waits_for_the_clock() {
         let (ctx, orx, _stats, h) = start(TimeMode::External);
         std::thread::sleep(Duration::from_millis(300));
-        assert!(orx.try_iter().all(|o| !matches!(o, Output::Vibration(_))), "no data without a clock");
+        assert!(
+            orx.try_iter().all(|o| !matches!(o, Output::Vibration(_))),
+            "no data without a clock"
+        );
         ctx.send(Command::Clock(1_000_000_000)).unwrap();
         ctx.send(Command::Clock(1_100_000_000)).unwrap();
         let mut got = 0.0;
         let deadline = Instant::now() + Duration::from_secs(60);
         let mut settle: Option<Instant> = None;
-        while Instant::now() < deadline && settle.is_none_or(|t| t.elapsed() < Duration::from_millis(500)) {
+        while Instant::now() < deadline
+            && settle.is_none_or(|t| t.elapsed() < Duration::from_millis(500))
+        {
             if let Ok(Output::Vibration(v)) = orx.recv_timeout(Duration::from_millis(100)) {
                 assert!(v.header.stamp.to_nanos() >= 1_000_000_000);
                 got += v.samples_per_channel as f64 / v.sample_rate_hz;
@@ -725,7 +799,10 @@ mod tests {
                 settle = Some(Instant::now());
             }
         }
-        assert!(got > 0.05 && got <= 0.1 + 1e-9, "followed the clock: {got} s simulated");
+        assert!(
+            got > 0.05 && got <= 0.1 + 1e-9,
+            "followed the clock: {got} s simulated"
+        );
         ctx.send(Command::Shutdown).unwrap();
         h.join().unwrap();
     }
