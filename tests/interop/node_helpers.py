@@ -197,8 +197,26 @@ def diag_values(diag_array, suffix):
     return None, None
 
 
-def mesh_frequency_hz(vibration_msgs, channel=0):
-    """Frequency of the largest spectral peak of one channel over consecutive batches."""
+def level_of(status):
+    """DiagnosticStatus.level as int (rclpy gives the `byte` field as bytes)."""
+    lv = status.level
+    return lv if isinstance(lv, int) else lv[0]
+
+
+def spectrum(vibration_msgs, channel=0):
+    """(freqs, magnitude) of one channel over consecutive batches, Hann-windowed."""
+    import numpy as np
+
+    nch = len(vibration_msgs[0].channel_names)
+    x = np.concatenate([np.asarray(m.data, dtype=float).reshape(-1, nch)[:, channel] for m in vibration_msgs])
+    x = x - x.mean()
+    spec = np.abs(np.fft.rfft(x * np.hanning(len(x))))
+    return np.fft.rfftfreq(len(x), 1.0 / vibration_msgs[0].sample_rate_hz), spec
+
+
+def mesh_frequency_hz(vibration_msgs, channel=0, band=None):
+    """Frequency of the largest spectral peak of one channel over consecutive batches
+    (within `band` = (f_lo, f_hi) when given)."""
     import numpy as np
 
     data = []
@@ -214,5 +232,7 @@ def mesh_frequency_hz(vibration_msgs, channel=0):
     spec = np.abs(np.fft.rfft(x * w))
     freqs = np.fft.rfftfreq(len(x), 1.0 / fs)
     spec[freqs < 50.0] = 0.0
+    if band is not None:
+        spec[(freqs < band[0]) | (freqs > band[1])] = 0.0
     k = int(np.argmax(spec))
     return float(freqs[k]), fs / len(x), len(x)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from node_helpers import (
+    level_of,
     RATED_TORQUE_N_M,
     SPEED_9000_RPM,
     Collector,
@@ -91,7 +92,7 @@ def test_bad_value_is_rejected_with_warning_and_last_good_kept(rig, topic, value
 
     def counted():
         vals, st = latest_inputs(rig)
-        return vals is not None and int(vals["rejected_inputs"]) > rejected0 and st.level == 1
+        return vals is not None and int(vals["rejected_inputs"]) > rejected0 and level_of(st) == 1
 
     assert spin_until(rig.node, counted, 5.0)
     vals, _ = latest_inputs(rig)
@@ -161,7 +162,7 @@ def test_malformed_parameter_file_falls_back_with_warning(ros_venv, private_netn
             for m in diag.msgs:
                 vals, st = diag_values(m, ": configuration")
                 if vals and st.hardware_id == gb.fq_name:
-                    return st.level == 1 and int(vals["startup_warnings"]) >= 4
+                    return level_of(st) == 1 and int(vals["startup_warnings"]) >= 4
             return False
 
         assert spin_until(rclpy_node, warned_in_diag, 5.0)

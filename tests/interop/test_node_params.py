@@ -5,7 +5,7 @@ logged to /rosout and counted in /diagnostics."""
 
 import pytest
 
-from node_helpers import Collector, NodeProcess, diag_values, reliable_qos, spin_until, unique_ns, wait_for_node
+from node_helpers import level_of, Collector, NodeProcess, diag_values, reliable_qos, spin_until, unique_ns, wait_for_node
 
 
 @pytest.fixture(scope="module")
@@ -139,7 +139,7 @@ def test_refusals_are_logged_and_in_diagnostics(rig):
         for m in reversed(rig.diag.msgs):
             vals, st = diag_values(m, ": configuration")
             if vals and st.hardware_id == rig.gb.fq_name:
-                return int(vals["parameters_refused"]) >= 1 and st.level == 1
+                return int(vals["parameters_refused"]) >= 1 and level_of(st) == 1
         return False
 
     assert spin_until(rig.node, diag_counts, 5.0)

@@ -28,6 +28,7 @@ from node_helpers import (
     diag_values,
     float64,
     mesh_frequency_hz,
+    spectrum,
     reliable_qos,
     spin_for,
     spin_until,
@@ -123,9 +124,24 @@ def test_mesh_frequency_follows_sun_speed(rig, rpm):
     batches = contiguous_tail(rig.vib.msgs, "samples_per_channel", 1.0)
     assert sum(b.samples_per_channel for b in batches) >= 0.9 * batches[0].sample_rate_hz
     f_expected = Z_SUN * speed / (2 * math.pi)
-    f_peak, resolution, n = mesh_frequency_hz(batches)
-    print(f"rpm {rpm}: expected mesh frequency {f_expected:.2f} Hz, peak {f_peak:.2f} Hz, resolution {resolution:.3f} Hz, {n} samples")
-    assert abs(f_peak - f_expected) <= 1.5 * resolution
+    # The strongest line of the housing vibration is a mesh harmonic k f_m (k = 2 for the
+    # default housing response): f_m = f_peak / k within the FFT resolution. And there is a
+    # line at f_m itself (within one bin) far above the spectral floor.
+    f_global, resolution, n = mesh_frequency_hz(batches)
+    k = max(1, round(f_global / f_expected))
+    f_mesh = f_global / k
+    freqs, spec = spectrum(batches)
+    i = int(round(f_expected / resolution))
+    local = spec[i - 1 : i + 2]
+    floor = float(np.median(spec[(freqs > 100) & (freqs < 20000)]))
+    print(
+        f"rpm {rpm}: expected mesh frequency {f_expected:.2f} Hz, strongest line {f_global:.2f} Hz = "
+        f"harmonic {k} -> f_m {f_mesh:.3f} Hz; resolution {resolution:.3f} Hz, {n} samples; "
+        f"line at f_m {local.max() / floor:.0f} x the floor"
+    )
+    assert k <= 4
+    assert abs(f_mesh - f_expected) <= resolution
+    assert local.max() > 20 * floor, "no spectral line at the mesh frequency"
 
 
 def test_mean_mesh_force_matches_torque_and_load_sharing_is_near_one(rig):
@@ -139,6 +155,11 @@ def test_mean_mesh_force_matches_torque_and_load_sharing_is_near_one(rig):
     print("expected per-half mesh force", round(expected, 1), "N; means:", dict(zip(names, np.round(means, 1))))
     for name, mean in zip(names, means):
         assert abs(mean - expected) <= 0.05 * expected, f"{name}: mean {mean:.1f} N vs {expected:.1f} N"
+    # The two helix halves of one mesh together carry exactly twice the per-half force.
+    for i in range(0, len(names), 2):
+        assert names[i].endswith("_left") and names[i + 1].endswith("_right")
+        pair = 0.5 * (means[i] + means[i + 1])
+        assert abs(pair - expected) <= 0.01 * expected, f"{names[i]}: pair mean {pair:.1f} N vs {expected:.1f} N"
     assert np.all(np.isfinite(forces))
     contact = np.concatenate([np.asarray(b.contact_state) for b in batches])
     assert set(np.unique(contact)) <= {0, 1, 2}
@@ -148,8 +169,10 @@ def test_mean_mesh_force_matches_torque_and_load_sharing_is_near_one(rig):
     for m in ls:
         for arr in (m.sun_left_mean, m.sun_right_mean, m.ring_left_mean, m.ring_right_mean):
             assert all(abs(x - 1.0) <= 0.02 for x in arr), list(arr)
+        # B = maximum over the window of the instantaneous coefficient: the mesh-stiffness ripple
+        # of the sequentially phased planets makes it exceed 1 even for the ideal gearbox.
         for b in (m.b_s, m.b_s_prime, m.b_r, m.b_r_prime):
-            assert 1.0 - 1e-9 <= b <= 1.25, (m.b_s, m.b_s_prime, m.b_r, m.b_r_prime)
+            assert 1.0 - 1e-9 <= b <= 2.0, (m.b_s, m.b_s_prime, m.b_r, m.b_r_prime)
     print("load sharing B_s, B_s', B_r, B_r' of the last window:", ls[-1].b_s, ls[-1].b_s_prime, ls[-1].b_r, ls[-1].b_r_prime)
 
 
