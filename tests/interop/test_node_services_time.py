@@ -53,14 +53,15 @@ def test_pause_resume_and_reset(ros_venv, private_netns, rclpy_node):
         assert abs(time.time() - stamp_s(msgs[-1].header)) < 0.5
 
         before = vib.msgs[-1].first_sample_index
+        k = len(vib.msgs)
         r = call(rclpy_node, reset, Trigger.Request())
         assert r.success, r.message
 
         def restarted():
-            return any(m.first_sample_index < before for m in vib.msgs[-20:])
+            return any(m.first_sample_index < before for m in vib.msgs[k:])
 
         assert spin_until(rclpy_node, restarted, 5.0)
-        later = [m for m in vib.msgs if m.first_sample_index < before]
+        later = [m for m in vib.msgs[k:] if m.first_sample_index < before]
         assert later[0].first_sample_index <= 2  # the engine's first sample after t = 0
         assert stamp_s(later[0].header) > stamp_s(msgs[-1].header), "stamps never go back"
     finally:
