@@ -628,6 +628,10 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
                             log.warn(&w);
                             Ok(())
                         }
+                        Output::Info(w) => {
+                            log.info(&w);
+                            Ok(())
+                        }
                     };
                     if let Err(e) = r {
                         failures += 1;

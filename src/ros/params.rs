@@ -67,6 +67,10 @@ pub struct NodeSettings {
     /// [`realtime.max_lag_s`] in realtime mode, the lag behind the wall clock beyond which the
     /// node stops catching up and re-anchors its clock (a "slip") [s]. Default 0.25.
     pub max_lag_s: f64,
+    /// [`realtime.sched_fifo_priority`] 0: normal scheduling (default); 1-99: run the physics
+    /// thread under SCHED_FIFO at this priority (needs root or CAP_SYS_NICE; refused with a
+    /// warning otherwise). Read at start.
+    pub sched_fifo_priority: i64,
     /// [`inputs.max_rate_hz`] input message rate per topic beyond which a flood is reported
     /// [1/s] (only the latest value per physics chunk takes effect anyway). Default 200.
     pub max_input_rate_hz: f64,
@@ -84,6 +88,7 @@ impl Default for NodeSettings {
             joint_state_rate_hz: 50.0,
             chunk_s: 0.005,
             max_lag_s: 0.25,
+            sched_fifo_priority: 0,
             max_input_rate_hz: 200.0,
         }
     }
@@ -133,6 +138,10 @@ impl NodeSettings {
             ),
             ("realtime.chunk_s".into(), Double(self.chunk_s)),
             ("realtime.max_lag_s".into(), Double(self.max_lag_s)),
+            (
+                "realtime.sched_fifo_priority".into(),
+                ParameterValue::Integer(self.sched_fifo_priority),
+            ),
             ("inputs.max_rate_hz".into(), Double(self.max_input_rate_hz)),
         ]
     }
@@ -172,6 +181,14 @@ impl NodeSettings {
             "publish.joint_state_rate_hz" => self.joint_state_rate_hz = num(0.1, 1000.0)?,
             "realtime.chunk_s" => self.chunk_s = num(1e-4, 0.1)?,
             "realtime.max_lag_s" => self.max_lag_s = num(0.01, 60.0)?,
+            "realtime.sched_fifo_priority" => match value {
+                ParameterValue::Integer(p) if (0..=99).contains(p) => self.sched_fifo_priority = *p,
+                _ => {
+                    return Err(format!(
+                        "{name} must be an integer within [0, 99], got {value:?}"
+                    ));
+                }
+            },
             "inputs.max_rate_hz" => self.max_input_rate_hz = num(1.0, 1e6)?,
             _ => return Err(format!("unknown parameter '{name}'")),
         }

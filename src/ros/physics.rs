@@ -92,6 +92,8 @@ pub enum Output {
     Clock(Clock),
     /// Something the user should see in the log and diagnostics.
     Warning(String),
+    /// A note for the log.
+    Info(String),
 }
 
 /// Counters and gauges shared with the diagnostics task.
@@ -403,8 +405,34 @@ impl PhysicsThread {
         }
     }
 
+    /// Put the calling thread under SCHED_FIFO at `priority` (1-99).
+    fn set_fifo(priority: i64) -> Result<(), String> {
+        let param = libc::sched_param {
+            sched_priority: priority as libc::c_int,
+        };
+        // SAFETY: plain syscall on the calling thread (pid 0) with a valid sched_param.
+        let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+        if rc == 0 {
+            Ok(())
+        } else {
+            Err(std::io::Error::last_os_error().to_string())
+        }
+    }
+
     /// The loop; returns on `Shutdown` or when either channel closes.
     pub fn run(mut self) {
+        if self.settings.sched_fifo_priority > 0 {
+            let p = self.settings.sched_fifo_priority;
+            let out = match Self::set_fifo(p) {
+                Ok(()) => {
+                    Output::Info(format!("physics thread runs under SCHED_FIFO priority {p}"))
+                }
+                Err(e) => Output::Warning(format!(
+                    "cannot use SCHED_FIFO priority {p} for the physics thread ({e}); normal scheduling"
+                )),
+            };
+            let _ = self.send(out);
+        }
         let mode = self.settings.time_mode;
         let mut fs = self.sim.sample_rate_hz();
         let mut epoch_ns: i64 = match mode {
