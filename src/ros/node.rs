@@ -164,7 +164,7 @@ fn handle_input(
     // Flood detection over 1 s windows.
     let start = *s.window_start.get_or_insert(now);
     if now.duration_since(start) >= Duration::from_secs(1) {
-        for k in 0..2 {
+        for (k, topic) in KIND_NAMES.iter().enumerate() {
             let rate = s.window_count[k] as f64 / now.duration_since(start).as_secs_f64();
             let flooding = rate > max_rate;
             if flooding && !s.flooding[k] {
@@ -172,7 +172,7 @@ fn handle_input(
                 log.warn(&format!(
                     "input flood on {}: {rate:.0} messages/s (limit inputs.max_rate_hz = {max_rate}); \
                      only the latest value per physics chunk takes effect",
-                    KIND_NAMES[k]
+                    topic
                 ));
             }
             s.flooding[k] = flooding;

@@ -214,15 +214,15 @@ impl Batcher {
 
     /// Emit partial batches (so that indices stay contiguous across a rebuild or reset).
     fn flush(&mut self) {
-        if let Some(v) = self.vib.take() {
-            if v.samples_per_channel > 0 {
-                self.emit_vib(v);
-            }
+        if let Some(v) = self.vib.take()
+            && v.samples_per_channel > 0
+        {
+            self.emit_vib(v);
         }
-        if let Some(m) = self.mesh.take() {
-            if m.samples_per_mesh > 0 {
-                self.emit_mesh(m);
-            }
+        if let Some(m) = self.mesh.take()
+            && m.samples_per_mesh > 0
+        {
+            self.emit_mesh(m);
         }
     }
 
