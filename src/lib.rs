@@ -19,6 +19,7 @@ pub mod faults;
 pub mod geometry;
 pub mod indicators;
 pub mod mesh;
+pub mod messages;
 pub mod model;
 pub mod outputs;
 pub mod report;
@@ -26,6 +27,10 @@ pub mod sensors;
 pub mod shaft;
 pub mod simulation;
 pub mod solver;
+
+/// The ROS 2 adapter (feature `ros`, on by default).
+#[cfg(feature = "ros")]
+pub mod ros;
 
 pub use config::{ConfigError, GearboxConfig};
 pub use model::Model;
