@@ -108,3 +108,16 @@ solver:
 
 outputs:
   load_sharing_window_s: 0.1
+
+# Virtual sensors on the housing (docs/sensors.md): what the node publishes as `vibration`.
+# Not from the paper: two radial accelerometers (over planet 1 and between planets 1 and 2)
+# with the defaults of a typical industrial ICP accelerometer, and once-per-revolution
+# tachometers on the input and output shafts for order tracking and time-synchronous averaging.
+sensors:
+  seed: 1
+  accelerometers:
+    - {name: acc_planet1, angle_deg: 18.0, direction: radial}
+    - {name: acc_top, angle_deg: 90.0, direction: radial}
+  tachometers:
+    - {name: tach_input, shaft: input, signal: pulse, pulses_per_rev: 1}
+    - {name: tach_output, shaft: output, signal: pulse, pulses_per_rev: 1}

@@ -237,6 +237,7 @@ pub struct Model {
     vibration_channels: Vec<(String, String, usize)>,
     vibration_names: Vec<String>,
     vibration_frames: Vec<String>,
+    vibration_units: Vec<String>,
     faults: crate::faults::FaultSet,
 }
 
@@ -789,8 +790,17 @@ impl Model {
             output_spin,
             output_sign,
             max_order,
+            vibration_units: Vec::new(),
         };
         model.faults = crate::faults::FaultSet::new(&config.faults, &model);
+        // with virtual sensors configured, the vibration channels are theirs
+        if let Some(bank) = crate::sensors::SensorBank::new(&model) {
+            model.vibration_names = bank.channels().iter().map(|c| c.name.clone()).collect();
+            model.vibration_frames = bank.channels().iter().map(|c| c.frame_id.clone()).collect();
+            model.vibration_units = bank.channels().iter().map(|c| c.unit.to_string()).collect();
+        } else {
+            model.vibration_units = vec!["m/s^2".to_string(); model.vibration_names.len()];
+        }
         Ok(model)
     }
 
@@ -862,6 +872,10 @@ impl Model {
     /// Vibration channel names (first version: ring accelerations).
     pub fn vibration_channel_names(&self) -> &[String] {
         &self.vibration_names
+    }
+    /// Unit of each vibration channel (`m/s^2` for accelerations).
+    pub fn vibration_units(&self) -> &[String] {
+        &self.vibration_units
     }
     /// TF frame of each vibration channel.
     pub fn vibration_frame_ids(&self) -> &[String] {

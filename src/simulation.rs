@@ -565,7 +565,10 @@ impl Simulation {
             mesh_deflection_m: &self.mesh_out.deflection_m,
             mesh_stiffness_n_m: &self.mesh_out.stiffness_n_m,
             contact: &self.mesh_out.contact,
-            vibration: &self.vibration,
+            vibration: self
+                .sensors
+                .as_ref()
+                .map_or(&self.vibration, |b| b.values()),
             spin_angle_rad: &self.spin_angle,
             spin_speed_rad_s: &self.spin_speed,
             displacement: &self.q,

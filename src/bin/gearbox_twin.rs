@@ -381,7 +381,12 @@ fn run_scenario(
         model
             .vibration_channel_names()
             .iter()
-            .map(|c| format!("{c}_m_s2")),
+            .zip(model.vibration_units())
+            .map(|(c, u)| match u.as_str() {
+                "m/s^2" => format!("{c}_m_s2"),
+                "1" => c.clone(),
+                other => format!("{c}_{other}"),
+            }),
     );
     let file = fs::File::create(out.join("timeseries.csv"))?;
     let mut csv = csv::Writer::from_writer(std::io::BufWriter::new(file));

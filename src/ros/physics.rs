@@ -173,7 +173,6 @@ struct Batcher {
 
 impl Batcher {
     fn new(model: &Model, fs: f64, s: &NodeSettings, epoch_ns: i64) -> Batcher {
-        let nch = model.vibration_channel_names().len();
         let mesh_dec = ((fs / s.mesh_force_rate_hz).round() as u64).max(1);
         let mesh_rate = fs / mesh_dec as f64;
         Batcher {
@@ -181,7 +180,7 @@ impl Batcher {
             frame_id: s.frame_id.clone(),
             channel_names: model.vibration_channel_names().to_vec(),
             frame_ids: model.vibration_frame_ids().to_vec(),
-            units: vec!["m/s^2".to_string(); nch],
+            units: model.vibration_units().to_vec(),
             mesh_names: model.mesh_names().to_vec(),
             body_names: model.body_names().to_vec(),
             epoch_ns,
