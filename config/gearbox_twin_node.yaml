@@ -23,8 +23,11 @@ gearbox_twin:
       chunk_s: 0.005                 # [s] simulated time between two looks at inputs/commands
       max_lag_s: 0.25                # [s] lag beyond which the clock is re-anchored (a "slip")
       # 0: normal scheduling. 1-99: the physics thread runs under SCHED_FIFO at this priority
-      # (needs root or CAP_SYS_NICE, else a warning); keeps real time on a busy machine.
-      sched_fifo_priority: 0
+      # (needs root or CAP_SYS_NICE, else a warning and normal scheduling). It keeps real time
+      # on a busy machine (measured: 44 -> 3 overruns in 5 min beside other load; four
+      # gearboxes on 2 cores keep RTF 1.0 only with it). The thread sleeps between chunks
+      # (~35 % duty at real time), so it does not starve the machine.
+      sched_fifo_priority: 10
     inputs:
       max_rate_hz: 200.0             # [1/s] input messages per topic beyond this: flood warning
     # Engine configuration (same tree as config/default_gearbox.yaml, whose values stand

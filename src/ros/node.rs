@@ -646,6 +646,12 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
             .context("starting the publisher thread")?
     };
 
+    if settings.sched_fifo_priority > 1 {
+        // The physics thread sets its own priority; the threads that carry its output (the
+        // publisher, RustDDS's event loop and discovery, this runtime) go one below it, so that
+        // under CPU contention they are not starved by it (which would drop batches).
+        fifo_other_threads(settings.sched_fifo_priority - 1, &log);
+    }
     running.store(true, Ordering::SeqCst);
     log.info(&format!(
         "{fq_name} up: time_mode {}, {} Hz, {} vibration channels, {} meshes, {} planets",
@@ -833,6 +839,39 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     drop(node);
     drop(context);
     Ok(())
+}
+
+/// Put every thread of this process except the physics thread under SCHED_FIFO `priority`.
+fn fifo_other_threads(priority: i64, log: &Logger) {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        log.warn("cannot list /proc/self/task: output threads keep normal scheduling");
+        return;
+    };
+    let mut done = Vec::new();
+    for t in tasks.flatten() {
+        let Some(tid) = t
+            .file_name()
+            .to_str()
+            .and_then(|s| s.parse::<libc::pid_t>().ok())
+        else {
+            continue;
+        };
+        let comm = std::fs::read_to_string(t.path().join("comm")).unwrap_or_default();
+        let comm = comm.trim();
+        if comm == "gearbox_physics" {
+            continue;
+        }
+        let param = libc::sched_param {
+            sched_priority: priority as libc::c_int,
+        };
+        // SAFETY: syscall on a thread id of this process with a valid sched_param.
+        if unsafe { libc::sched_setscheduler(tid, libc::SCHED_FIFO, &param) } == 0 {
+            done.push(comm.to_string());
+        }
+    }
+    log.info(&format!(
+        "SCHED_FIFO priority {priority} for threads {done:?}"
+    ));
 }
 
 fn model_rate(model: &Model) -> f64 {

@@ -55,9 +55,16 @@ def test_vibration_batches(received):
         assert np.all(np.isfinite(m.data))
     gaps = [(a.first_sample_index, b.first_sample_index) for a, b in zip(msgs, msgs[1:]) if b.first_sample_index != a.first_sample_index + a.samples_per_channel]
     assert not gaps, gaps[:5]
+    # Stamps advance by the batch duration; the only exception allowed is a forward jump
+    # (a documented "slip": the node re-anchored its clock after falling behind).
+    jumps = 0
     for a, b in zip(msgs, msgs[1:]):
         dt = (b.header.stamp.sec - a.header.stamp.sec) + (b.header.stamp.nanosec - a.header.stamp.nanosec) * 1e-9
-        assert abs(dt - a.samples_per_channel / a.sample_rate_hz) < 1e-6
+        expected = a.samples_per_channel / a.sample_rate_hz
+        if abs(dt - expected) >= 1e-6:
+            assert dt > expected, f"stamp went back or stalled: {dt} s vs {expected} s"
+            jumps += 1
+    assert jumps <= 1, f"{jumps} clock slips in {len(msgs)} batches"
 
 
 def test_mesh_force_batches(received):
