@@ -898,9 +898,7 @@ mod tests {
         let mut c = GearboxConfig::embedded_default();
         c.gears.ring_teeth = 120;
         let e = c.validate().unwrap_err().to_string();
-        assert!(
-            e.contains("gears.ring_teeth") && e.contains("120") && e.contains("48 + 2") == false
-        );
+        assert!(e.contains("gears.ring_teeth") && e.contains("120") && !e.contains("48 + 2"));
         assert!(
             e.contains("must equal sun_teeth + 2 planet_teeth = 122"),
             "{e}"

@@ -245,7 +245,7 @@ pub fn member_indicators(member: &str, tsa: &Tsa, teeth: usize) -> MemberIndicat
     // keep the inverse input Hermitian-valid: imaginary parts of DC and Nyquist are zero
     let back = |mut s: Vec<Complex<f64>>| {
         s[0].im = 0.0;
-        if m % 2 == 0 {
+        if m.is_multiple_of(2) {
             s[nb - 1].im = 0.0;
         }
         let mut out = inv.make_output_vec();
@@ -380,7 +380,7 @@ pub fn band_envelope(x: &[f64], fs: f64, f_lo: f64, f_hi: f64) -> Vec<f64> {
     let mut hil: Vec<Complex<f64>> = spec.iter().map(|c| Complex::new(c.im, -c.re)).collect();
     spec[0].im = 0.0;
     hil[0] = Complex::new(0.0, 0.0);
-    if n % 2 == 0 {
+    if n.is_multiple_of(2) {
         let l = spec.len() - 1;
         spec[l].im = 0.0;
         hil[l] = Complex::new(0.0, 0.0);

@@ -917,6 +917,7 @@ impl Model {
 
     /// Excitation at time `t` for nominal sun speed `w`, acceleration `alpha`, load torque
     /// and the wrapped nominal angles (`mesh_angle`, `body_angles` relative to the frame).
+    #[allow(clippy::too_many_arguments)]
     pub fn excitation_into(
         &self,
         exc: &mut Excitation,

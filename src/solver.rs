@@ -207,9 +207,9 @@ impl Dopri5 {
                 for i in 0..n {
                     let mut dq = 0.0;
                     let mut dv = 0.0;
-                    for j in 0..s {
-                        dq += A[s][j] * self.kv[j][i];
-                        dv += A[s][j] * self.k[j][i];
+                    for (j, a) in A[s][..s].iter().enumerate() {
+                        dq += a * self.kv[j][i];
+                        dv += a * self.k[j][i];
                     }
                     self.qt[i] = q[i] + h * dq;
                     self.vt[i] = v[i] + h * dv;

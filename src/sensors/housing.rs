@@ -281,8 +281,8 @@ impl HousingPath {
                     m[i] += mm[i];
                 }
                 if let Some(k) = r.source {
-                    for i in 0..3 {
-                        self.source_force[k][i] += fv[i];
+                    for (acc, f) in self.source_force[k].iter_mut().zip(fv) {
+                        *acc += f;
                     }
                 }
             }
@@ -293,8 +293,8 @@ impl HousingPath {
                 // force on the ring is −F n (n: force on the planet)
                 let n = rot(cs, sn, self.mesh_normals[mi]);
                 let fm = s.mesh_force_n[mi];
-                for i in 0..3 {
-                    self.source_force[k][i] -= fm * n[i];
+                for (acc, ni) in self.source_force[k].iter_mut().zip(n) {
+                    *acc -= fm * ni;
                 }
             }
         }
