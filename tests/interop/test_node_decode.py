@@ -49,7 +49,10 @@ def test_vibration_batches(received):
     msgs = received["vibration"]
     for m in msgs:
         nch = len(m.channel_names)
-        assert nch >= 1 and len(m.frame_ids) == nch and list(m.units) == ["m/s^2"] * nch
+        assert nch >= 1 and len(m.frame_ids) == nch and len(m.units) == nch
+        # accelerometers in m/s^2, tachometer pulses dimensionless (or shaft angles in rad)
+        for name, unit in zip(m.channel_names, m.units):
+            assert unit == ("m/s^2" if name.startswith("acc") else unit) and unit in ("m/s^2", "1", "rad"), (name, unit)
         assert len(m.data) == nch * m.samples_per_channel
         assert m.sample_rate_hz == 51200.0
         assert np.all(np.isfinite(m.data))

@@ -124,10 +124,10 @@ def test_mesh_frequency_follows_sun_speed(rig, rpm):
     batches = contiguous_tail(rig.vib.msgs, "samples_per_channel", 1.0)
     assert sum(b.samples_per_channel for b in batches) >= 0.9 * batches[0].sample_rate_hz
     f_expected = Z_SUN * speed / (2 * math.pi)
-    # The strongest line of the housing vibration is a mesh harmonic k f_m (k = 2 for the
-    # default housing response): f_m = f_peak / k within the FFT resolution. And there is a
-    # line at f_m itself (within one bin) far above the spectral floor.
-    f_global, resolution, n = mesh_frequency_hz(batches)
+    # The strongest line of the housing vibration above 1 kHz (below it lie the unbalance
+    # lines f_p, f_r) is a mesh harmonic k f_m: f_m = f_peak / k within the FFT resolution.
+    # And there is a line at f_m itself (within one bin) far above the spectral floor.
+    f_global, resolution, n = mesh_frequency_hz(batches, band=(1000.0, 25600.0))
     k = max(1, round(f_global / f_expected))
     f_mesh = f_global / k
     freqs, spec = spectrum(batches)
