@@ -21,6 +21,7 @@ pub mod outputs;
 pub mod report;
 pub mod simulation;
 pub mod solver;
+pub mod studies;
 
 pub use config::{ConfigError, GearboxConfig};
 pub use model::Model;
