@@ -119,8 +119,10 @@ fn ring_unbalance_puts_the_ring_rotation_line_into_the_sun_planet_force() {
     // (case 2) the f_r line disappears and the f_p line remains
     let c1 = metrics("unbalance_case1");
     let c2 = metrics("unbalance_case2");
-    let [fp2, fr2] = c2.sp1_unbalance_lines_n;
-    let [_, fr1] = c1.sp1_unbalance_lines_n;
+    let [fp2, fr2] = c2
+        .sp1_unbalance_lines_n
+        .map(|x| x.expect("resolved at 0.1 s"));
+    let fr1 = c1.sp1_unbalance_lines_n[1].expect("resolved at 0.1 s");
     assert!(fr2 < 0.05 * fr1, "f_r line: case 1 {fr1} N, case 2 {fr2} N");
     assert!(fp2 > 10.0 * fr2, "case 2: f_p {fp2} N vs f_r {fr2} N");
     // impacts in both cases at 1 % load

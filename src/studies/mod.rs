@@ -76,6 +76,10 @@ pub enum StudyError {
     /// Summaries that cannot be merged (different grids, conflicting runs).
     #[error("cannot merge: {0}")]
     Merge(String),
+    /// An input file that cannot be read or lacks what was asked for (a config file that
+    /// does not exist, a time-series file without the requested channel).
+    #[error("{0}")]
+    Input(String),
 }
 
 impl StudyError {
@@ -140,16 +144,26 @@ impl RunSettings {
 }
 
 /// The four system load-sharing coefficients of Eq. 28 (left = unprimed, right = primed).
+/// NaN when no sample carried load (JSON `null`, read back as NaN).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct LoadSharing {
     /// B_s, sun–planet left.
+    #[serde(deserialize_with = "nan_or_f64")]
     pub sun_left: f64,
     /// B_s', sun–planet right.
+    #[serde(deserialize_with = "nan_or_f64")]
     pub sun_right: f64,
     /// B_r, ring–planet left.
+    #[serde(deserialize_with = "nan_or_f64")]
     pub ring_left: f64,
     /// B_r', ring–planet right.
+    #[serde(deserialize_with = "nan_or_f64")]
     pub ring_right: f64,
+}
+
+/// JSON has no NaN: serde_json writes it as `null`; read `null` back as NaN.
+fn nan_or_f64<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Mean and standard deviation over the statistics interval.
@@ -235,8 +249,10 @@ pub struct RunMetrics {
     pub mesh_strain_energy_j: MeanStd,
     /// Amplitude of the planet-1 sun–planet (left) force spectrum at f_m, 2 f_m, 3 f_m [N].
     pub sp1_mesh_harmonics_n: [f64; 3],
-    /// Amplitude of the same spectrum at f_p and f_r [N] (unbalance lines).
-    pub sp1_unbalance_lines_n: [f64; 2],
+    /// Amplitude of the same spectrum at f_p and f_r [N] (unbalance lines); `None` when the
+    /// spectrum's resolution (1/min(duration, 0.1 s)) cannot separate f_r from DC and f_p
+    /// (resolution > f_r / 2: runs shorter than about 34 ms at 9000 rpm).
+    pub sp1_unbalance_lines_n: [Option<f64>; 2],
     /// Samples in the statistics interval.
     pub samples: u64,
 }
@@ -547,7 +563,11 @@ pub fn run_config(cfg: &GearboxConfig, settings: &RunSettings) -> Result<RunMetr
             at(2.0 * freqs.mesh_hz),
             at(3.0 * freqs.mesh_hz),
         ],
-        sp1_unbalance_lines_n: [at(freqs.planet_hz), at(freqs.ring_hz)],
+        sp1_unbalance_lines_n: if spec.resolution_hz <= 0.5 * freqs.ring_hz.min(freqs.planet_hz) {
+            [Some(at(freqs.planet_hz)), Some(at(freqs.ring_hz))]
+        } else {
+            [None, None]
+        },
         samples: sink.summary.samples,
     })
 }
@@ -714,8 +734,12 @@ pub const METRIC_COLUMNS: &[(&str, MetricFn)] = &[
     ("sp1_amplitude_fm_n", |m| m.sp1_mesh_harmonics_n[0]),
     ("sp1_amplitude_2fm_n", |m| m.sp1_mesh_harmonics_n[1]),
     ("sp1_amplitude_3fm_n", |m| m.sp1_mesh_harmonics_n[2]),
-    ("sp1_amplitude_fp_n", |m| m.sp1_unbalance_lines_n[0]),
-    ("sp1_amplitude_fr_n", |m| m.sp1_unbalance_lines_n[1]),
+    ("sp1_amplitude_fp_n", |m| {
+        m.sp1_unbalance_lines_n[0].unwrap_or(f64::NAN)
+    }),
+    ("sp1_amplitude_fr_n", |m| {
+        m.sp1_unbalance_lines_n[1].unwrap_or(f64::NAN)
+    }),
 ];
 
 fn body_e(m: &RunMetrics, name: &str, vib: bool) -> MeanStd {
