@@ -599,16 +599,18 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
         "error_hz",
         "order",
         "explained",
+        "aliased",
     ])?;
     for p in &peaks {
         w.write_record([
             format!("{:.3}", p.frequency_hz),
             format!("{:.6e}", p.amplitude),
-            p.label.combination.to_string(),
+            p.label.text(),
             format!("{:.3}", p.label.frequency_hz),
             format!("{:.3}", p.label.error_hz),
             p.label.combination.order().to_string(),
             p.label.within_tolerance.to_string(),
+            p.label.aliased.to_string(),
         ])?;
     }
     w.flush()?;
@@ -727,7 +729,7 @@ fn draw_labelled_spectrum(
         }
         placed.push((x, y));
         let txt = if p.label.within_tolerance {
-            p.label.combination.to_string()
+            p.label.text()
         } else {
             format!("? {:.0} Hz", p.frequency_hz)
         };

@@ -109,16 +109,27 @@ pub struct LabelOptions {
     /// A label within this distance of the peak counts as an explanation [Hz]; `None` takes
     /// 0.75 of the spectrum's bin spacing.
     pub tolerance_hz: Option<f64>,
+    /// Sample rate of the signal [Hz]. When given, a combination above the Nyquist frequency
+    /// is matched at its alias `|f − k f_s|` in `[0, f_s/2]` (a sampled simulation output
+    /// folds 4 f_m = 28.8 kHz to 22.4 kHz at 51.2 kHz) and flagged `aliased`.
+    pub sample_rate_hz: Option<f64>,
 }
 
 impl Default for LabelOptions {
     fn default() -> Self {
         LabelOptions {
-            max_mesh_harmonic: 4,
+            max_mesh_harmonic: 6,
             max_order: 4,
             tolerance_hz: None,
+            sample_rate_hz: None,
         }
     }
+}
+
+/// Where a tone of frequency `f` appears when sampled at `fs`: in `[0, fs/2]`.
+pub fn alias_hz(f: f64, fs: f64) -> f64 {
+    let r = f.rem_euclid(fs);
+    if r > 0.5 * fs { fs - r } else { r }
 }
 
 /// A peak's label.
@@ -133,6 +144,21 @@ pub struct Label {
     /// Whether |error| is within the tolerance; if not, the label is only the nearest
     /// combination and the peak is unexplained by Eqs. 23-25 within the search space.
     pub within_tolerance: bool,
+    /// The combination lies above the Nyquist frequency; `frequency_hz` is its alias.
+    pub aliased: bool,
+}
+
+impl Label {
+    /// `f_m+f_s`, with ` (alias)` appended for an aliased combination and `?` prefixed when
+    /// outside the tolerance.
+    pub fn text(&self) -> String {
+        format!(
+            "{}{}{}",
+            if self.within_tolerance { "" } else { "? " },
+            self.combination,
+            if self.aliased { " (alias)" } else { "" }
+        )
+    }
 }
 
 /// All combinations of the search space with a positive frequency, sorted by
@@ -168,25 +194,45 @@ pub fn combinations(basis: &Basis, opts: &LabelOptions) -> Vec<Combination> {
 }
 
 /// Labels frequency `f` [Hz] from the pre-sorted `candidates` (see [`combinations`]):
-/// the simplest combination within `tolerance_hz`, else the nearest one (flagged).
-pub fn label_with(f: f64, basis: &Basis, candidates: &[Combination], tolerance_hz: f64) -> Label {
-    let mut best_in: Option<(u32, f64, Combination)> = None;
-    let mut nearest: Option<(f64, Combination)> = None;
+/// the simplest combination within `tolerance_hz`, else the nearest one (flagged). Ranking:
+/// modulation order, then not aliased before aliased, then distance. With `sample_rate_hz`,
+/// combinations above Nyquist are compared at their alias ([`alias_hz`]).
+pub fn label_with(
+    f: f64,
+    basis: &Basis,
+    candidates: &[Combination],
+    tolerance_hz: f64,
+    sample_rate_hz: Option<f64>,
+) -> Label {
+    type Best = ((u32, bool, f64), f64, Combination, bool);
+    let mut best_in: Option<Best> = None;
+    let mut nearest: Option<(f64, Combination, bool)> = None;
     for c in candidates {
-        let e = f - c.frequency_hz(basis);
+        let fc = c.frequency_hz(basis);
+        let (fa, aliased) = match sample_rate_hz {
+            Some(fs) if fc > 0.5 * fs => (alias_hz(fc, fs), true),
+            _ => (fc, false),
+        };
+        let e = f - fa;
         if e.abs() <= tolerance_hz {
-            match best_in {
-                Some((o, be, _)) if o < c.order() || (o == c.order() && be.abs() <= e.abs()) => {}
-                _ => best_in = Some((c.order(), e, *c)),
+            let key = (c.order(), aliased, e.abs());
+            let better = match &best_in {
+                None => true,
+                Some((k, ..)) => {
+                    (key.0, key.1) < (k.0, k.1) || ((key.0, key.1) == (k.0, k.1) && key.2 < k.2)
+                }
+            };
+            if better {
+                best_in = Some((key, e, *c, aliased));
             }
         }
-        if nearest.is_none_or(|(ne, _)| e.abs() < ne.abs()) {
-            nearest = Some((e, *c));
+        if nearest.is_none_or(|(ne, _, _)| e.abs() < ne.abs()) {
+            nearest = Some((e, *c, aliased));
         }
     }
-    let (within, e, c) = match (best_in, nearest) {
-        (Some((_, e, c)), _) => (true, e, c),
-        (None, Some((e, c))) => (false, e, c),
+    let (within, e, c, aliased) = match (best_in, nearest) {
+        (Some((_, e, c, a)), _) => (true, e, c, a),
+        (None, Some((e, c, a))) => (false, e, c, a),
         (None, None) => (
             false,
             f,
@@ -196,6 +242,7 @@ pub fn label_with(f: f64, basis: &Basis, candidates: &[Combination], tolerance_h
                 m2: 0,
                 m3: 0,
             },
+            false,
         ),
     };
     Label {
@@ -203,12 +250,19 @@ pub fn label_with(f: f64, basis: &Basis, candidates: &[Combination], tolerance_h
         frequency_hz: f - e,
         error_hz: e,
         within_tolerance: within,
+        aliased,
     }
 }
 
 /// Labels one frequency with a fresh candidate list (convenience for single look-ups).
 pub fn label(f: f64, basis: &Basis, opts: &LabelOptions, tolerance_hz: f64) -> Label {
-    label_with(f, basis, &combinations(basis, opts), tolerance_hz)
+    label_with(
+        f,
+        basis,
+        &combinations(basis, opts),
+        tolerance_hz,
+        opts.sample_rate_hz,
+    )
 }
 
 /// Which local maxima count as significant peaks.
@@ -278,7 +332,7 @@ fn hann_response(d: f64) -> f64 {
 pub fn find_peaks(spec: &Spectrum, basis: &Basis, opts: &PeakOptions) -> Vec<Peak> {
     let a = &spec.amplitude;
     let res = spec.resolution_hz;
-    if a.len() < 3 || !(res > 0.0) {
+    if a.len() < 3 || res.is_nan() || res <= 0.0 {
         return Vec::new();
     }
     let lo = ((opts.min_frequency_hz / res).ceil() as usize).max(1);
@@ -299,7 +353,7 @@ pub fn find_peaks(spec: &Spectrum, basis: &Basis, opts: &PeakOptions) -> Vec<Pea
     let mut peaks = Vec::new();
     for k in lo..=hi {
         let v = a[k];
-        if !(v > threshold) {
+        if v.is_nan() || v <= threshold {
             continue;
         }
         let l = k.saturating_sub(w);
@@ -325,7 +379,7 @@ pub fn find_peaks(spec: &Spectrum, basis: &Basis, opts: &PeakOptions) -> Vec<Pea
             amplitude: v / hann_response(d),
             bin_amplitude: v,
             bin: k,
-            label: label_with(f, basis, &cands, tol),
+            label: label_with(f, basis, &cands, tol, opts.label.sample_rate_hz),
         });
     }
     peaks.sort_by(|x, y| y.amplitude.total_cmp(&x.amplitude));
@@ -381,7 +435,7 @@ mod tests {
             c(1, 1, -1, 1),
         ] {
             let f = want.frequency_hz(&b);
-            let l = label_with(f, &b, &cands, 0.2);
+            let l = label_with(f, &b, &cands, 0.2, None);
             assert_eq!(
                 l.combination, want,
                 "{want} at {f} Hz got {}",
@@ -390,8 +444,33 @@ mod tests {
             assert!(l.within_tolerance && l.error_hz.abs() < 1e-9);
         }
         // a frequency far from everything simple is flagged
-        let l = label_with(3333.3, &b, &cands, 0.2);
+        let l = label_with(3333.3, &b, &cands, 0.2, None);
         assert!(!l.within_tolerance, "{:?}", l);
+    }
+
+    #[test]
+    fn tones_above_nyquist_are_labelled_at_their_alias() {
+        // 51.2 kHz sampling: 4 f_m = 28.8 kHz folds to 22.4 kHz, 5 f_m = 36 kHz to 15.2 kHz,
+        // 4 f_m + f_p to 22.4 kHz - f_p
+        let b = paper_basis();
+        let opts = LabelOptions {
+            sample_rate_hz: Some(51200.0),
+            ..Default::default()
+        };
+        for (f, want) in [
+            (22400.0, c(4, 0, 0, 0)),
+            (15200.0, c(5, 0, 0, 0)),
+            (22400.0 - b.planet_hz, c(4, 0, 1, 0)),
+        ] {
+            let l = label(f, &b, &opts, 1.0);
+            assert_eq!(l.combination, want, "{f}: {}", l.text());
+            assert!(l.aliased && l.within_tolerance);
+            assert_eq!(l.text(), format!("{want} (alias)"));
+        }
+        // below Nyquist nothing changes
+        let l = label(7200.0, &b, &opts, 1.0);
+        assert!(!l.aliased && l.combination == c(1, 0, 0, 0));
+        assert!((alias_hz(28800.0, 51200.0) - 22400.0).abs() < 1e-9);
     }
 
     #[test]
