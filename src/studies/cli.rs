@@ -571,26 +571,65 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
             ))
         }
     };
-    if !(opts.segment_s.is_finite() && opts.segment_s > 0.0) {
-        return Err(
-            StudyError::BadSettings(format!("segment {} s must be > 0", opts.segment_s)).into(),
-        );
+    let source = csv_path
+        .parent()
+        .and_then(|p| p.file_name())
+        .map_or(String::new(), |s| s.to_string_lossy().into_owned());
+    spectrum_report(
+        &x,
+        fs_hz,
+        &basis,
+        &opts.column,
+        &source,
+        opts.segment_s,
+        &opts.peaks,
+        &opts.out,
+    )
+}
+
+/// The analysis and outputs of `spectrum` for samples from any source (a `run` CSV, a
+/// recorded bag): averaged Hann spectrum of `x` sampled at `fs_hz` with segments of
+/// `segment_s`, peaks labelled against `basis` (aliases at `fs_hz` considered unless
+/// `peaks.label.sample_rate_hz` is set), and `peaks.csv`, `peaks.json`, `spectrum.png`,
+/// `spectrum_mesh.png` in `out` (created). `channel` and `source` go into the titles.
+#[allow(clippy::too_many_arguments)]
+pub fn spectrum_report(
+    x: &[f64],
+    fs_hz: f64,
+    basis: &Basis,
+    channel: &str,
+    source: &str,
+    segment_s: f64,
+    peaks: &PeakOptions,
+    out: &Path,
+) -> Result<SpectrumReport> {
+    let basis = *basis;
+    if x.len() < 64 || x.iter().any(|v| !v.is_finite()) || !(fs_hz.is_finite() && fs_hz > 0.0) {
+        return Err(StudyError::Input(format!(
+            "`{channel}`: need at least 64 finite samples and a positive sample rate, got {} samples at {fs_hz} Hz",
+            x.len()
+        ))
+        .into());
     }
-    let seg = ((opts.segment_s * fs_hz).round() as usize).clamp(64, x.len());
-    let spec = averaged_spectrum(&x, fs_hz, seg);
+    if !(segment_s.is_finite() && segment_s > 0.0) {
+        return Err(StudyError::BadSettings(format!("segment {} s must be > 0", segment_s)).into());
+    }
+    let seg = ((segment_s * fs_hz).round() as usize).clamp(64, x.len());
+    let spec = averaged_spectrum(x, fs_hz, seg);
     let segments = if x.len() >= seg {
         (x.len() - seg) / (seg / 2) + 1
     } else {
         1
     };
-    let tol = opts
-        .peaks
+    let tol = peaks
         .label
         .tolerance_hz
         .unwrap_or(0.75 * spec.resolution_hz);
-    let peaks = find_peaks(&spec, &basis, &opts.peaks);
-    fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
-    let mut w = csv::Writer::from_path(opts.out.join("peaks.csv"))?;
+    let mut popts = *peaks;
+    popts.label.sample_rate_hz.get_or_insert(fs_hz);
+    let found = find_peaks(&spec, &basis, &popts);
+    fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut w = csv::Writer::from_path(out.join("peaks.csv"))?;
     w.write_record([
         "frequency_hz",
         "amplitude",
@@ -601,7 +640,7 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
         "explained",
         "aliased",
     ])?;
-    for p in &peaks {
+    for p in &found {
         w.write_record([
             format!("{:.3}", p.frequency_hz),
             format!("{:.6e}", p.amplitude),
@@ -615,28 +654,24 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
     }
     w.flush()?;
     let report = SpectrumReport {
-        column: opts.column.clone(),
+        column: channel.to_string(),
         sample_rate_hz: fs_hz,
         resolution_hz: spec.resolution_hz,
         segments,
         basis,
         tolerance_hz: tol,
-        peaks,
+        peaks: found,
     };
     fs::write(
-        opts.out.join("peaks.json"),
+        out.join("peaks.json"),
         serde_json::to_string_pretty(&report)? + "\n",
     )?;
-    let source = csv_path
-        .parent()
-        .and_then(|p| p.file_name())
-        .map_or(String::new(), |s| s.to_string_lossy().into_owned());
     let title = format!(
         "{} — {} ({:.2} Hz resolution)",
-        opts.column, source, spec.resolution_hz
+        channel, source, spec.resolution_hz
     );
     draw_labelled_spectrum(
-        &opts.out.join("spectrum.png"),
+        &out.join("spectrum.png"),
         &title,
         &spec.frequency_hz,
         &spec.amplitude,
@@ -646,7 +681,7 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
     )?;
     let span = 8.0 * basis.sun_hz.max(basis.planet_hz);
     draw_labelled_spectrum(
-        &opts.out.join("spectrum_mesh.png"),
+        &out.join("spectrum_mesh.png"),
         &format!("{title}, around f_m = {:.1} Hz", basis.mesh_hz),
         &spec.frequency_hz,
         &spec.amplitude,
