@@ -75,6 +75,38 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         csv_every: usize,
     },
+    /// Compare the production solver (RK4) with the reference mode on a smooth (rated) and an
+    /// impacting (1 % load, paper unbalance) scenario.
+    Convergence {
+        #[command(flatten)]
+        cfg: ConfigArgs,
+        /// RK4 substeps per sample to test (default: the config's).
+        #[arg(long)]
+        substeps: Option<u32>,
+        /// Compared duration [s] (after a 0.05 s settle).
+        #[arg(long, default_value_t = 0.1)]
+        duration: f64,
+        /// Reference relative tolerance.
+        #[arg(long, default_value_t = 1e-9)]
+        tolerance: f64,
+    },
+    /// Rotor modes (frequency, damping, whirl) of a Timoshenko shaft line at given speeds.
+    ShaftModes {
+        /// ShaftLineConfig YAML file (e.g. config/shaft_planet.yaml).
+        #[arg(long)]
+        config: PathBuf,
+        /// Comma-separated spin speeds [rad/s], e.g. `0,1222.7`.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            required = true,
+            allow_hyphen_values = true
+        )]
+        speeds: Vec<f64>,
+        /// JSON on stdout (`{"modes": [...]}`) instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Measure the real-time factor on one thread.
     Bench {
         #[command(flatten)]
@@ -86,6 +118,19 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// `println!` that ends the program quietly when stdout is closed (e.g. piped into `head`).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout(), $($arg)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+            return Err(e.into());
+        }
+    }};
 }
 
 /// A config error: exit code 2.
@@ -136,7 +181,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Config { cfg } => {
             let c = load_config(&cfg)?;
-            print!("{}", c.to_yaml_string());
+            outln!("{}", c.to_yaml_string().trim_end());
             Ok(())
         }
         Command::Modes { cfg, json } => {
@@ -144,14 +189,18 @@ fn run(cli: Cli) -> Result<()> {
             let modes = modal::modes(&model);
             if json {
                 let v = json!({ "dof": model.dof_count(), "modes": modes });
-                println!("{}", serde_json::to_string_pretty(&v)?);
+                outln!("{}", serde_json::to_string_pretty(&v)?);
             } else {
-                println!(
+                outln!(
                     "{:>4} {:>10} {:>14} {:>5} {:>8}",
-                    "#", "f [Hz]", "class", "mult", "dominant"
+                    "#",
+                    "f [Hz]",
+                    "class",
+                    "mult",
+                    "dominant"
                 );
                 for (i, m) in modes.iter().enumerate() {
-                    println!(
+                    outln!(
                         "{:>4} {:>10.2} {:>14} {:>5} {:>8}",
                         i + 1,
                         m.frequency_hz,
@@ -161,6 +210,28 @@ fn run(cli: Cli) -> Result<()> {
                     );
                 }
             }
+            Ok(())
+        }
+        Command::ShaftModes {
+            config,
+            speeds,
+            json,
+        } => shaft_modes(&config, &speeds, json),
+        Command::Convergence {
+            cfg,
+            substeps,
+            duration,
+            tolerance,
+        } => {
+            check_duration(duration)?;
+            let base = load_config(&cfg)?;
+            let sub = substeps.unwrap_or(base.solver.substeps);
+            let imp = gearbox_twin::analysis::convergence::impacting_scenario(&base)
+                .map_err(|e| UsageError(e.to_string()))?;
+            let r = gearbox_twin::analysis::convergence::compare(
+                &base, &imp, sub, tolerance, 0.05, duration,
+            )?;
+            outln!("{}", serde_json::to_string_pretty(&r)?);
             Ok(())
         }
         Command::Bench {
@@ -219,9 +290,9 @@ fn bench(cfg: &GearboxConfig, duration: f64, json: bool) -> Result<()> {
         "wall_per_step_ns": wall / (n as f64 * substeps as f64) * 1e9,
     });
     if json {
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!(
+        outln!(
             "{dof} DOF, {meshes} meshes, step {:.3} µs: real-time factor {:.2}",
             1e6 / fs / substeps as f64,
             duration / wall
@@ -489,5 +560,35 @@ fn run_scenario(
         duration / wall,
         out.display()
     );
+    Ok(())
+}
+
+fn shaft_modes(config: &Path, speeds: &[f64], json: bool) -> Result<()> {
+    let yaml = fs::read_to_string(config)
+        .map_err(|e| UsageError(format!("cannot read {}: {e}", config.display())))?;
+    let report = gearbox_twin::shaft::shaft_modes_from_yaml(&yaml, speeds)
+        .map_err(|e| UsageError(format!("{}: {e}", config.display())))?;
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        outln!(
+            "{:>12} {:>12} {:>9} {:>10} {:>10}",
+            "speed_rad_s",
+            "freq_hz",
+            "whirl",
+            "kind",
+            "zeta"
+        );
+        for m in &report.modes {
+            outln!(
+                "{:>12.3} {:>12.3} {:>9} {:>10} {:>10.5}",
+                m.speed_rad_s,
+                m.frequency_hz,
+                format!("{:?}", m.whirl).to_lowercase(),
+                format!("{:?}", m.kind).to_lowercase(),
+                m.damping_ratio
+            );
+        }
+    }
     Ok(())
 }
