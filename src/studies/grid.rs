@@ -76,7 +76,12 @@ impl Axis {
                     } else {
                         v
                     };
-                    format!("{v:?}")
+                    // integral values as integers, so integer fields (substeps) can be swept
+                    if v.fract() == 0.0 && v.abs() < 1e15 {
+                        format!("{}", v as i64)
+                    } else {
+                        format!("{v:?}")
+                    }
                 })
                 .collect()
         } else {
@@ -472,11 +477,20 @@ mod tests {
         assert_eq!(a.values.len(), 2);
         assert_eq!(a.values[0], "[]");
         let a = axis("operating.load_torque_n_m=lin(0, 100, 5)");
-        assert_eq!(a.values, ["0.0", "25.0", "50.0", "75.0", "100.0"]);
+        assert_eq!(a.values, ["0", "25", "50", "75", "100"]);
+        let a = axis("operating.load_torque_n_m=lin(0, 1, 3)");
+        assert_eq!(a.values, ["0", "0.5", "1"]);
         let a = axis("operating.load_torque_n_m=log(1, 100, 3)");
-        assert_eq!(a.values[0], "1.0");
+        assert_eq!(a.values[0], "1");
         assert!((a.values[1].parse::<f64>().unwrap() - 10.0).abs() < 1e-12);
-        assert_eq!(a.values[2], "100.0");
+        assert_eq!(a.values[2], "100");
+        // integer fields can be swept with lin()
+        let g = Grid::new(
+            GearboxConfig::embedded_default(),
+            vec![axis("solver.substeps=lin(1, 3, 3)")],
+        )
+        .unwrap();
+        assert_eq!(g.config_at(2).unwrap().solver.substeps, 3);
         for bad in [
             "noequals",
             "=1,2",
