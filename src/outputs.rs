@@ -181,6 +181,15 @@ impl LoadSharingAccumulator {
         Self::new(model, w)
     }
 
+    /// Ends the current window early: its coefficients over the samples seen so far, or
+    /// `None` when it holds no sample.
+    pub fn flush(&mut self) -> Option<LoadSharingWindow> {
+        if self.count == 0 {
+            return None;
+        }
+        Some(self.emit())
+    }
+
     /// Adds a sample; returns a finished window every `window_samples` samples.
     pub fn push(&mut self, s: &SampleView<'_>) -> Option<LoadSharingWindow> {
         if self.count == 0 {
@@ -204,6 +213,10 @@ impl LoadSharingAccumulator {
         if self.count < self.window {
             return None;
         }
+        Some(self.emit())
+    }
+
+    fn emit(&mut self) -> LoadSharingWindow {
         let mean = |k: usize| -> Vec<f64> {
             let c = self.valid[k].max(1) as f64;
             self.sum[k].iter().map(|x| x / c).collect()
@@ -233,7 +246,7 @@ impl LoadSharingAccumulator {
             self.max[k].fill(0.0);
             self.sum[k].fill(0.0);
         }
-        Some(w)
+        w
     }
 }
 
@@ -296,8 +309,14 @@ impl SummarySink {
         }
     }
 
-    /// Finalizes the statistics.
+    /// Finalizes the statistics; a run shorter than one load-sharing window reports its
+    /// one partial window.
     pub fn finish(&mut self) {
+        if self.windows.is_empty()
+            && let Some(w) = self.load_sharing.flush()
+        {
+            self.windows.push(w);
+        }
         for m in &mut self.mesh {
             let n = m.n.max(1) as f64;
             m.mean_n = m.sum / n;

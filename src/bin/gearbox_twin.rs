@@ -20,6 +20,7 @@ use gearbox_twin::model::{Half, MeshKind};
 use gearbox_twin::outputs::SummarySink;
 use gearbox_twin::report::plot::{LineChart, Series};
 use gearbox_twin::simulation::{NullSink, OutputSink, SampleView};
+use gearbox_twin::studies;
 use gearbox_twin::{ConfigError, GearboxConfig, Model, Simulation};
 
 #[derive(Parser)]
@@ -107,6 +108,66 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a parameter grid in parallel: `--set PATH=V1,V2,...` per axis (repeatable).
+    Sweep {
+        /// Base config (full or override file; default: the embedded gearbox).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Grid axis `PATH=V1,V2,...` (also `lin(a,b,n)`, `log(a,b,n)`); repeatable.
+        #[arg(long = "set", value_name = "PATH=VALUES", required = true)]
+        set: Vec<String>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Run only part I of N (0-based) of the grid, e.g. `--shard 3/16`.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Simulated duration per run, after the settle [s].
+        #[arg(long, default_value_t = 0.2)]
+        duration: f64,
+        /// Leading simulated time excluded from statistics [s].
+        #[arg(long, default_value_t = 0.05)]
+        settle: f64,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Skip the comparison plots.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Merge the summaries of sweep shards into one.
+    Merge {
+        /// Shard output directories (or their summary.json files).
+        inputs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Skip the comparison plots.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Averaged spectrum of one channel of a `run` output, with labelled peaks
+    /// (n f_m ± m1 f_s ± m2 f_p ± m3 f_r).
+    Spectrum {
+        /// `timeseries.csv` of `gearbox_twin run`, or its directory.
+        #[arg(long)]
+        input: PathBuf,
+        /// Column name, e.g. `sun_planet1_left_force_n` or `acc_planet1_m_s2`.
+        #[arg(long)]
+        column: String,
+        /// Output directory (peaks.csv, peaks.json, spectrum.png).
+        #[arg(long)]
+        out: PathBuf,
+        /// Leading time excluded [s].
+        #[arg(long, default_value_t = 0.0)]
+        settle: f64,
+        /// Welch segment length [s].
+        #[arg(long, default_value_t = 0.1)]
+        segment: f64,
+        /// Config for the characteristic frequencies when the input has no summary.json.
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
     /// Measure the real-time factor on one thread.
     Bench {
         #[command(flatten)]
@@ -139,15 +200,9 @@ macro_rules! outln {
 struct UsageError(String);
 
 fn load_config(a: &ConfigArgs) -> Result<GearboxConfig> {
-    let mut cfg = match &a.config {
-        None => GearboxConfig::embedded_default(),
-        Some(p) => {
-            let text = fs::read_to_string(p)
-                .map_err(|e| UsageError(format!("cannot read config {}: {e}", p.display())))?;
-            GearboxConfig::from_yaml_str(&text)
-                .map_err(|e| UsageError(format!("{}: {e}", p.display())))?
-        }
-    };
+    // a full config or an override file of the embedded default (config/paper/*.yaml)
+    let mut cfg =
+        studies::cli::read_config(a.config.as_deref()).map_err(|e| UsageError(e.to_string()))?;
     for s in &a.set {
         let (path, value) = s
             .split_once('=')
@@ -217,6 +272,85 @@ fn run(cli: Cli) -> Result<()> {
             speeds,
             json,
         } => shaft_modes(&config, &speeds, json),
+        Command::Sweep {
+            config,
+            set,
+            out,
+            shard,
+            duration,
+            settle,
+            jobs,
+            no_plots,
+        } => {
+            let opts = studies::cli::SweepOptions {
+                config,
+                sets: set,
+                out,
+                shard,
+                settings: studies::RunSettings {
+                    duration_s: duration,
+                    settle_s: settle,
+                    ..Default::default()
+                },
+                jobs,
+                progress: std::io::stderr().is_terminal(),
+                plots: !no_plots,
+            };
+            let o = studies::cli::sweep_command(&opts).map_err(study_error)?;
+            eprintln!(
+                "{} runs ({} failed) in {:.1} s on {} threads; wrote {}",
+                o.summary.runs.len(),
+                o.failed,
+                o.wall_s,
+                o.threads,
+                opts.out.display()
+            );
+            if o.failed > 0 {
+                anyhow::bail!("{} runs failed", o.failed);
+            }
+            Ok(())
+        }
+        Command::Merge {
+            inputs,
+            out,
+            no_plots,
+        } => {
+            let s = studies::cli::merge_command(&inputs, &out, !no_plots).map_err(study_error)?;
+            if !s.missing.is_empty() {
+                eprintln!("warning: grid indices without a record: {:?}", s.missing);
+            }
+            eprintln!("merged {} runs into {}", s.runs.len(), out.display());
+            Ok(())
+        }
+        Command::Spectrum {
+            input,
+            column,
+            out,
+            settle,
+            segment,
+            config,
+        } => {
+            let opts = studies::cli::SpectrumOptions {
+                input,
+                column,
+                out,
+                settle_s: settle,
+                segment_s: segment,
+                config,
+                peaks: Default::default(),
+            };
+            let r = studies::cli::spectrum_command(&opts).map_err(study_error)?;
+            outln!("{:>12} {:>14}  label", "f [Hz]", "amplitude");
+            for p in &r.peaks {
+                outln!(
+                    "{:>12.2} {:>14.6e}  {}",
+                    p.frequency_hz,
+                    p.amplitude,
+                    p.label.text()
+                );
+            }
+            Ok(())
+        }
         Command::Convergence {
             cfg,
             substeps,
@@ -252,6 +386,15 @@ fn run(cli: Cli) -> Result<()> {
             settle,
             csv_every.max(1),
         ),
+    }
+}
+
+/// Study errors (bad grid, unknown path, bad shard, unreadable input) are usage errors.
+fn study_error(e: anyhow::Error) -> anyhow::Error {
+    if e.downcast_ref::<studies::StudyError>().is_some() {
+        UsageError(format!("{e:#}")).into()
+    } else {
+        e
     }
 }
 

@@ -1,0 +1,93 @@
+//! The `gearbox_twin` command-line contract (issue 3): names, JSON keys and exit codes.
+
+use std::process::Command;
+
+fn gt(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gearbox_twin"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+#[test]
+fn modes_json_lists_modes_sorted_by_frequency_with_class() {
+    let o = gt(&["modes", "--json"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let modes = v["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 42);
+    let f: Vec<f64> = modes
+        .iter()
+        .map(|m| m["frequency_hz"].as_f64().unwrap())
+        .collect();
+    assert!(f.windows(2).all(|w| w[0] <= w[1]));
+    assert!(modes.iter().all(|m| m["class"].is_string()));
+}
+
+#[test]
+fn bad_config_is_a_clear_error_with_exit_code_2() {
+    let o = gt(&[
+        "bench",
+        "--set",
+        "meshes.sun_planet.backlash_m=-1",
+        "--duration",
+        "0.01",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("meshes.sun_planet.backlash_m") && err.contains("-1"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"));
+    let o = gt(&[
+        "run",
+        "--config",
+        "/nonexistent.yaml",
+        "--duration",
+        "0.01",
+        "--out",
+        "/tmp/x",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = gt(&["sweep", "--set", "no.such.path=1,2", "--out", "/tmp/x"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn run_writes_summary_with_the_contract_keys() {
+    let dir = std::env::temp_dir().join(format!("gt_cli_run_{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let o = gt(&["run", "--duration", "0.05", "--settle", "0.01", "--out", d]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert!((v["mesh_frequency_hz"].as_f64().unwrap() - 7200.0).abs() < 1e-6);
+    for k in ["sun_left", "sun_right", "ring_left", "ring_right"] {
+        assert!(v["load_sharing"][k].as_f64().unwrap() >= 1.0);
+    }
+    assert_eq!(v["contact_loss_fraction"].as_object().unwrap().len(), 20);
+    assert_eq!(
+        v["backflank_contact_fraction"].as_object().unwrap().len(),
+        20
+    );
+    assert!(v["real_time_factor"].as_f64().unwrap() > 0.0);
+    for f in [
+        "timeseries.csv",
+        "mesh_force_time.png",
+        "mesh_force_spectrum.png",
+    ] {
+        assert!(dir.join(f).metadata().unwrap().len() > 0, "{f}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bench_json_reports_real_time_factor_dof_and_step() {
+    let o = gt(&["bench", "--duration", "0.02", "--json"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["dof"].as_u64(), Some(42));
+    assert!(v["real_time_factor"].as_f64().unwrap() > 0.0);
+    assert!((v["step_s"].as_f64().unwrap() - 1.0 / 51200.0 / 2.0).abs() < 1e-12);
+}
