@@ -27,6 +27,7 @@ pub mod sensors;
 pub mod shaft;
 pub mod simulation;
 pub mod solver;
+pub mod studies;
 
 /// The ROS 2 adapter (feature `ros`, on by default).
 #[cfg(feature = "ros")]
