@@ -25,9 +25,10 @@ gearbox_twin:
       # 0: normal scheduling. 1-99: the physics thread runs under SCHED_FIFO at this priority
       # (needs root or CAP_SYS_NICE, else a warning and normal scheduling). It keeps real time
       # on a busy machine (measured: 44 -> 3 overruns in 5 min beside other load; four
-      # gearboxes on 2 cores keep RTF 1.0 only with it). The thread sleeps between chunks
-      # (~35 % duty at real time), so it does not starve the machine.
-      sched_fifo_priority: 10
+      # gearboxes on 2 cores keep RTF 1.0 only with it). Off by default: with several nodes
+      # under SCHED_FIFO their DDS threads starved an ordinary rclpy peer until it missed
+      # discovery, and real-time priority should be the operator's choice.
+      sched_fifo_priority: 0
     inputs:
       max_rate_hz: 200.0             # [1/s] input messages per topic beyond this: flood warning
     # Engine configuration (same tree as config/default_gearbox.yaml, whose values stand
