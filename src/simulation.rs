@@ -286,7 +286,7 @@ impl Simulation {
                 0.25 / self.model.config().solver.sample_rate_hz,
             )),
         };
-        self.evaluate_end(0.0);
+        self.evaluate_end_at(0.0);
         if let Some(b) = self.sensors.as_mut() {
             b.reset();
         }
@@ -388,10 +388,6 @@ impl Simulation {
         let t = self.time_s;
         self.evaluate_end_at(t);
         Ok(())
-    }
-
-    fn evaluate_end(&mut self, t: f64) {
-        self.evaluate_end_at(t)
     }
 
     /// Evaluates accelerations and mesh outputs at the current state and nominal angles.
@@ -530,7 +526,7 @@ impl Simulation {
             }
             self.index += 1;
             let t = self.time_s;
-            self.evaluate_end(t);
+            self.evaluate_end_at(t);
             if self.a.iter().any(|x| !x.is_finite()) {
                 let time_s = self.time_s;
                 self.rollback();
@@ -552,7 +548,7 @@ impl Simulation {
         self.q.copy_from_slice(&self.q_prev);
         self.v.copy_from_slice(&self.v_prev);
         let t = self.time_s;
-        self.evaluate_end(t);
+        self.evaluate_end_at(t);
     }
 
     /// The current sample (state after the last advance).
@@ -604,6 +600,6 @@ impl Simulation {
         self.q.copy_from_slice(q);
         self.v.copy_from_slice(v);
         let t = self.time_s;
-        self.evaluate_end(t);
+        self.evaluate_end_at(t);
     }
 }

@@ -453,7 +453,6 @@ struct RunSink<W: Write> {
     record: Vec<String>,
     sp1: Vec<f64>,
     rp1: Vec<f64>,
-    vib0: Vec<f64>,
     t: Vec<f64>,
     err: Option<csv::Error>,
     /// Mesh indices of planet 1's sun–planet and ring–planet (left or single) meshes.
@@ -468,7 +467,6 @@ impl<W: Write> OutputSink for RunSink<W> {
             self.t.push(s.time_s);
             self.sp1.push(s.mesh_force_n[self.sp1_index]);
             self.rp1.push(s.mesh_force_n[self.rp1_index]);
-            self.vib0.push(s.vibration.first().copied().unwrap_or(0.0));
         }
         if (s.index as usize).is_multiple_of(self.every) && self.err.is_none() {
             self.record.clear();
@@ -554,7 +552,6 @@ fn run_scenario(
         record: Vec::new(),
         sp1: Vec::new(),
         rp1: Vec::new(),
-        vib0: Vec::new(),
         t: Vec::new(),
         err: None,
         sp1_index,
