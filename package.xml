@@ -3,21 +3,23 @@
 <!--
   ROS 2 package manifest of the gearbox_twin node, for a colcon workspace with colcon-ros-cargo
   and cargo-ament-build (build type ament_cargo). The message package is msg/ (gearbox_twin_msgs,
-  ament_cmake + rosidl). With a full Jazzy install:
+  ament_cmake + rosidl); colcon stops crawling at this manifest, so msg/ needs its own entry in
+  src/. With a full Jazzy install (launch_scripts/colcon_build.sh does the same against the
+  project's wheel venv):
 
-    mkdir -p ws/src && ln -s /path/to/gearbox_twin ws/src/
-    cd ws && pip install colcon-cargo colcon-ros-cargo && cargo install cargo-ament-build
-    colcon build && source install/setup.bash
+    mkdir -p ws/src && ln -s /path/to/gearbox_twin ws/src/gearbox_twin
+    ln -s /path/to/gearbox_twin/msg ws/src/gearbox_twin_msgs
+    pip install colcon-common-extensions colcon-cargo colcon-ros-cargo cargo-ament-build
+    cd ws && colcon build (passing cargo the release flag: docs/ros_node.md) && source install/setup.bash
     ros2 run gearbox_twin gearbox_twin_node          # or
     ros2 launch gearbox_twin gearbox_twin.launch.py
 
-  What could NOT be proven on the development machines (no ros2 CLI, no colcon-ros-cargo
-  workspace with a sourced Jazzy underlay; see README): that colcon build of this manifest
-  succeeds end to end, that `ros2 run` / `ros2 launch` find the installed executable and
-  launch file. What is proven: the message package builds with cmake against the Jazzy wheels
-  (launch_scripts/setup_ros_env.sh) and rclpy uses it; the node's command line is the one
-  launch_ros produces (tests/interop/test_node_graph.py, src/ros/args.rs); this manifest is
-  well-formed format 3 (tests/interop/test_node_launch.py).
+  Proven on the development machines (tests/interop/test_colcon_install.py): colcon builds both
+  packages against the Jazzy wheels; the ament index finds them in the workspace; the node is
+  installed at lib/gearbox_twin/gearbox_twin_node, where `ros2 run` looks, and starts from there
+  with share/gearbox_twin/config/gearbox_twin_node.yaml; the launch file is installed in share.
+  Not provable there (the wheels have no ros2 CLI and no `launch` package): running `ros2 run`
+  and `ros2 launch` themselves.
   Note: the node's Rust crate does not link any ROS library (ros2-client is pure Rust), so
   the <depend>s below are run-time (message packages for peers) and build tool entries only.
 -->

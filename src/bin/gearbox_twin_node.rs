@@ -1,6 +1,7 @@
 //! `gearbox_twin_node`: the ROS 2 node of the gearbox_twin virtual sensor.
 //! See `gearbox_twin::ros` and `config/gearbox_twin_node.yaml`.
 
+#[cfg(feature = "ros")]
 fn main() -> std::process::ExitCode {
     match gearbox_twin::ros::node::run(std::env::args().skip(1).collect()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -9,4 +10,14 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// Built without the `ros` feature (`--no-default-features`): there is no node to run.
+#[cfg(not(feature = "ros"))]
+fn main() -> std::process::ExitCode {
+    eprintln!(
+        "[FATAL] [gearbox_twin]: this gearbox_twin_node was built without the `ros` feature; \
+         rebuild with default features (cargo build --release --bin gearbox_twin_node)"
+    );
+    std::process::ExitCode::from(2)
 }

@@ -8,7 +8,9 @@
 # Extra arguments go to pytest, e.g. `tests/interop/run.sh -k golden -x`.
 # Environment: GEARBOX_TWIN_VENV (venv path), GEARBOX_TWIN_INTEROP_TIMEOUT (seconds, default 900),
 #              GEARBOX_TWIN_NODE_BIN (node binary; default: build the release one),
-#              GEARBOX_TWIN_SOAK_S (soak length, >= 60 s).
+#              GEARBOX_TWIN_SOAK_S (soak length, >= 60 s),
+#              GEARBOX_TWIN_COLCON_WS (an already built colcon workspace; default: build
+#              <target>/colcon_ws with launch_scripts/colcon_build.sh).
 # Exit: pytest's exit code; "no tests collected" (pytest's 5) is turned into a failure (1);
 #       124 if the time limit was hit.
 set -euo pipefail
@@ -27,6 +29,14 @@ if [[ -z "${GEARBOX_TWIN_NODE_BIN:-}" ]]; then
     echo "[interop] cargo build --release --bin gearbox_twin_node"
     (cd "${repo}" && cargo build --release --bin gearbox_twin_node)
     export GEARBOX_TWIN_NODE_BIN="${CARGO_TARGET_DIR:-${repo}/target}/release/gearbox_twin_node"
+fi
+
+# The colcon workspace (tests/interop/test_colcon_install.py): `colcon build` of both packages
+# against the venv, as a ROS user builds them. Opens no DDS; reuses the cargo target directory.
+if [[ -z "${GEARBOX_TWIN_COLCON_WS:-}" ]]; then
+    export GEARBOX_TWIN_COLCON_WS="${CARGO_TARGET_DIR:-${repo}/target}/colcon_ws"
+    echo "[interop] colcon build of the workspace ${GEARBOX_TWIN_COLCON_WS}"
+    "${repo}/launch_scripts/colcon_build.sh" "${GEARBOX_TWIN_COLCON_WS}"
 fi
 
 # Quote the arguments for the command line that netns.sh evaluates.
