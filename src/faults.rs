@@ -27,7 +27,7 @@
 //!
 //! | kind | severity | acts on |
 //! | --- | --- | --- |
-//! | `tooth_crack` | fractional mesh stiffness loss while the tooth is in contact, 0-0.9 | `k(t) × (1 − s w(u−k))` (Chaari et al. 2009: a root crack lowers the tooth-pair stiffness) |
+//! | `tooth_crack` | fractional stiffness loss of the cracked tooth while it is in contact, 0-0.9 | `k(t) × (1 − s w(u−k)/ε_γ)`: the tooth carries 1/ε_γ of the mesh stiffness (Chaari et al. 2009: a root crack lowers the tooth-pair stiffness); s = 1 would equal a missing tooth |
 //! | `spall` | spall depth [m] | over `extent_mesh_periods` about the pitch point: TE `−depth·w` (material removed) and contact loss of that tooth's share, `k × (1 − w/ε_γ)` |
 //! | `missing_tooth` | fraction of the tooth lost, 0-1 (1 = missing, < 1 = chipped) | `k × (1 − s w/ε_γ)`: the tooth's share of the mesh stiffness vanishes |
 //! | `wear` | uniform wear depth [m] of all flanks of the member | backlash `+depth` on its meshes and TE `−depth (1 + cos(Φ+γ))/2` (wear concentrates away from the pitch line, Flodin & Andersson 1997) |
@@ -494,8 +494,11 @@ impl FaultSet {
                         let x = (u - k + 0.5 * f.teeth).rem_euclid(f.teeth) - 0.5 * f.teeth;
                         match f.cfg.kind {
                             FaultKind::ToothCrack => {
+                                // the crack weakens the cracked tooth only: its share of the
+                                // mesh stiffness is 1/ε_γ of the teeth in contact
                                 let w = contact_window(x, tap.half_contact, EDGE);
-                                exc.mesh_stiffness_factor[tap.mesh] *= 1.0 - s * w;
+                                exc.mesh_stiffness_factor[tap.mesh] *=
+                                    1.0 - s * w / tap.contact_ratio;
                             }
                             FaultKind::MissingTooth => {
                                 let w = contact_window(x, tap.half_contact, EDGE);
@@ -693,12 +696,15 @@ mod tests {
         let mut low = vec![0usize; model.meshes().len()];
         let mut entries = vec![0usize; model.meshes().len()];
         let mut was = vec![false; model.meshes().len()];
+        // the crack removes its severity of the tooth's share (1/ε_γ) of the mesh stiffness
+        let eps = model.geometry().contact_ratio_sun_planet + model.geometry().overlap_ratio;
+        let low_factor = 1.0 - 0.5 * 0.3 / eps;
         for i in 0..n {
             let th = TAU * i as f64 / n as f64;
             exc.body_angle_rad[0] = th;
             fs.apply(&mut exc);
             for (m, f) in exc.mesh_stiffness_factor.iter().enumerate() {
-                let is = *f < 0.85;
+                let is = *f < low_factor;
                 if is {
                     low[m] += 1;
                 }

@@ -262,7 +262,7 @@ fn fm0_of_the_sun_rises_monotonically_with_crack_severity_and_healthy_is_seed_st
     assert!((h1.fm0 - h2.fm0).abs() < 0.05 * h1.fm0);
     assert!((h1.fm4 - h2.fm4).abs() < 0.1 * h1.fm4);
     let mut prev = h1.fm0;
-    for sev in [0.1, 0.2, 0.4] {
+    for sev in [0.2, 0.4, 0.9] {
         let m = sun(&cracked(Member::Sun, sev));
         println!(
             "severity {sev}: fm0 {:.3} fm4 {:.3} residual kurtosis {:.3}",
@@ -271,6 +271,52 @@ fn fm0_of_the_sun_rises_monotonically_with_crack_severity_and_healthy_is_seed_st
         assert!(m.fm0 > 1.3 * prev, "fm0 {} after {prev}", m.fm0);
         prev = m.fm0;
     }
+}
+
+/// FM4 = kurtosis of the difference signal (TSA minus shaft orders 1-2, mesh harmonics and
+/// their first-order sidebands; Stewart 1977, Decker 2002) is a shape statistic: it rises
+/// while a localized tooth event grows out of the Gaussian background of the healthy
+/// difference signal (kurtosis ≈ 3 for Gaussian noise, scale-invariant), and saturates at
+/// the value set by the shape of the event once that dominates. A cracked ring tooth meets
+/// the N planets once each per ring revolution (events 3.4 ms apart, longer than the
+/// ring-down of the support modes), so its events stay impulsive in the ring's TSA and FM4
+/// rises with the tooth's stiffness loss. The healthy value is set by the sensor noise and
+/// does not depend on the seed beyond the sampling scatter of a kurtosis.
+///
+/// (The sun's five events per revolution, 1.3 ms apart, and a planet's two, overlap with the
+/// ring-down of the planet-bearing modes, so their difference signals are not impulsive at
+/// the housing; docs/sensors.md, "What FM4 sees".)
+#[test]
+fn fm4_of_the_ring_rises_monotonically_with_crack_severity_and_healthy_is_seed_stable() {
+    let ring = |r: &Run| {
+        r.indicators("acc")
+            .members
+            .into_iter()
+            .find(|m| m.member == "ring")
+            .unwrap()
+    };
+    let healthy: Vec<f64> = [healthy(), &run(&config(2)), &run(&config(3))]
+        .iter()
+        .map(|r| ring(r).fm4)
+        .collect();
+    let lo = healthy.iter().cloned().fold(f64::MAX, f64::min);
+    let hi = healthy.iter().cloned().fold(f64::MIN, f64::max);
+    println!("healthy ring fm4 over seeds 1-3: {healthy:?}");
+    assert!(
+        hi - lo < 0.1 * lo,
+        "healthy fm4 not seed-stable: {healthy:?}"
+    );
+    let mut prev = hi;
+    for sev in [0.05, 0.1, 0.2] {
+        let m = ring(&cracked(Member::Ring, sev));
+        println!(
+            "ring crack {sev}: fm4 {:.3} residual kurtosis {:.3} fm0 {:.3}",
+            m.fm4, m.residual_kurtosis, m.fm0
+        );
+        assert!(m.fm4 > prev + 0.1, "fm4 {} after {prev} at {sev}", m.fm4);
+        prev = m.fm4;
+    }
+    assert!(prev > 1.5 * hi, "fm4 {prev} vs healthy {hi}");
 }
 
 fn planetary_config() -> GearboxConfig {
