@@ -420,19 +420,10 @@ impl Simulation {
         for (bi, b) in self.model.bodies().iter().enumerate() {
             let (ix, _) = self.model.spin_dofs()[bi];
             let (dq, dv) = ix.map_or((0.0, 0.0), |i| (self.q[i], self.v[i]));
-            let carrier = if matches!(b.kind, crate::model::BodyKind::Carrier) {
-                0.0
-            } else {
-                self.carrier_angle
-            };
-            self.spin_angle[bi] = (self.body_angle[bi] + carrier + dq).rem_euclid(TAU);
-            self.spin_speed[bi] = b.frame_speed_ratio * self.speed
-                + if matches!(b.kind, crate::model::BodyKind::Carrier) {
-                    0.0
-                } else {
-                    wc
-                }
-                + dv;
+            // body angles are relative to the carrier frame (0 for the carrier itself), so
+            // every body's absolute angle, the carrier's included, adds the carrier angle
+            self.spin_angle[bi] = (self.body_angle[bi] + self.carrier_angle + dq).rem_euclid(TAU);
+            self.spin_speed[bi] = b.frame_speed_ratio * self.speed + wc + dv;
         }
     }
 

@@ -331,7 +331,6 @@ fn planetary_config() -> GearboxConfig {
 /// (McFadden & Smith 1985); in the star arrangement the planets stand still and no such
 /// modulation exists.
 #[test]
-#[ignore = "planetary arrangement now runs, but the housing path shows no planet-pass modulation yet (line 1.5e-6): open in issue 5"]
 fn planet_pass_modulation_in_planetary_and_not_in_star() {
     let p = run(&planetary_config());
     let fp = p.freqs();
