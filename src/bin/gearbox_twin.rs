@@ -135,6 +135,18 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Write a labelled data set (vibration, tachometers, fault labels) over a scenario grid.
+    Dataset {
+        /// Data-set spec (a `dataset:` file, e.g. config/dataset_example.yaml).
+        #[arg(long)]
+        config: PathBuf,
+        /// Output directory (must not hold a data set yet).
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
     /// Merge the summaries of sweep shards into one.
     Merge {
         /// Shard output directories (or their summary.json files).
@@ -304,6 +316,26 @@ fn run(cli: Cli) -> Result<()> {
                 o.wall_s,
                 o.threads,
                 opts.out.display()
+            );
+            if o.failed > 0 {
+                anyhow::bail!("{} runs failed", o.failed);
+            }
+            Ok(())
+        }
+        Command::Dataset { config, out, jobs } => {
+            let opts = studies::dataset::DatasetOptions {
+                config,
+                out,
+                jobs,
+                progress: std::io::stderr().is_terminal(),
+            };
+            let o = studies::dataset::dataset_command(&opts).map_err(study_error)?;
+            eprintln!(
+                "{} runs ({} failed) on {} threads; wrote {}",
+                o.runs.len(),
+                o.failed,
+                o.threads,
+                opts.out.join("index.csv").display()
             );
             if o.failed > 0 {
                 anyhow::bail!("{} runs failed", o.failed);

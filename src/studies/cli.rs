@@ -90,6 +90,25 @@ pub fn run_grid_parallel(
     jobs: Option<usize>,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<(Vec<RunRecord>, usize)> {
+    let simulated = settings.settle_s + settings.duration_s;
+    run_parallel(indices, jobs, progress, |i| {
+        let t0 = Instant::now();
+        let mut r = run_point(grid, i, settings);
+        r.wall_s = t0.elapsed().as_secs_f64();
+        r.real_time_factor = simulated / r.wall_s.max(1e-12);
+        r
+    })
+}
+
+/// Maps `run` over `indices` on a rayon pool of `jobs` threads (all cores when `None`),
+/// calling `progress(done, total)` after each item; results in `indices` order, and the
+/// number of threads used.
+pub fn run_parallel<T: Send>(
+    indices: &[usize],
+    jobs: Option<usize>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    run: impl Fn(usize) -> T + Sync,
+) -> Result<(Vec<T>, usize)> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(j) = jobs {
         b = b.num_threads(j.max(1));
@@ -97,21 +116,29 @@ pub fn run_grid_parallel(
     let pool = b.build().context("building the thread pool")?;
     let done = AtomicUsize::new(0);
     let total = indices.len();
-    let simulated = settings.settle_s + settings.duration_s;
-    let records = pool.install(|| {
+    let out = pool.install(|| {
         indices
             .par_iter()
             .map(|&i| {
-                let t0 = Instant::now();
-                let mut r = run_point(grid, i, settings);
-                r.wall_s = t0.elapsed().as_secs_f64();
-                r.real_time_factor = simulated / r.wall_s.max(1e-12);
+                let r = run(i);
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 r
             })
             .collect::<Vec<_>>()
     });
-    Ok((records, pool.current_num_threads()))
+    Ok((out, pool.current_num_threads()))
+}
+
+/// A progress bar of `len` runs on stderr, or `None` when `show` is false.
+pub fn progress_bar(len: usize, show: bool) -> Option<indicatif::ProgressBar> {
+    show.then(|| {
+        let b = indicatif::ProgressBar::new(len as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, eta {eta}")
+                .expect("valid template"),
+        );
+        b
+    })
 }
 
 /// `gearbox_twin sweep`: expands the grid, selects the shard, validates every selected point
@@ -143,14 +170,7 @@ pub fn sweep_command(opts: &SweepOptions) -> Result<SweepOutcome> {
         .and_then(|p| p.file_stem())
         .map_or("default".to_string(), |s| s.to_string_lossy().into_owned());
     fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
-    let bar = opts.progress.then(|| {
-        let b = indicatif::ProgressBar::new(indices.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, eta {eta}")
-                .expect("valid template"),
-        );
-        b
-    });
+    let bar = progress_bar(indices.len(), opts.progress);
     let t0 = Instant::now();
     let cb = |d: usize, _t: usize| {
         if let Some(b) = &bar {

@@ -12,6 +12,7 @@
 //! [`RunRecord`]s in a [`StudySummary`] → [`merge`] joins shard summaries.
 
 pub mod cli;
+pub mod dataset;
 pub mod grid;
 pub mod paper;
 pub mod peaks;
