@@ -1,5 +1,7 @@
 //! Cost of the virtual sensors and condition indicators against the engine step at the
-//! default 51.2 kHz: `cargo bench --no-default-features --bench sensors`.
+//! default 51.2 kHz: `cargo bench --no-default-features --bench sensors`. `engine_only` runs
+//! without any sensor (the embedded default's are removed); the 6 acceleration channels are
+//! three times the default's two.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gearbox_twin::indicators;
@@ -51,7 +53,12 @@ fn bench(c: &mut Criterion) {
     let n = 5120; // 0.1 s
     let mut g = c.benchmark_group("sensors_vs_engine_0.1s");
     g.sample_size(10);
-    let mut plain = Simulation::new(Model::new(&GearboxConfig::embedded_default()).unwrap());
+    // the embedded default configures two accelerometers and two tachometers: clear them
+    let mut bare = GearboxConfig::embedded_default();
+    bare.sensors.accelerometers.clear();
+    bare.sensors.tachometers.clear();
+    let mut plain = Simulation::new(Model::new(&bare).unwrap());
+    assert!(plain.sensor_channels().is_empty());
     g.bench_function("engine_only", |b| {
         b.iter(|| plain.advance(n, &mut NullSink).unwrap())
     });
@@ -71,6 +78,22 @@ fn bench(c: &mut Criterion) {
     let ang = indicators::unwrap_angles(&a);
     g.bench_function("indicators_one_channel_per_0.1s_window", |b| {
         b.iter(|| indicators::compute(&model, &x, 51200.0, &ang))
+    });
+    g.finish();
+    // the node's `features` topic: the indicators of one channel over a 1 s window, once per
+    // simulated second (compare with 10 x engine_only above)
+    let n1 = 51200;
+    let (mut x1, mut a1) = (Vec::with_capacity(n1), Vec::with_capacity(n1));
+    sens.advance(n1, &mut |s: &SampleView<'_>| {
+        x1.push(s.sensors[0]);
+        a1.push(s.sensors[6]);
+    })
+    .unwrap();
+    let ang1 = indicators::unwrap_angles(&a1);
+    let mut g = c.benchmark_group("features_1s_window");
+    g.sample_size(10);
+    g.bench_function("indicators_one_channel_per_1s_window", |b| {
+        b.iter(|| indicators::compute(&model, &x1, 51200.0, &ang1))
     });
     g.finish();
 }

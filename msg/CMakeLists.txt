@@ -11,6 +11,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MeshForceBatch.msg"
   "msg/LoadSharing.msg"
   "msg/Energies.msg"
+  "msg/Fault.msg"
+  "msg/FaultState.msg"
+  "msg/ConditionFeatures.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

@@ -293,11 +293,89 @@ pub mod gearbox_twin_msgs {
         pub mesh_strain_energy_j: Vec<f64>,
     }
 
+    /// `gearbox_twin_msgs/msg/Fault` (see `msg/msg/Fault.msg`): one fault's ground truth.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Fault {
+        /// Label (`tooth_crack@sun#3`).
+        pub name: String,
+        /// Kind (`tooth_crack`, …).
+        pub kind: String,
+        /// Member (`sun`, `ring`, `planet1`…).
+        pub member: String,
+        /// Tooth (0-based) of a local fault; −1 otherwise.
+        pub tooth: i32,
+        /// Configured severity, unit per kind.
+        pub severity: f64,
+        /// Severity in force at the stamp, same unit.
+        pub current_severity: f64,
+        /// Onset, simulated time [s].
+        pub onset_s: f64,
+        /// Ramp duration [s].
+        pub ramp_s: f64,
+        /// Whether the fault has started.
+        pub active: bool,
+    }
+
+    /// `gearbox_twin_msgs/msg/FaultState` (see `msg/msg/FaultState.msg`).
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct FaultState {
+        /// Stamp of the change.
+        pub header: Header,
+        /// Simulated time since start or reset [s].
+        pub sim_time_s: f64,
+        /// Every configured fault.
+        pub faults: Vec<Fault>,
+    }
+
+    /// `gearbox_twin_msgs/msg/ConditionFeatures` (see `msg/msg/ConditionFeatures.msg`).
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct ConditionFeatures {
+        /// Stamp of the first sample of the window.
+        pub header: Header,
+        /// Window length [s].
+        pub window_s: f64,
+        /// Mesh frequency [Hz].
+        pub mesh_frequency_hz: f64,
+        /// Acceleration channels.
+        pub channel_names: Vec<String>,
+        /// RMS per channel [m/s²].
+        pub rms: Vec<f64>,
+        /// Peak per channel [m/s²].
+        pub peak: Vec<f64>,
+        /// Crest factor per channel.
+        pub crest_factor: Vec<f64>,
+        /// Kurtosis per channel.
+        pub kurtosis: Vec<f64>,
+        /// Mesh harmonics per channel (H).
+        pub mesh_harmonics: u32,
+        /// Channel-major `[c H + h − 1]` [m/s²].
+        pub mesh_harmonic_amplitudes: Vec<f64>,
+        /// Sun sideband energy per channel [(m/s²)²].
+        pub sideband_energy_sun: Vec<f64>,
+        /// Planet sideband energy per channel [(m/s²)²].
+        pub sideband_energy_planet: Vec<f64>,
+        /// Ring sideband energy per channel [(m/s²)²].
+        pub sideband_energy_ring: Vec<f64>,
+        /// TSA members (M).
+        pub members: Vec<String>,
+        /// Revolutions averaged, channel-major `[c M + m]`.
+        pub revolutions: Vec<u32>,
+        /// FM0, channel-major.
+        pub fm0: Vec<f64>,
+        /// FM4, channel-major.
+        pub fm4: Vec<f64>,
+        /// Residual kurtosis, channel-major.
+        pub residual_kurtosis: Vec<f64>,
+    }
+
     /// `.msg` definition texts, e.g. for MCAP schemas (encoding `ros2msg`).
     pub const VIBRATION_BATCH_MSG: &str = include_str!("../msg/msg/VibrationBatch.msg");
     pub const MESH_FORCE_BATCH_MSG: &str = include_str!("../msg/msg/MeshForceBatch.msg");
     pub const LOAD_SHARING_MSG: &str = include_str!("../msg/msg/LoadSharing.msg");
     pub const ENERGIES_MSG: &str = include_str!("../msg/msg/Energies.msg");
+    pub const FAULT_MSG: &str = include_str!("../msg/msg/Fault.msg");
+    pub const FAULT_STATE_MSG: &str = include_str!("../msg/msg/FaultState.msg");
+    pub const CONDITION_FEATURES_MSG: &str = include_str!("../msg/msg/ConditionFeatures.msg");
 }
 
 /// `std_msgs/msg/Header` definition text (for MCAP `ros2msg` schemas, appended after a line
@@ -412,6 +490,44 @@ mod tests {
                 "b_s_prime",
                 "b_r",
                 "b_r_prime"
+            ]
+        );
+        assert_eq!(
+            fields(FAULT_MSG),
+            [
+                "name",
+                "kind",
+                "member",
+                "tooth",
+                "severity",
+                "current_severity",
+                "onset_s",
+                "ramp_s",
+                "active"
+            ]
+        );
+        assert_eq!(fields(FAULT_STATE_MSG), ["header", "sim_time_s", "faults"]);
+        assert_eq!(
+            fields(CONDITION_FEATURES_MSG),
+            [
+                "header",
+                "window_s",
+                "mesh_frequency_hz",
+                "channel_names",
+                "rms",
+                "peak",
+                "crest_factor",
+                "kurtosis",
+                "mesh_harmonics",
+                "mesh_harmonic_amplitudes",
+                "sideband_energy_sun",
+                "sideband_energy_planet",
+                "sideband_energy_ring",
+                "members",
+                "revolutions",
+                "fm0",
+                "fm4",
+                "residual_kurtosis"
             ]
         );
         assert_eq!(

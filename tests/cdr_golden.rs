@@ -8,7 +8,7 @@
 
 use gearbox_twin::messages::builtin_interfaces::Time;
 use gearbox_twin::messages::gearbox_twin_msgs::{
-    Energies, LoadSharing, MeshForceBatch, VibrationBatch,
+    ConditionFeatures, Energies, Fault, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
 };
 use gearbox_twin::messages::std_msgs::Header;
 use gearbox_twin::messages::{from_cdr_le, to_cdr_le};
@@ -142,6 +142,77 @@ fn energies_serializes_like_rclpy() {
             support_strain_energy_j: vec![0.03125],
             mesh_names: s(&["sun_planet1_left"]),
             mesh_strain_energy_j: vec![2.5],
+        },
+    );
+}
+
+fn crack() -> Fault {
+    Fault {
+        name: "tooth_crack@sun#3".into(),
+        kind: "tooth_crack".into(),
+        member: "sun".into(),
+        tooth: 3,
+        severity: 0.5,
+        current_severity: 0.25,
+        onset_s: 0.125,
+        ramp_s: 1.5,
+        active: true,
+    }
+}
+
+#[test]
+fn fault_serializes_like_rclpy() {
+    check("Fault", &crack());
+}
+
+#[test]
+fn fault_state_serializes_like_rclpy() {
+    check(
+        "FaultState",
+        &FaultState {
+            header: header(),
+            sim_time_s: 2.75,
+            faults: vec![
+                crack(),
+                Fault {
+                    name: "wear@ring".into(),
+                    kind: "wear".into(),
+                    member: "ring".into(),
+                    tooth: -1,
+                    severity: 0.0000152587890625,
+                    current_severity: 0.0,
+                    onset_s: 4.0,
+                    ramp_s: 0.0,
+                    active: false,
+                },
+            ],
+        },
+    );
+}
+
+#[test]
+fn condition_features_serializes_like_rclpy() {
+    check(
+        "ConditionFeatures",
+        &ConditionFeatures {
+            header: header(),
+            window_s: 1.0,
+            mesh_frequency_hz: 7200.0,
+            channel_names: s(&["acc_planet1", "acc_top"]),
+            rms: vec![3.5, 2.25],
+            peak: vec![12.5, 8.0],
+            crest_factor: vec![3.5714111328125, 3.5555419921875],
+            kurtosis: vec![3.0625, 2.875],
+            mesh_harmonics: 2,
+            mesh_harmonic_amplitudes: vec![1.5, 0.25, 1.125, 0.125],
+            sideband_energy_sun: vec![0.0625, 0.03125],
+            sideband_energy_planet: vec![0.015625, 0.0078125],
+            sideband_energy_ring: vec![0.00390625, 0.001953125],
+            members: s(&["sun", "ring"]),
+            revolutions: vec![150, 59, 150, 59],
+            fm0: vec![3.25, 2.5, 3.125, 2.375],
+            fm4: vec![2.75, 4.5, 2.8125, 4.25],
+            residual_kurtosis: vec![2.75, 4.5, 2.8125, 4.25],
         },
     );
 }

@@ -26,7 +26,9 @@ use rustdds::DomainParticipantBuilder;
 
 use crate::messages::builtin_interfaces::Time;
 use crate::messages::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
-use crate::messages::gearbox_twin_msgs::{Energies, LoadSharing, MeshForceBatch, VibrationBatch};
+use crate::messages::gearbox_twin_msgs::{
+    ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
+};
 use crate::messages::rosgraph_msgs::Clock;
 use crate::messages::sensor_msgs::JointState;
 use crate::messages::std_msgs::{Float64, Header};
@@ -493,6 +495,25 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     )?;
     let t_en = mk_topic(&node, "energies", "gearbox_twin_msgs", "Energies", &pub_qos)?;
     let t_js = mk_topic(&node, "joint_states", "sensor_msgs", "JointState", &pub_qos)?;
+    // ground truth is latched: a late joiner gets the current fault state
+    let latched_qos = QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Block)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 });
+    let t_fs = mk_topic(
+        &node,
+        "fault_state",
+        "gearbox_twin_msgs",
+        "FaultState",
+        &latched_qos,
+    )?;
+    let t_feat = mk_topic(
+        &node,
+        "features",
+        "gearbox_twin_msgs",
+        "ConditionFeatures",
+        &pub_qos,
+    )?;
     let t_diag = mk_topic(
         &node,
         "/diagnostics",
@@ -527,6 +548,12 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     let p_js = node
         .create_publisher::<JointState>(&t_js, None)
         .map_err(map_err("joint_states"))?;
+    let p_fs = node
+        .create_publisher::<FaultState>(&t_fs, Some(latched_qos.clone()))
+        .map_err(map_err("fault_state"))?;
+    let p_feat = node
+        .create_publisher::<ConditionFeatures>(&t_feat, None)
+        .map_err(map_err("features"))?;
     let p_diag = node
         .create_publisher::<DiagnosticArray>(&t_diag, None)
         .map_err(map_err("diagnostics"))?;
@@ -619,6 +646,14 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
                         Output::MeshForces(m) => p_mesh.publish(m).map_err(|e| format!("{e:?}")),
                         Output::LoadSharing(m) => p_ls.publish(m).map_err(|e| format!("{e:?}")),
                         Output::Energies(m) => p_en.publish(m).map_err(|e| format!("{e:?}")),
+                        Output::FaultState(m) => p_fs.publish(m).map_err(|e| format!("{e:?}")),
+                        Output::Features(w) => match super::physics::features_message(&w) {
+                            Some(m) => p_feat.publish(m).map_err(|e| format!("{e:?}")),
+                            None => {
+                                stats.lock().expect("stats lock").nonfinite_batches += 1;
+                                Ok(())
+                            }
+                        },
                         Output::JointState(m) => p_js.publish(m).map_err(|e| format!("{e:?}")),
                         Output::Clock(m) => match &p_clock {
                             Some(p) => p.publish(m).map(|_| ()).or(Ok(())),

@@ -61,6 +61,9 @@ pub struct NodeSettings {
     pub energy_rate_hz: f64,
     /// [`publish.joint_state_rate_hz`] rate of `joint_states` messages [Hz]. Default 50.
     pub joint_state_rate_hz: f64,
+    /// [`publish.features_window_s`] window of one `features` message (condition indicators
+    /// of the acceleration channels) [s]; one message per window. Default 1.
+    pub features_window_s: f64,
     /// [`realtime.chunk_s`] simulated time advanced between two looks at commands and the
     /// clock [s]; bounds the input-to-output latency. Default 0.005.
     pub chunk_s: f64,
@@ -86,6 +89,7 @@ impl Default for NodeSettings {
             mesh_force_batch_s: 0.02,
             energy_rate_hz: 10.0,
             joint_state_rate_hz: 50.0,
+            features_window_s: 1.0,
             chunk_s: 0.005,
             max_lag_s: 0.25,
             sched_fifo_priority: 0,
@@ -136,6 +140,10 @@ impl NodeSettings {
                 "publish.joint_state_rate_hz".into(),
                 Double(self.joint_state_rate_hz),
             ),
+            (
+                "publish.features_window_s".into(),
+                Double(self.features_window_s),
+            ),
             ("realtime.chunk_s".into(), Double(self.chunk_s)),
             ("realtime.max_lag_s".into(), Double(self.max_lag_s)),
             (
@@ -179,6 +187,7 @@ impl NodeSettings {
             "publish.mesh_force_batch_s" => self.mesh_force_batch_s = num(1e-3, 1.0)?,
             "publish.energy_rate_hz" => self.energy_rate_hz = num(0.1, 1000.0)?,
             "publish.joint_state_rate_hz" => self.joint_state_rate_hz = num(0.1, 1000.0)?,
+            "publish.features_window_s" => self.features_window_s = num(0.05, 60.0)?,
             "realtime.chunk_s" => self.chunk_s = num(1e-4, 0.1)?,
             "realtime.max_lag_s" => self.max_lag_s = num(0.01, 60.0)?,
             "realtime.sched_fifo_priority" => match value {
@@ -251,6 +260,11 @@ fn f64_yaml(d: f64) -> String {
     format!("{d:?}")
 }
 
+/// Config path of the fault list. Its parameter `gearbox.faults` is one string holding the
+/// list as YAML or JSON text, e.g.
+/// `[{kind: tooth_crack, member: sun, tooth: 3, severity: 0.5}]` (docs/sensors.md).
+pub const FAULTS_PATH: &str = "faults";
+
 /// A ROS parameter value as YAML text for [`GearboxConfig::set_path`].
 pub fn parameter_to_yaml(v: &ParameterValue) -> Result<String, String> {
     let quote = |s: &str| {
@@ -318,7 +332,11 @@ impl NodeConfig {
                      it cannot change at run time; restart the node with a new configuration"
                 ));
             }
-            let text = parameter_to_yaml(value).map_err(|e| format!("{name}: {e}"))?;
+            let text = match (path, value) {
+                // the fault list is one string parameter holding its YAML (or JSON) text
+                (FAULTS_PATH, ParameterValue::String(s)) => s.clone(),
+                _ => parameter_to_yaml(value).map_err(|e| format!("{name}: {e}"))?,
+            };
             let mut trial = self.gearbox.clone();
             trial
                 .set_path(path, &text)
@@ -345,10 +363,19 @@ impl NodeConfig {
     pub fn parameters(&self) -> Vec<(String, ParameterValue)> {
         let mut out = self.settings.parameters();
         for (path, v) in self.gearbox.leaf_paths() {
+            if path == FAULTS_PATH || path.starts_with("faults.") {
+                continue;
+            }
             if let Some(p) = yaml_to_parameter(&v) {
                 out.push((format!("{GEARBOX_PREFIX}{path}"), p));
             }
         }
+        out.push((
+            format!("{GEARBOX_PREFIX}{FAULTS_PATH}"),
+            ParameterValue::String(
+                serde_json::to_string(&self.gearbox.faults).expect("faults serialize"),
+            ),
+        ));
         out
     }
 }
@@ -536,8 +563,28 @@ other_node:
                 .iter()
                 .filter(|(n, _)| n.starts_with(GEARBOX_PREFIX))
                 .count()
-                <= leaves
+                <= leaves + 1 // the fault list is one string parameter
         );
+        // faults switch on at run time through the one string parameter
+        let f = format!("{GEARBOX_PREFIX}{FAULTS_PATH}");
+        assert!(
+            params
+                .iter()
+                .any(|(n, v)| *n == f && *v == ParameterValue::String("[]".into()))
+        );
+        let crack = "[{kind: tooth_crack, member: sun, tooth: 3, severity: 0.5}]";
+        c.apply(&f, &ParameterValue::String(crack.into()), true)
+            .unwrap();
+        assert_eq!(c.gearbox.faults.len(), 1);
+        let back = c.parameters().into_iter().find(|(n, _)| *n == f).unwrap().1;
+        let mut again = NodeConfig::embedded_default();
+        again.apply(&f, &back, true).unwrap();
+        assert_eq!(again.gearbox.faults, c.gearbox.faults);
+        let bad = "[{kind: tooth_crack, member: sun, tooth: 99, severity: 0.5}]";
+        let e = c
+            .apply(&f, &ParameterValue::String(bad.into()), true)
+            .unwrap_err();
+        assert!(e.contains("faults.0.tooth"), "{e}");
         let structural = c
             .gearbox
             .leaf_paths()

@@ -25,13 +25,18 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use crate::config::GearboxConfig;
+use crate::faults::FaultState as EngineFaultState;
+use crate::indicators;
 use crate::messages::builtin_interfaces::Time;
-use crate::messages::gearbox_twin_msgs::{Energies, LoadSharing, MeshForceBatch, VibrationBatch};
+use crate::messages::gearbox_twin_msgs::{
+    ConditionFeatures, Energies, Fault, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
+};
 use crate::messages::rosgraph_msgs::Clock;
 use crate::messages::sensor_msgs::JointState;
 use crate::messages::std_msgs::Header;
 use crate::model::Model;
 use crate::outputs::LoadSharingAccumulator;
+use crate::sensors::{ChannelKind, SensorBank};
 use crate::simulation::{Inputs, OutputSink, SampleView, Simulation};
 
 use super::params::{NodeSettings, TimeMode};
@@ -90,6 +95,11 @@ pub enum Output {
     Energies(Energies),
     JointState(JointState),
     Clock(Clock),
+    /// Ground truth of the faults (published latched on `fault_state`).
+    FaultState(FaultState),
+    /// A window of acceleration samples whose indicators the publishing side computes and
+    /// publishes on `features` (kept off the physics thread).
+    Features(Box<FeatureWindow>),
     /// Something the user should see in the log and diagnostics.
     Warning(String),
     /// A note for the log.
@@ -169,6 +179,198 @@ struct Batcher {
 
     out: Vec<Output>,
     nonfinite: u64,
+
+    features: FeatureAccumulator,
+}
+
+/// One window of acceleration samples for the `features` topic.
+#[derive(Debug, Clone)]
+pub struct FeatureWindow {
+    /// Stamp of the first sample.
+    pub header: Header,
+    /// Sample rate [Hz].
+    pub fs: f64,
+    /// The model (gear-set data for the indicators).
+    pub model: Arc<Model>,
+    /// Channel names.
+    pub names: Vec<String>,
+    /// Samples per channel.
+    pub data: Vec<Vec<f64>>,
+    /// Unwrapped input-shaft (sun) absolute angle per sample [rad]: what an angle
+    /// tachometer on the input shaft reads.
+    pub input_angle_rad: Vec<f64>,
+}
+
+/// Collects acceleration samples into feature windows.
+#[derive(Debug)]
+struct FeatureAccumulator {
+    model: Arc<Model>,
+    /// (index in `SampleView::sensors`, name) of each acceleration channel.
+    channels: Vec<(usize, String)>,
+    target: usize,
+    start_ns: Option<i64>,
+    data: Vec<Vec<f64>>,
+    angle: Vec<f64>,
+    last_wrapped: f64,
+    bad: bool,
+}
+
+impl FeatureAccumulator {
+    fn new(model: &Model, fs: f64, window_s: f64) -> FeatureAccumulator {
+        let channels: Vec<(usize, String)> = SensorBank::new(model)
+            .map(|b| {
+                b.channels()
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| c.kind == ChannelKind::Acceleration)
+                    .map(|(i, c)| (i, c.name.clone()))
+                    .collect()
+            })
+            .unwrap_or_default();
+        FeatureAccumulator {
+            model: Arc::new(model.clone()),
+            target: ((window_s * fs).round() as usize).max(2),
+            start_ns: None,
+            data: vec![Vec::new(); channels.len()],
+            channels,
+            angle: Vec::new(),
+            last_wrapped: 0.0,
+            bad: false,
+        }
+    }
+
+    /// Adds sample `s` (stamped `ns`); returns a full window.
+    fn push(&mut self, s: &SampleView<'_>, ns: i64) -> Option<(i64, Vec<Vec<f64>>, Vec<f64>)> {
+        if self.channels.is_empty() || s.spin_angle_rad.is_empty() {
+            return None;
+        }
+        if self.start_ns.is_none() {
+            self.start_ns = Some(ns);
+        }
+        for ((i, _), d) in self.channels.iter().zip(self.data.iter_mut()) {
+            let v = s.sensors.get(*i).copied().unwrap_or(f64::NAN);
+            if !v.is_finite() {
+                self.bad = true;
+            }
+            d.push(v);
+        }
+        let a = s.spin_angle_rad[0];
+        let unwrapped = match self.angle.last() {
+            Some(prev) => {
+                let d = (a - self.last_wrapped + std::f64::consts::PI)
+                    .rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
+                prev + d
+            }
+            None => a,
+        };
+        self.last_wrapped = a;
+        self.angle.push(unwrapped);
+        if self.angle.len() < self.target {
+            return None;
+        }
+        let start = self.start_ns.take().unwrap_or(ns);
+        let n = self.channels.len();
+        let data = std::mem::replace(&mut self.data, vec![Vec::new(); n]);
+        let angle = std::mem::take(&mut self.angle);
+        if std::mem::take(&mut self.bad) {
+            return Some((start, Vec::new(), angle));
+        }
+        Some((start, data, angle))
+    }
+}
+
+/// The `features` message of a window, or `None` when an indicator is not finite (the window
+/// is then counted as withheld, never published).
+pub fn features_message(w: &FeatureWindow) -> Option<ConditionFeatures> {
+    let n = w.data.first().map_or(0, Vec::len);
+    let mut m = ConditionFeatures {
+        header: w.header.clone(),
+        window_s: n as f64 / w.fs,
+        mesh_harmonics: indicators::MESH_HARMONICS as u32,
+        channel_names: w.names.clone(),
+        ..ConditionFeatures::default()
+    };
+    for (c, x) in w.data.iter().enumerate() {
+        let ci = indicators::compute(&w.model, x, w.fs, &w.input_angle_rad);
+        if c == 0 {
+            m.mesh_frequency_hz = ci.mesh_frequency_hz;
+            m.members = ci.members.iter().map(|t| t.member.clone()).collect();
+        }
+        if ci.members.len() != m.members.len() {
+            return None;
+        }
+        m.rms.push(ci.rms);
+        m.peak.push(ci.peak);
+        m.crest_factor.push(ci.crest_factor);
+        m.kurtosis.push(ci.kurtosis);
+        m.mesh_harmonic_amplitudes
+            .extend_from_slice(&ci.mesh_harmonic_amplitudes);
+        m.sideband_energy_sun.push(ci.sideband_energy_sun);
+        m.sideband_energy_planet.push(ci.sideband_energy_planet);
+        m.sideband_energy_ring.push(ci.sideband_energy_ring);
+        for t in &ci.members {
+            m.revolutions.push(t.revolutions as u32);
+            m.fm0.push(t.fm0);
+            m.fm4.push(t.fm4);
+            m.residual_kurtosis.push(t.residual_kurtosis);
+        }
+    }
+    let finite = [m.window_s, m.mesh_frequency_hz]
+        .iter()
+        .chain(&m.rms)
+        .chain(&m.peak)
+        .chain(&m.crest_factor)
+        .chain(&m.kurtosis)
+        .chain(&m.mesh_harmonic_amplitudes)
+        .chain(&m.sideband_energy_sun)
+        .chain(&m.sideband_energy_planet)
+        .chain(&m.sideband_energy_ring)
+        .chain(&m.fm0)
+        .chain(&m.fm4)
+        .chain(&m.residual_kurtosis)
+        .all(|v| v.is_finite());
+    (finite && !w.data.is_empty()).then_some(m)
+}
+
+/// The `fault_state` message of the engine's ground truth `st`, stamped `header`.
+pub fn fault_state_message(st: &EngineFaultState, header: Header) -> FaultState {
+    FaultState {
+        header,
+        sim_time_s: st.time_s,
+        faults: st
+            .faults
+            .iter()
+            .map(|f| Fault {
+                name: f.name.clone(),
+                kind: f.kind.name().into(),
+                member: f.member.clone(),
+                tooth: f.tooth.map_or(-1, |t| t as i32),
+                severity: f.severity,
+                current_severity: f.current_severity,
+                onset_s: f.onset_s,
+                ramp_s: f.ramp_s,
+                active: f.active,
+            })
+            .collect(),
+    }
+}
+
+/// What makes a fault state "changed": the configured faults, which are active and which
+/// have finished their ramp (the current severity of a ramping fault is in the message but
+/// does not trigger one).
+fn fault_key(st: &EngineFaultState) -> String {
+    st.faults
+        .iter()
+        .map(|f| {
+            let full = f.active && f.current_severity == f.severity;
+            format!(
+                "{}|{:?}|{}|{:?}|{}|{}|{}|{}|{}",
+                f.name, f.kind, f.member, f.tooth, f.severity, f.onset_s, f.ramp_s, f.active, full
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(";")
 }
 
 impl Batcher {
@@ -197,6 +399,7 @@ impl Batcher {
             ls_start_ns: None,
             out: Vec::new(),
             nonfinite: 0,
+            features: FeatureAccumulator::new(model, fs, s.features_window_s),
         }
     }
 
@@ -331,6 +534,23 @@ impl OutputSink for Batcher {
             }
         }
 
+        // Condition-indicator windows.
+        if let Some((start, data, angle)) = self.features.push(s, ns) {
+            if data.is_empty() {
+                self.nonfinite += 1;
+            } else {
+                let names = self.features.channels.iter().map(|c| c.1.clone()).collect();
+                self.out.push(Output::Features(Box::new(FeatureWindow {
+                    header: self.header(start),
+                    fs: self.fs,
+                    model: self.features.model.clone(),
+                    names,
+                    data,
+                    input_angle_rad: angle,
+                })));
+            }
+        }
+
         // Load sharing.
         if self.ls_start_ns.is_none() {
             self.ls_start_ns = Some(ns);
@@ -447,8 +667,21 @@ impl PhysicsThread {
         let mut lagging = false;
         let mut next_energy_t = self.sim.time_s();
         let mut last_inputs: Option<Inputs> = None;
+        let mut last_faults: Option<String> = None;
 
         'outer: loop {
+            // 0. Ground truth: republish the fault state whenever it changed (start, a
+            // reconfiguration or reset, an onset, the end of a ramp).
+            let st = self.sim.fault_state();
+            let key = fault_key(&st);
+            if last_faults.as_deref() != Some(key.as_str()) {
+                let msg = fault_state_message(&st, batcher.header(batcher.stamp_ns(st.time_s)));
+                last_faults = Some(key);
+                // never dropped (ground truth): a blocking send, the publisher drains it
+                if self.outputs.send(Output::FaultState(msg)).is_err() {
+                    break 'outer;
+                }
+            }
             // 1. Commands (non-blocking here; blocking waits below also land here).
             let mut pending: Vec<Command> = self.commands.try_iter().collect();
             // 2. Decide whether a chunk is due; otherwise wait for a command or the deadline.
@@ -604,6 +837,7 @@ impl PhysicsThread {
                             self.settings.mesh_force_batch_s = s.mesh_force_batch_s;
                             self.settings.energy_rate_hz = s.energy_rate_hz;
                             self.settings.joint_state_rate_hz = s.joint_state_rate_hz;
+                            self.settings.features_window_s = s.features_window_s;
                             self.settings.chunk_s = s.chunk_s;
                             self.settings.max_lag_s = s.max_lag_s;
                             self.settings.frame_id = s.frame_id.clone();
@@ -832,5 +1066,61 @@ mod tests {
         );
         ctx.send(Command::Shutdown).unwrap();
         h.join().unwrap();
+    }
+
+    /// The fault state is sent at start, again when a run-time reconfiguration adds a fault
+    /// (what a `gearbox.faults` parameter set does) and when that fault reaches its onset; a
+    /// features window of the default accelerometers gives finite indicators.
+    #[test]
+    fn fault_state_follows_changes_and_features_are_finite() {
+        let (ctx, orx, _stats, h) = start(TimeMode::Fast);
+        let mut states: Vec<FaultState> = Vec::new();
+        let mut features: Option<ConditionFeatures> = None;
+        let mut reconfigured = false;
+        let deadline = Instant::now() + Duration::from_secs(120);
+        while (states.len() < 3 || features.is_none()) && Instant::now() < deadline {
+            match orx.recv_timeout(Duration::from_secs(60)).expect("output") {
+                Output::FaultState(f) => states.push(f),
+                Output::Features(w) => {
+                    features = Some(features_message(&w).expect("finite features"));
+                }
+                Output::Clock(_) if !reconfigured => {
+                    let mut c = GearboxConfig::embedded_default();
+                    c.set_path(
+                        "faults",
+                        "[{kind: tooth_crack, member: sun, tooth: 3, severity: 0.5, onset_s: 0.1}]",
+                    )
+                    .unwrap();
+                    ctx.send(Command::Reconfigure(Box::new(c))).unwrap();
+                    reconfigured = true;
+                }
+                _ => {}
+            }
+        }
+        ctx.send(Command::Shutdown).unwrap();
+        h.join().unwrap();
+        assert!(states.len() >= 3, "{} fault states", states.len());
+        assert!(states[0].faults.is_empty());
+        let f = &states[1].faults[0];
+        assert_eq!(
+            (f.name.as_str(), f.tooth, f.active),
+            ("tooth_crack@sun#3", 3, false)
+        );
+        let f = &states[2].faults[0];
+        assert!(f.active && f.current_severity == 0.5 && states[2].sim_time_s >= 0.1);
+        let m = features.expect("a features window");
+        assert_eq!(m.channel_names, ["acc_planet1", "acc_top"]);
+        assert_eq!(m.members.len(), 3);
+        assert_eq!(m.fm4.len(), 2 * m.members.len());
+        assert_eq!(
+            m.mesh_harmonic_amplitudes.len(),
+            2 * m.mesh_harmonics as usize
+        );
+        assert!(
+            (m.mesh_frequency_hz - 7200.0).abs() < 1.0,
+            "{}",
+            m.mesh_frequency_hz
+        );
+        assert!((m.window_s - 1.0).abs() < 1e-9);
     }
 }

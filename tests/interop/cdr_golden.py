@@ -93,6 +93,53 @@ SAMPLES = {
         "mesh_names": ["sun_planet1_left"],
         "mesh_strain_energy_j": [2.5],
     },
+    "Fault": {
+        "name": "tooth_crack@sun#3",
+        "kind": "tooth_crack",
+        "member": "sun",
+        "tooth": 3,
+        "severity": 0.5,
+        "current_severity": 0.25,
+        "onset_s": 0.125,
+        "ramp_s": 1.5,
+        "active": True,
+    },
+    "FaultState": {
+        "header": HEADER,
+        "sim_time_s": 2.75,
+        "faults": [
+            {
+                "name": "tooth_crack@sun#3", "kind": "tooth_crack", "member": "sun",
+                "tooth": 3, "severity": 0.5, "current_severity": 0.25, "onset_s": 0.125,
+                "ramp_s": 1.5, "active": True,
+            },
+            {
+                "name": "wear@ring", "kind": "wear", "member": "ring", "tooth": -1,
+                "severity": 0.0000152587890625, "current_severity": 0.0, "onset_s": 4.0,
+                "ramp_s": 0.0, "active": False,
+            },
+        ],
+    },
+    "ConditionFeatures": {
+        "header": HEADER,
+        "window_s": 1.0,
+        "mesh_frequency_hz": 7200.0,
+        "channel_names": ["acc_planet1", "acc_top"],
+        "rms": [3.5, 2.25],
+        "peak": [12.5, 8.0],
+        "crest_factor": [3.5714111328125, 3.5555419921875],
+        "kurtosis": [3.0625, 2.875],
+        "mesh_harmonics": 2,
+        "mesh_harmonic_amplitudes": [1.5, 0.25, 1.125, 0.125],
+        "sideband_energy_sun": [0.0625, 0.03125],
+        "sideband_energy_planet": [0.015625, 0.0078125],
+        "sideband_energy_ring": [0.00390625, 0.001953125],
+        "members": ["sun", "ring"],
+        "revolutions": [150, 59, 150, 59],
+        "fm0": [3.25, 2.5, 3.125, 2.375],
+        "fm4": [2.75, 4.5, 2.8125, 4.25],
+        "residual_kurtosis": [2.75, 4.5, 2.8125, 4.25],
+    },
 }
 
 
@@ -232,10 +279,16 @@ def message_class(type_name):
 
 
 def _fill(msg, values):
-    """Set the fields of a ROS message object from a dict (recursing into sub-messages)."""
+    """Set the fields of a ROS message object from a dict (recursing into sub-messages and
+    into arrays of sub-messages, e.g. FaultState.faults)."""
     for field, value in values.items():
         if isinstance(value, dict):
             _fill(getattr(msg, field), value)
+        elif isinstance(value, list) and value and isinstance(value[0], dict):
+            item_type = type(msg).SLOT_TYPES[list(type(msg).get_fields_and_field_types()).index(field)]
+            module = __import__(".".join(item_type.value_type.namespaces), fromlist=["x"])
+            cls = getattr(module, item_type.value_type.name)
+            setattr(msg, field, [_fill(cls(), v) for v in value])
         else:
             setattr(msg, field, value)
     return msg

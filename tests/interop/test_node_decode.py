@@ -14,7 +14,10 @@ from node_helpers import Collector, NodeProcess, spin_until, unique_ns, wait_for
 def received(ros_venv, private_netns):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from gearbox_twin_msgs.msg import Energies, LoadSharing, MeshForceBatch, VibrationBatch
+    from gearbox_twin_msgs.msg import (
+        ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
+    )
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
     ns = unique_ns("decode")
@@ -29,11 +32,17 @@ def received(ros_venv, private_netns):
         "energies": Collector(node, Energies, gb.topic("energies")),
         "joint_states": Collector(node, JointState, gb.topic("joint_states")),
         "diagnostics": Collector(node, DiagnosticArray, "/diagnostics"),
+        "features": Collector(node, ConditionFeatures, gb.topic("features")),
+        # latched: transient local, depth 1
+        "fault_state": Collector(node, FaultState, gb.topic("fault_state"), qos=QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL)),
     }
     assert wait_for_node(node, ns), gb.log_text()[-2000:]
     ok = spin_until(
         node,
-        lambda: all(len(c.msgs) >= 3 for c in cols.values()) and len(cols["vibration"].msgs) >= 50,
+        lambda: all(len(c.msgs) >= (1 if k == "fault_state" else 3) for k, c in cols.items())
+        and len(cols["vibration"].msgs) >= 50,
         30.0,
     )
     out = {k: c.msgs for k, c in cols.items()}
@@ -118,3 +127,23 @@ def test_diagnostics(received):
     keys = {kv.key for s in mine[-1].status for kv in s.values}
     for k in ("real_time_factor", "lag_s", "overruns", "dropped_batches", "solver_failures", "input_speed_rad_s", "load_torque_n_m"):
         assert k in keys
+
+
+def test_fault_state_and_features(received):
+    # the default config injects no fault: the latched state lists none
+    st = received["fault_state"][-1]
+    assert list(st.faults) == [] and st.sim_time_s >= 0.0
+    feats = received["features"]
+    for m in feats:
+        nch = len(m.channel_names)
+        assert nch >= 1 and m.window_s > 0.0
+        for arr in (m.rms, m.peak, m.crest_factor, m.kurtosis, m.sideband_energy_sun,
+                    m.sideband_energy_planet, m.sideband_energy_ring):
+            assert len(arr) == nch and all(math.isfinite(v) for v in arr)
+        assert len(m.mesh_harmonic_amplitudes) == nch * m.mesh_harmonics
+        nm = len(m.members)
+        for arr in (m.fm0, m.fm4, m.residual_kurtosis):
+            assert len(arr) == nch * nm and all(math.isfinite(v) for v in arr)
+        assert len(m.revolutions) == nch * nm
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in feats]
+    assert all(abs(b - a - feats[0].window_s) < 0.05 for a, b in zip(stamps, stamps[1:])), stamps
