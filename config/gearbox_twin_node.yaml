@@ -19,6 +19,7 @@ gearbox_twin:
       mesh_force_batch_s: 0.02       # [s]
       energy_rate_hz: 10.0           # [Hz]
       joint_state_rate_hz: 50.0      # [Hz]
+      features_window_s: 1.0         # [s] one `features` message (condition indicators) per window
     realtime:
       chunk_s: 0.005                 # [s] simulated time between two looks at inputs/commands
       max_lag_s: 0.25                # [s] lag beyond which the clock is re-anchored (a "slip")

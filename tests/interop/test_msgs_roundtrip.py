@@ -92,6 +92,8 @@ def _rosbags_value(typestore, ftype, array, value):
         return [_rosbags_value(typestore, ftype, None, v) for v in value]
     if isinstance(value, dict):
         full = {"Header": "std_msgs/Header"}.get(ftype, ftype)
+        if "/" not in full:
+            full = f"{cdr_golden.PACKAGE}/{full}"  # a type of this package (FaultState.faults)
         cls = typestore.types[full.replace("/", "/msg/", 1)]
         return cls(**{
             n: _rosbags_value(typestore, t, a, value[n]) for t, n, a in cdr_golden.msg_fields(full)

@@ -90,9 +90,9 @@ def test_late_joiner_gets_the_latched_fault_state_and_a_run_time_fault_shows_in_
     healthy_sb = feats[-1].sideband_energy_sun[0]
     healthy_fm0 = feats[-1].fm0[0]
 
+    t_set = len(states)  # before the call: the new state may arrive while it is answered
     res = set_faults(rig, CRACK)
     assert res.successful, res.reason
-    t_set = len(states)
     assert spin_until(rig.node, lambda: len(states) > t_set, 10.0), "fault_state not republished"
     f = states[-1].faults
     assert len(f) == 1 and f[0].kind == "tooth_crack" and f[0].member == "sun"
