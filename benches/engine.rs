@@ -1,11 +1,11 @@
-//! Engine benchmarks, one per stage: mesh-force evaluation, right-hand side, one sample step
+//! Engine benchmarks, one per stage: mesh-force evaluation (the mesh part of the right-hand
+//! side), the right-hand side, one sample step
 //! (RK4 at the default substeps) and one simulated second of the default 42-DOF model.
 //! Run: `cargo bench --no-default-features --bench engine`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
-use gearbox_twin::mesh::{HarmonicBasis, backlash};
 use gearbox_twin::model::MeshOutputs;
 use gearbox_twin::simulation::NullSink;
 use gearbox_twin::{GearboxConfig, Model, Simulation};
@@ -17,6 +17,7 @@ fn benches(c: &mut Criterion) {
     sim.advance(512, &mut NullSink).expect("settles");
     let q = sim.view().displacement.to_vec();
     let v = sim.view().velocity.to_vec();
+    // the excitation the simulation builds, through the same public entry point
     let mut exc = model.new_excitation();
     model.excitation_into(
         &mut exc,
@@ -27,22 +28,15 @@ fn benches(c: &mut Criterion) {
         0.3,
         &vec![0.0; model.bodies().len()],
     );
-    let basis = HarmonicBasis::new(0.3, model.max_harmonic_order());
 
-    c.bench_function("mesh_forces_20_meshes", |b| {
-        b.iter(|| {
-            let mut sum = 0.0;
-            for m in model.meshes() {
-                let k = m.mean_stiffness_n_m * (1.0 + m.stiffness.eval(&basis));
-                let d = m.row.dot(black_box(&q)) + m.transmission_error.eval(&basis);
-                let (g, _) = backlash(d, m.backlash_m);
-                sum += k * g + m.damping_n_s_m * m.row.dot(&v);
-            }
-            black_box(sum)
-        })
-    });
     let mut acc = vec![0.0; model.dof_count()];
     let mut out = MeshOutputs::new(model.meshes().len());
+    c.bench_function("mesh_forces_20_meshes", |b| {
+        b.iter(|| {
+            model.add_mesh_forces(&exc, black_box(&q), black_box(&v), &mut acc, &mut out);
+            black_box(acc[0])
+        })
+    });
     c.bench_function("rhs_42_dof", |b| {
         b.iter(|| {
             model.accelerations(&exc, black_box(&q), black_box(&v), &mut acc, &mut out);

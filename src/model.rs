@@ -78,6 +78,149 @@ impl Row {
     }
 }
 
+/// Width of one contiguous window of a [`SegmentRow`].
+pub const SEGMENT_WIDTH: usize = 6;
+
+/// A [`Row`] stored as two contiguous windows of [`SEGMENT_WIDTH`] state entries each
+/// (zero-padded), so that its products are fixed-length and vectorize. Every element couples
+/// at most two bodies and a body's DOFs are contiguous in the state, so two windows always
+/// hold a row of a state with at least [`SEGMENT_WIDTH`] entries (shorter states are padded
+/// by [`Model::accelerations`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentRow {
+    /// First state index of each window.
+    pub start: [usize; 2],
+    /// Coefficients of each window.
+    pub coef: [[f64; SEGMENT_WIDTH]; 2],
+}
+
+impl SegmentRow {
+    /// The windows of `row` for a state of `n ≥ SEGMENT_WIDTH` entries (`None` if they do not fit).
+    pub fn new(row: &Row, n: usize) -> Option<SegmentRow> {
+        if n < SEGMENT_WIDTH {
+            return None;
+        }
+        let mut s = SegmentRow {
+            start: [0; 2],
+            coef: [[0.0; SEGMENT_WIDTH]; 2],
+        };
+        let mut placed = [false; ROW_CAPACITY];
+        for w in 0..2 {
+            let Some(lo) = (0..row.len)
+                .filter(|&e| !placed[e])
+                .map(|e| row.idx[e] as usize)
+                .min()
+            else {
+                s.start[w] = s.start[0];
+                continue;
+            };
+            s.start[w] = lo.min(n - SEGMENT_WIDTH);
+            for (e, done) in placed[..row.len].iter_mut().enumerate() {
+                let i = row.idx[e] as usize;
+                if !*done && i >= s.start[w] && i < s.start[w] + SEGMENT_WIDTH {
+                    s.coef[w][i - s.start[w]] = row.coef[e];
+                    *done = true;
+                }
+            }
+        }
+        placed[..row.len].iter().all(|&p| p).then_some(s)
+    }
+
+    /// `(r · q, r · v)`.
+    #[inline(always)]
+    pub fn dot2(&self, q: &[f64], v: &[f64]) -> (f64, f64) {
+        let [a, b] = self.start;
+        let (qa, qb) = (&q[a..a + SEGMENT_WIDTH], &q[b..b + SEGMENT_WIDTH]);
+        let (va, vb) = (&v[a..a + SEGMENT_WIDTH], &v[b..b + SEGMENT_WIDTH]);
+        let [ca, cb] = &self.coef;
+        let mut pq = [0.0; SEGMENT_WIDTH];
+        let mut pv = [0.0; SEGMENT_WIDTH];
+        for k in 0..SEGMENT_WIDTH {
+            pq[k] = ca[k] * qa[k] + cb[k] * qb[k];
+            pv[k] = ca[k] * va[k] + cb[k] * vb[k];
+        }
+        (
+            (pq[0] + pq[1]) + (pq[2] + pq[3]) + (pq[4] + pq[5]),
+            (pv[0] + pv[1]) + (pv[2] + pv[3]) + (pv[4] + pv[5]),
+        )
+    }
+
+    /// `y += a · r`.
+    #[inline(always)]
+    pub fn scatter(&self, a: f64, y: &mut [f64]) {
+        for w in 0..2 {
+            let s = self.start[w];
+            for (yk, c) in y[s..s + SEGMENT_WIDTH].iter_mut().zip(&self.coef[w]) {
+                *yk += a * c;
+            }
+        }
+    }
+}
+
+/// The linear supports `Σ (k r rᵀ q + c r rᵀ q̇)` assembled into one sparse matrix pair with
+/// a shared pattern (compressed rows): `f_i = Σ_e K_e q_j(e) + C_e q̇_j(e)`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SupportMatrix {
+    /// Start of each row's entries (length n + 1).
+    pub row_start: Vec<usize>,
+    /// Column of each entry.
+    pub col: Vec<usize>,
+    /// Stiffness entries [N/m, N/rad, N m/m, N m/rad].
+    pub stiffness: Vec<f64>,
+    /// Damping entries.
+    pub damping: Vec<f64>,
+}
+
+impl SupportMatrix {
+    fn new(rows: &[SupportRow], n: usize) -> SupportMatrix {
+        let mut k = vec![0.0; n * n];
+        let mut c = vec![0.0; n * n];
+        for s in rows {
+            let r = &s.row;
+            for a in 0..r.len {
+                for b in 0..r.len {
+                    let ij = r.idx[a] as usize * n + r.idx[b] as usize;
+                    k[ij] += s.stiffness * r.coef[a] * r.coef[b];
+                    c[ij] += s.damping * r.coef[a] * r.coef[b];
+                }
+            }
+        }
+        let mut m = SupportMatrix {
+            row_start: vec![0],
+            ..Default::default()
+        };
+        for i in 0..n {
+            for j in 0..n {
+                let ij = i * n + j;
+                if k[ij] != 0.0 || c[ij] != 0.0 {
+                    m.col.push(j);
+                    m.stiffness.push(k[ij]);
+                    m.damping.push(c[ij]);
+                }
+            }
+            m.row_start.push(m.col.len());
+        }
+        m
+    }
+
+    /// `f −= K q + C v`.
+    #[inline]
+    fn apply_negative(&self, q: &[f64], v: &[f64], f: &mut [f64]) {
+        for (i, fi) in f.iter_mut().enumerate() {
+            let (a, b) = (self.row_start[i], self.row_start[i + 1]);
+            let mut s = 0.0;
+            for ((&j, &k), &c) in self.col[a..b]
+                .iter()
+                .zip(&self.stiffness[a..b])
+                .zip(&self.damping[a..b])
+            {
+                s += k * q[j] + c * v[j];
+            }
+            *fi -= s;
+        }
+    }
+}
+
 /// What a body is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BodyKind {
@@ -221,6 +364,10 @@ pub struct Model {
     meshes: Vec<MeshElement>,
     mesh_names: Vec<String>,
     support_rows: Vec<SupportRow>,
+    /// The mesh rows as contiguous windows (of a state padded to at least SEGMENT_WIDTH).
+    mesh_segments: Vec<SegmentRow>,
+    /// The support rows assembled into K and C.
+    support_matrix: SupportMatrix,
     supports: Vec<Support>,
     support_names: Vec<String>,
     body_names: Vec<String>,
@@ -271,6 +418,16 @@ pub struct Excitation {
     pub dof_extra_force: Vec<f64>,
     /// Whether `dof_extra_force` holds anything.
     pub extra_force_active: bool,
+    /// Mesh stiffness k(t) of each mesh, faults included [N/m] (derived by
+    /// [`Model::fill_time_terms`]).
+    pub mesh_stiffness_n_m: Vec<f64>,
+    /// Transmission error e(t) of each mesh, faults included [m] (derived).
+    pub mesh_transmission_error_m: Vec<f64>,
+    /// Backlash of each mesh, faults included [m] (derived).
+    pub mesh_backlash_m: Vec<f64>,
+    /// Time-only generalized force per DOF: load torque, unbalance and fault forces
+    /// [N, N m] (derived).
+    pub dof_force: Vec<f64>,
 }
 
 /// Per-evaluation mesh quantities written by [`Model::accelerations`].
@@ -761,6 +918,11 @@ impl Model {
             }
         }
         let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
+        // every mesh couples two bodies, whose DOFs are contiguous: two windows hold it
+        let mesh_segments = meshes
+            .iter()
+            .map(|m| SegmentRow::new(&m.row, n_dof.max(SEGMENT_WIDTH)).expect("two bodies"))
+            .collect();
         let body_names = bodies.iter().map(|b| b.name.clone()).collect();
         let planet_names = (1..=n_planets).map(|i| format!("planet{i}")).collect();
         let mesh_names = meshes.iter().map(|m| m.name.clone()).collect();
@@ -779,6 +941,8 @@ impl Model {
             mass,
             meshes,
             mesh_names,
+            mesh_segments,
+            support_matrix: SupportMatrix::new(&support_rows, n_dof),
             support_rows,
             supports,
             support_names,
@@ -915,8 +1079,10 @@ impl Model {
             / (self.planet_count() as f64 * halves * arm * self.geometry.base_helix_angle_rad.cos())
     }
 
-    /// Excitation at time `t` for nominal sun speed `w`, acceleration `alpha`, load torque
-    /// and the wrapped nominal angles (`mesh_angle`, `body_angles` relative to the frame).
+    /// Builds the excitation at time `t` for nominal sun speed `w`, acceleration `alpha`, load
+    /// torque `load` and the wrapped nominal angles (`mesh_angle`, `body_angles` relative to
+    /// the frame): the mesh-angle basis, every time-only term ([`Model::fill_time_terms`]) and
+    /// the configured faults. The one way to build an [`Excitation`].
     #[allow(clippy::too_many_arguments)]
     pub fn excitation_into(
         &self,
@@ -938,10 +1104,15 @@ impl Model {
         self.fill_time_terms(exc);
     }
 
-    /// Computes the time-only terms of `exc` from its speed, acceleration and angles:
-    /// the unbalance forces `U [ω² cos φ + ω̇ sin φ, ω² sin φ − ω̇ cos φ]` at each body's nominal
-    /// angle plus its unbalance phase. Bodies at the same nominal angle (the planets) share
-    /// one `sin_cos`.
+    /// Computes the time-only terms of `exc` from its time, speed, acceleration, load and
+    /// angles, once per distinct stage time rather than in every right-hand side:
+    /// - the unbalance forces `U [ω² cos φ + ω̇ sin φ, ω² sin φ − ω̇ cos φ]` at each body's
+    ///   nominal angle plus its unbalance phase (bodies at the same nominal angle, the
+    ///   planets, share one `sin_cos`);
+    /// - the fault modifiers ([`crate::faults::FaultSet::apply`]);
+    /// - per mesh, k(t) = k0 [1 + Σ ε_j sin(·)] × fault factor, e(t) + fault TE and the
+    ///   backlash with its fault change;
+    /// - the generalized force of the load torque, the unbalance and the fault forces.
     pub fn fill_time_terms(&self, exc: &mut Excitation) {
         let w = exc.sun_speed_rad_s;
         let al = exc.sun_accel_rad_s2;
@@ -966,6 +1137,36 @@ impl Model {
                 b.unbalance_kg_m * (wb * wb * s - ab * c),
             ];
         }
+        // fault models act inside the dynamics, at every stage time
+        self.faults.apply(exc);
+        for (i, m) in self.meshes.iter().enumerate() {
+            exc.mesh_stiffness_n_m[i] = m.mean_stiffness_n_m
+                * (1.0 + m.stiffness.eval(&exc.basis))
+                * exc.mesh_stiffness_factor[i];
+            exc.mesh_transmission_error_m[i] =
+                m.transmission_error.eval(&exc.basis) + exc.mesh_extra_te_m[i];
+            exc.mesh_backlash_m[i] = m.backlash_m + exc.mesh_backlash_change_m[i];
+        }
+        let f = &mut exc.dof_force;
+        if exc.extra_force_active {
+            f.copy_from_slice(&exc.dof_extra_force);
+        } else {
+            f.fill(0.0);
+        }
+        if let Some(ix) = self.output_spin {
+            f[ix] += self.output_sign * exc.load_torque_n_m;
+        }
+        for (b, u) in self.bodies.iter().zip(&exc.unbalance_force_n) {
+            if b.unbalance_kg_m == 0.0 {
+                continue;
+            }
+            if let Some(ix) = b.dof_index[0] {
+                f[ix] += u[0];
+            }
+            if let Some(iy) = b.dof_index[1] {
+                f[iy] += u[1];
+            }
+        }
     }
 
     /// A fresh excitation buffer.
@@ -984,6 +1185,10 @@ impl Model {
             mesh_backlash_change_m: vec![0.0; self.meshes.len()],
             dof_extra_force: vec![0.0; self.mass.len()],
             extra_force_active: false,
+            mesh_stiffness_n_m: self.meshes.iter().map(|m| m.mean_stiffness_n_m).collect(),
+            mesh_transmission_error_m: vec![0.0; self.meshes.len()],
+            mesh_backlash_m: self.meshes.iter().map(|m| m.backlash_m).collect(),
+            dof_force: vec![0.0; self.mass.len()],
         }
     }
 
@@ -992,8 +1197,8 @@ impl Model {
         self.config.gears.sun_teeth as f64 * (self.ratios.sun - self.ratios.carrier)
     }
 
-    /// The equations of motion: accelerations `acc` of the state (q, v) under `exc`.
-    /// Writes mesh quantities into `mesh_out`. No allocation.
+    /// The equations of motion: accelerations `acc` of the state (q, v) under `exc` (built by
+    /// [`Model::excitation_into`]). Writes mesh quantities into `mesh_out`. No allocation.
     pub fn accelerations(
         &self,
         exc: &Excitation,
@@ -1002,59 +1207,42 @@ impl Model {
         acc: &mut [f64],
         mesh_out: &mut MeshOutputs,
     ) {
-        acc.fill(0.0);
-        // supports (linear)
-        for s in &self.support_rows {
-            let d = s.row.dot(q);
-            let dv = s.row.dot(v);
-            s.row.scatter(-(s.stiffness * d + s.damping * dv), acc);
+        let n = self.dof_count();
+        if n >= SEGMENT_WIDTH {
+            self.accelerations_of(exc, q, v, acc, mesh_out);
+        } else {
+            // the mesh windows are SEGMENT_WIDTH wide: pad a shorter state (on the stack)
+            let (mut qp, mut vp, mut ap) = (
+                [0.0; SEGMENT_WIDTH],
+                [0.0; SEGMENT_WIDTH],
+                [0.0; SEGMENT_WIDTH],
+            );
+            qp[..n].copy_from_slice(&q[..n]);
+            vp[..n].copy_from_slice(&v[..n]);
+            self.accelerations_of(exc, &qp, &vp, &mut ap, mesh_out);
+            acc[..n].copy_from_slice(&ap[..n]);
         }
-        // meshes (time-varying, backlash, damping only in contact, no tensile force)
-        for (i, m) in self.meshes.iter().enumerate() {
-            let k = m.mean_stiffness_n_m
-                * (1.0 + m.stiffness.eval(&exc.basis))
-                * exc.mesh_stiffness_factor[i];
-            let delta =
-                m.row.dot(q) + m.transmission_error.eval(&exc.basis) + exc.mesh_extra_te_m[i];
-            let (g, state) = backlash(delta, m.backlash_m + exc.mesh_backlash_change_m[i]);
-            let f = match state {
-                ContactState::Separated => 0.0,
-                ContactState::Drive => {
-                    let dv = m.row.dot(v);
-                    (k * g + m.damping_n_s_m * dv).max(0.0)
-                }
-                ContactState::Back => {
-                    let dv = m.row.dot(v);
-                    (k * g + m.damping_n_s_m * dv).min(0.0)
-                }
-            };
-            if f != 0.0 {
-                m.row.scatter(-f, acc);
-            }
-            mesh_out.force_n[i] = f;
-            mesh_out.deflection_m[i] = delta;
-            mesh_out.stiffness_n_m[i] = k;
-            mesh_out.contact[i] = state;
-        }
-        // external loads
-        if let Some(ix) = self.output_spin {
-            acc[ix] += self.output_sign * exc.load_torque_n_m;
-        }
-        // unbalance (rotating force in the body, at its nominal angle relative to the frame)
+    }
+
+    /// [`Model::accelerations`] on a state of at least `SEGMENT_WIDTH` entries (the first
+    /// `dof_count()` are the DOFs, the rest zero).
+    #[inline]
+    fn accelerations_of(
+        &self,
+        exc: &Excitation,
+        q: &[f64],
+        v: &[f64],
+        acc: &mut [f64],
+        mesh_out: &mut MeshOutputs,
+    ) {
+        let n = self.dof_count();
+        // time-only forces (load, unbalance, faults), then the linear supports
+        acc[..n].copy_from_slice(&exc.dof_force);
+        acc[n..].fill(0.0);
+        self.support_matrix.apply_negative(q, v, &mut acc[..n]);
+        self.add_mesh_forces(exc, q, v, acc, mesh_out);
         let w = exc.sun_speed_rad_s;
         let al = exc.sun_accel_rad_s2;
-        for (bi, b) in self.bodies.iter().enumerate() {
-            if b.unbalance_kg_m == 0.0 {
-                continue;
-            }
-            let [fx, fy] = exc.unbalance_force_n[bi];
-            if let Some(ix) = b.dof_index[0] {
-                acc[ix] += fx;
-            }
-            if let Some(iy) = b.dof_index[1] {
-                acc[iy] += fy;
-            }
-        }
         // carrier-frame terms (planetary): Coriolis and centripetal, and the centrifugal
         // force of the planets' nominal positions
         let wc = self.ratios.carrier * w;
@@ -1079,12 +1267,7 @@ impl Model {
             acc[ix] -= h * v[iy];
             acc[iy] += h * v[ix];
         }
-        if exc.extra_force_active {
-            for (a, f) in acc.iter_mut().zip(&exc.dof_extra_force) {
-                *a += f;
-            }
-        }
-        for (a, im) in acc.iter_mut().zip(&self.inv_mass) {
+        for (a, im) in acc[..n].iter_mut().zip(&self.inv_mass) {
             *a *= im;
         }
         // nominal spin acceleration: the vibratory coordinate sees −θ̈_nominal
@@ -1094,6 +1277,40 @@ impl Model {
                     acc[ix] -= self.bodies[bi].absolute_speed_ratio * al;
                 }
             }
+        }
+    }
+
+    /// The mesh part of [`Model::accelerations`]: adds each mesh's generalized force to `f`
+    /// (force units, before the mass scaling) and writes the mesh outputs. Time-varying
+    /// stiffness, backlash, damping only in contact, no tensile force. `q`, `v` and `f` hold at
+    /// least `SEGMENT_WIDTH` entries.
+    #[inline]
+    pub fn add_mesh_forces(
+        &self,
+        exc: &Excitation,
+        q: &[f64],
+        v: &[f64],
+        f: &mut [f64],
+        mesh_out: &mut MeshOutputs,
+    ) {
+        for (i, m) in self.mesh_segments.iter().enumerate() {
+            let (dq, dv) = m.dot2(q, v);
+            let k = exc.mesh_stiffness_n_m[i];
+            let delta = dq + exc.mesh_transmission_error_m[i];
+            let (g, state) = backlash(delta, exc.mesh_backlash_m[i]);
+            let c = self.meshes[i].damping_n_s_m;
+            let force = match state {
+                ContactState::Separated => 0.0,
+                ContactState::Drive => (k * g + c * dv).max(0.0),
+                ContactState::Back => (k * g + c * dv).min(0.0),
+            };
+            if force != 0.0 {
+                m.scatter(-force, f);
+            }
+            mesh_out.force_n[i] = force;
+            mesh_out.deflection_m[i] = delta;
+            mesh_out.stiffness_n_m[i] = k;
+            mesh_out.contact[i] = state;
         }
     }
 
@@ -1146,5 +1363,90 @@ impl Model {
             }
         }
         k.lu().solve(&f)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The element form of docs/model.md §7 evaluated row by row (the definition):
+    /// `M a = f(t) − Σ_s (k r rᵀ q + c r rᵀ v) − Σ_m F_m r_m + gyroscopic`, in a star model.
+    fn element_form(model: &Model, exc: &Excitation, q: &[f64], v: &[f64]) -> Vec<f64> {
+        let mut f = exc.dof_force.clone();
+        for s in model.support_rows() {
+            s.row.scatter(
+                -(s.stiffness * s.row.dot(q) + s.damping * s.row.dot(v)),
+                &mut f,
+            );
+        }
+        for (i, m) in model.meshes().iter().enumerate() {
+            let delta = m.row.dot(q) + exc.mesh_transmission_error_m[i];
+            let (g, st) = backlash(delta, exc.mesh_backlash_m[i]);
+            let raw = exc.mesh_stiffness_n_m[i] * g + m.damping_n_s_m * m.row.dot(v);
+            let force = match st {
+                ContactState::Separated => 0.0,
+                ContactState::Drive => raw.max(0.0),
+                ContactState::Back => raw.min(0.0),
+            };
+            m.row.scatter(-force, &mut f);
+        }
+        for &(ix, iy, ip, ratio) in &model.gyro {
+            let h = ip * ratio * exc.sun_speed_rad_s;
+            f[ix] -= h * v[iy];
+            f[iy] += h * v[ix];
+        }
+        f.iter()
+            .zip(model.mass_diagonal())
+            .map(|(f, m)| f / m)
+            .collect()
+    }
+
+    fn check(cfg: &GearboxConfig) {
+        let model = Model::new(cfg).unwrap();
+        let n = model.dof_count();
+        let mut exc = model.new_excitation();
+        let angles: Vec<f64> = (0..model.bodies().len()).map(|i| 0.3 * i as f64).collect();
+        model.excitation_into(&mut exc, 0.01, 942.0, 0.0, 9840.0, 1.1, &angles);
+        // a state with every mesh state present: static deflection plus a perturbation
+        let q0 = model.static_equilibrium(9840.0, 942.0).unwrap();
+        for (scale, seed) in [(0.0, 1.0), (3e-5, 2.0), (3e-4, 3.0)] {
+            let q: Vec<f64> = (0..n)
+                .map(|i| q0[i] + scale * (seed * i as f64 * 0.77).sin())
+                .collect();
+            let v: Vec<f64> = (0..n)
+                .map(|i| 1e-2 * (seed * i as f64 * 1.3).cos())
+                .collect();
+            let mut acc = vec![0.0; n];
+            let mut out = MeshOutputs::new(model.meshes().len());
+            model.accelerations(&exc, &q, &v, &mut acc, &mut out);
+            let want = element_form(&model, &exc, &q, &v);
+            let scale_a = want.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+            for i in 0..n {
+                assert!(
+                    (acc[i] - want[i]).abs() <= 1e-11 * scale_a,
+                    "{}: {} vs {}",
+                    model.dof_labels()[i],
+                    acc[i],
+                    want[i]
+                );
+            }
+        }
+    }
+
+    /// The assembled support matrix and the windowed mesh rows reproduce the element-by-element
+    /// equations of motion to round-off, for the 42-DOF default and for a 3-DOF model (one
+    /// planet, torsional) whose state is shorter than a window.
+    #[test]
+    fn assembled_equations_equal_the_element_form() {
+        let base = GearboxConfig::embedded_default();
+        check(&base);
+        let mut c = base.clone();
+        c.set_path("bodies.dof_set", "torsional").unwrap();
+        check(&c);
+        c.gears.planet_angles_deg = vec![0.0];
+        c.unbalance.planets.truncate(1);
+        assert_eq!(Model::new(&c).unwrap().dof_count(), 3);
+        check(&c);
     }
 }

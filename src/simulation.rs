@@ -152,6 +152,8 @@ pub struct Simulation {
     target: Inputs,
     mesh_angle: f64,
     body_angle: Vec<f64>,
+    /// Scratch: body angles at a stage time.
+    stage_angle: Vec<f64>,
     carrier_angle: f64,
     exc: Excitation,
     mesh_out: MeshOutputs,
@@ -184,9 +186,13 @@ impl Interval {
     }
 }
 
+/// The excitation at `tau` into the interval that starts at `time0` with mesh angle `mesh0`
+/// and body angles `angles0`; `angles` is scratch for the stage's body angles.
+#[allow(clippy::too_many_arguments)]
 fn excitation_at(
     model: &Model,
     exc: &mut Excitation,
+    angles: &mut [f64],
     iv: &Interval,
     time0: f64,
     mesh0: f64,
@@ -194,19 +200,18 @@ fn excitation_at(
     tau: f64,
 ) {
     let dphi = iv.dphi(tau);
-    exc.time_s = time0 + tau;
-    exc.sun_speed_rad_s = iv.w0 + iv.alpha * tau;
-    exc.sun_accel_rad_s2 = iv.alpha;
-    exc.load_torque_n_m = iv.t0 + iv.tdot * tau;
-    exc.mesh_angle_rad = mesh0 + model.mesh_angle_ratio() * dphi;
-    exc.basis
-        .set(exc.mesh_angle_rad, model.max_harmonic_order());
-    for (i, b) in model.bodies().iter().enumerate() {
-        exc.body_angle_rad[i] = angles0[i] + b.frame_speed_ratio * dphi;
+    for ((a, a0), b) in angles.iter_mut().zip(angles0).zip(model.bodies()) {
+        *a = a0 + b.frame_speed_ratio * dphi;
     }
-    model.fill_time_terms(exc);
-    // fault models act inside the dynamics, at every stage time
-    model.faults().apply(exc);
+    model.excitation_into(
+        exc,
+        time0 + tau,
+        iv.w0 + iv.alpha * tau,
+        iv.alpha,
+        iv.t0 + iv.tdot * tau,
+        mesh0 + model.mesh_angle_ratio() * dphi,
+        angles,
+    );
 }
 
 impl Simulation {
@@ -234,6 +239,7 @@ impl Simulation {
             },
             mesh_angle: 0.0,
             body_angle: vec![0.0; nb],
+            stage_angle: vec![0.0; nb],
             carrier_angle: 0.0,
             exc,
             mesh_out: MeshOutputs::new(nm),
@@ -401,6 +407,7 @@ impl Simulation {
         excitation_at(
             &self.model,
             &mut self.exc,
+            &mut self.stage_angle,
             &iv,
             t,
             self.mesh_angle,
@@ -458,12 +465,13 @@ impl Simulation {
             self.q_prev.copy_from_slice(&self.q);
             self.v_prev.copy_from_slice(&self.v);
             let (model, exc, scratch) = (&self.model, &mut self.exc, &mut self.scratch_mesh);
+            let angles = &mut self.stage_angle;
             let (t0, mesh0, angles0) = (self.time_s, self.mesh_angle, &self.body_angle);
             // RK4's two midpoint stages share their time: compute the excitation once
             let mut last_tau = f64::NAN;
             let mut f = |tau: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
                 if tau != last_tau {
-                    excitation_at(model, exc, &iv, t0, mesh0, angles0, tau);
+                    excitation_at(model, exc, angles, &iv, t0, mesh0, angles0, tau);
                     last_tau = tau;
                 }
                 model.accelerations(exc, q, v, a, scratch);
