@@ -72,9 +72,14 @@ impl PhasedSeries {
     /// Evaluates with precomputed `(sin jΦ, cos jΦ)` for j = 1..=max_order.
     #[inline]
     pub fn eval(&self, basis: &HarmonicBasis) -> f64 {
+        let m = self.max_order.min(MAX_HARMONICS);
         let mut acc = 0.0;
-        for j in 1..=self.max_order {
-            acc += self.sin_coef[j] * basis.sin[j] + self.cos_coef[j] * basis.cos[j];
+        for ((a, b), (s, c)) in self.sin_coef[1..=m]
+            .iter()
+            .zip(&self.cos_coef[1..=m])
+            .zip(basis.sin[1..=m].iter().zip(&basis.cos[1..=m]))
+        {
+            acc += a * s + b * c;
         }
         acc
     }

@@ -13,6 +13,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
+use wide::f64x2;
 
 use crate::config::{ConfigError, Dof, GearType, GearboxConfig, SupportConfig};
 use crate::geometry::{Arrangement, GearSetGeometry, GearSetSpec, SpeedRatios};
@@ -126,35 +127,54 @@ impl SegmentRow {
         placed[..row.len].iter().all(|&p| p).then_some(s)
     }
 
-    /// `(r · q, r · v)`.
+    /// `(r · q, r · v)`, two lanes at a time.
     #[inline(always)]
     pub fn dot2(&self, q: &[f64], v: &[f64]) -> (f64, f64) {
         let [a, b] = self.start;
-        let (qa, qb) = (&q[a..a + SEGMENT_WIDTH], &q[b..b + SEGMENT_WIDTH]);
-        let (va, vb) = (&v[a..a + SEGMENT_WIDTH], &v[b..b + SEGMENT_WIDTH]);
+        let qa = window(q, a);
+        let qb = window(q, b);
+        let va = window(v, a);
+        let vb = window(v, b);
         let [ca, cb] = &self.coef;
-        let mut pq = [0.0; SEGMENT_WIDTH];
-        let mut pv = [0.0; SEGMENT_WIDTH];
-        for k in 0..SEGMENT_WIDTH {
-            pq[k] = ca[k] * qa[k] + cb[k] * qb[k];
-            pv[k] = ca[k] * va[k] + cb[k] * vb[k];
+        let mut sq = f64x2::ZERO;
+        let mut sv = f64x2::ZERO;
+        for k in [0, 2, 4] {
+            let (cak, cbk) = (lanes(ca, k), lanes(cb, k));
+            sq += cak * lanes(qa, k) + cbk * lanes(qb, k);
+            sv += cak * lanes(va, k) + cbk * lanes(vb, k);
         }
-        (
-            (pq[0] + pq[1]) + (pq[2] + pq[3]) + (pq[4] + pq[5]),
-            (pv[0] + pv[1]) + (pv[2] + pv[3]) + (pv[4] + pv[5]),
-        )
+        (sq.reduce_add(), sv.reduce_add())
     }
 
-    /// `y += a · r`.
+    /// `y += a · r`, two lanes at a time.
     #[inline(always)]
     pub fn scatter(&self, a: f64, y: &mut [f64]) {
-        for w in 0..2 {
-            let s = self.start[w];
-            for (yk, c) in y[s..s + SEGMENT_WIDTH].iter_mut().zip(&self.coef[w]) {
-                *yk += a * c;
+        let a2 = f64x2::splat(a);
+        for (&s, c) in self.start.iter().zip(&self.coef) {
+            let yw: &mut [f64; SEGMENT_WIDTH] = (&mut y[s..s + SEGMENT_WIDTH])
+                .try_into()
+                .expect("window inside the state");
+            for k in [0, 2, 4] {
+                let r = (lanes(yw, k) + a2 * lanes(c, k)).to_array();
+                yw[k] = r[0];
+                yw[k + 1] = r[1];
             }
         }
     }
+}
+
+/// The window of `x` that starts at `s`.
+#[inline(always)]
+fn window(x: &[f64], s: usize) -> &[f64; SEGMENT_WIDTH] {
+    x[s..s + SEGMENT_WIDTH]
+        .try_into()
+        .expect("window inside the state")
+}
+
+/// Entries `k, k + 1` of a window as one vector.
+#[inline(always)]
+fn lanes(x: &[f64; SEGMENT_WIDTH], k: usize) -> f64x2 {
+    f64x2::new([x[k], x[k + 1]])
 }
 
 /// The linear supports `Σ (k r rᵀ q + c r rᵀ q̇)` assembled into one sparse matrix pair with
@@ -1139,13 +1159,22 @@ impl Model {
         }
         // fault models act inside the dynamics, at every stage time
         self.faults.apply(exc);
-        for (i, m) in self.meshes.iter().enumerate() {
-            exc.mesh_stiffness_n_m[i] = m.mean_stiffness_n_m
-                * (1.0 + m.stiffness.eval(&exc.basis))
-                * exc.mesh_stiffness_factor[i];
-            exc.mesh_transmission_error_m[i] =
-                m.transmission_error.eval(&exc.basis) + exc.mesh_extra_te_m[i];
-            exc.mesh_backlash_m[i] = m.backlash_m + exc.mesh_backlash_change_m[i];
+        let basis = &exc.basis;
+        for ((((m, k), e), b), (factor, (extra_te, db))) in self
+            .meshes
+            .iter()
+            .zip(&mut exc.mesh_stiffness_n_m)
+            .zip(&mut exc.mesh_transmission_error_m)
+            .zip(&mut exc.mesh_backlash_m)
+            .zip(
+                exc.mesh_stiffness_factor
+                    .iter()
+                    .zip(exc.mesh_extra_te_m.iter().zip(&exc.mesh_backlash_change_m)),
+            )
+        {
+            *k = m.mean_stiffness_n_m * (1.0 + m.stiffness.eval(basis)) * factor;
+            *e = m.transmission_error.eval(basis) + extra_te;
+            *b = m.backlash_m + db;
         }
         let f = &mut exc.dof_force;
         if exc.extra_force_active {

@@ -414,6 +414,12 @@ impl Simulation {
             &self.body_angle,
             0.0,
         );
+        self.evaluate_end();
+    }
+
+    /// Evaluates accelerations and mesh outputs at the current state under the current
+    /// excitation.
+    fn evaluate_end(&mut self) {
         self.model
             .accelerations(&self.exc, &self.q, &self.v, &mut self.a, &mut self.mesh_out);
         self.fill_views();
@@ -533,8 +539,14 @@ impl Simulation {
                 return Err(SimError::Runaway { time_s, dof, value });
             }
             self.index += 1;
-            let t = self.time_s;
-            self.evaluate_end_at(t);
+            if self.dopri.is_none() && iv.alpha == 0.0 && iv.tdot == 0.0 {
+                // steady inputs: the last RK4 stage's excitation is the one at the interval
+                // end (to round-off in the unwrapped angles), so it is not computed again
+                self.evaluate_end();
+            } else {
+                let t = self.time_s;
+                self.evaluate_end_at(t);
+            }
             if self.a.iter().any(|x| !x.is_finite()) {
                 let time_s = self.time_s;
                 self.rollback();
