@@ -163,6 +163,48 @@ impl SegmentRow {
     }
 }
 
+impl SegmentRow {
+    /// `[(r · q, r · v), (o · q, o · v)]` of this row `r` and a row `o` on the same windows,
+    /// in one pass over the state.
+    #[inline(always)]
+    pub fn dot2_pair(&self, o: &SegmentRow, q: &[f64], v: &[f64]) -> [(f64, f64); 2] {
+        assert_eq!(self.start, o.start, "rows on the same windows");
+        let [a, b] = self.start;
+        let (qa, qb, va, vb) = (window(q, a), window(q, b), window(v, a), window(v, b));
+        let ([ra, rb], [oa, ob]) = (&self.coef, &o.coef);
+        let mut s = [f64x2::ZERO; 4];
+        for k in [0, 2, 4] {
+            let (xa, xb, ya, yb) = (lanes(qa, k), lanes(qb, k), lanes(va, k), lanes(vb, k));
+            let (rak, rbk, oak, obk) = (lanes(ra, k), lanes(rb, k), lanes(oa, k), lanes(ob, k));
+            s[0] += rak * xa + rbk * xb;
+            s[1] += rak * ya + rbk * yb;
+            s[2] += oak * xa + obk * xb;
+            s[3] += oak * ya + obk * yb;
+        }
+        [
+            (s[0].reduce_add(), s[1].reduce_add()),
+            (s[2].reduce_add(), s[3].reduce_add()),
+        ]
+    }
+
+    /// `y += a · r + b · o` for this row `r` and a row `o` on the same windows.
+    #[inline(always)]
+    pub fn scatter_pair(&self, a: f64, o: &SegmentRow, b: f64, y: &mut [f64]) {
+        assert_eq!(self.start, o.start, "rows on the same windows");
+        let (a2, b2) = (f64x2::splat(a), f64x2::splat(b));
+        for ((&s, c), d) in self.start.iter().zip(&self.coef).zip(&o.coef) {
+            let yw: &mut [f64; SEGMENT_WIDTH] = (&mut y[s..s + SEGMENT_WIDTH])
+                .try_into()
+                .expect("window inside the state");
+            for k in [0, 2, 4] {
+                let r = (lanes(yw, k) + (a2 * lanes(c, k) + b2 * lanes(d, k))).to_array();
+                yw[k] = r[0];
+                yw[k + 1] = r[1];
+            }
+        }
+    }
+}
+
 /// The window of `x` that starts at `s`.
 #[inline(always)]
 fn window(x: &[f64], s: usize) -> &[f64; SEGMENT_WIDTH] {
@@ -1322,25 +1364,55 @@ impl Model {
         f: &mut [f64],
         mesh_out: &mut MeshOutputs,
     ) {
-        for (i, m) in self.mesh_segments.iter().enumerate() {
-            let (dq, dv) = m.dot2(q, v);
-            let k = exc.mesh_stiffness_n_m[i];
-            let delta = dq + exc.mesh_transmission_error_m[i];
-            let (g, state) = backlash(delta, exc.mesh_backlash_m[i]);
-            let c = self.meshes[i].damping_n_s_m;
-            let force = match state {
-                ContactState::Separated => 0.0,
-                ContactState::Drive => (k * g + c * dv).max(0.0),
-                ContactState::Back => (k * g + c * dv).min(0.0),
-            };
-            if force != 0.0 {
-                m.scatter(-force, f);
+        // the two helix halves of a herringbone mesh share their windows: one pass over the
+        // state for both
+        let segs = &self.mesh_segments;
+        let mut i = 0;
+        while i < segs.len() {
+            if i + 1 < segs.len() && segs[i].start == segs[i + 1].start {
+                let [(dq1, dv1), (dq2, dv2)] = segs[i].dot2_pair(&segs[i + 1], q, v);
+                let f1 = self.mesh_force(i, exc, dq1, dv1, mesh_out);
+                let f2 = self.mesh_force(i + 1, exc, dq2, dv2, mesh_out);
+                if f1 != 0.0 || f2 != 0.0 {
+                    segs[i].scatter_pair(-f1, &segs[i + 1], -f2, f);
+                }
+                i += 2;
+            } else {
+                let (dq, dv) = segs[i].dot2(q, v);
+                let force = self.mesh_force(i, exc, dq, dv, mesh_out);
+                if force != 0.0 {
+                    segs[i].scatter(-force, f);
+                }
+                i += 1;
             }
-            mesh_out.force_n[i] = force;
-            mesh_out.deflection_m[i] = delta;
-            mesh_out.stiffness_n_m[i] = k;
-            mesh_out.contact[i] = state;
         }
+    }
+
+    /// Force of mesh `i` from its deflection functional `dq = r·q` and rate `dv = r·v`,
+    /// written into `mesh_out` with the deflection, stiffness and contact state.
+    #[inline(always)]
+    fn mesh_force(
+        &self,
+        i: usize,
+        exc: &Excitation,
+        dq: f64,
+        dv: f64,
+        mesh_out: &mut MeshOutputs,
+    ) -> f64 {
+        let k = exc.mesh_stiffness_n_m[i];
+        let delta = dq + exc.mesh_transmission_error_m[i];
+        let (g, state) = backlash(delta, exc.mesh_backlash_m[i]);
+        let c = self.meshes[i].damping_n_s_m;
+        let force = match state {
+            ContactState::Separated => 0.0,
+            ContactState::Drive => (k * g + c * dv).max(0.0),
+            ContactState::Back => (k * g + c * dv).min(0.0),
+        };
+        mesh_out.force_n[i] = force;
+        mesh_out.deflection_m[i] = delta;
+        mesh_out.stiffness_n_m[i] = k;
+        mesh_out.contact[i] = state;
+        force
     }
 
     /// Mean-stiffness matrix (all meshes in drive contact, mean stiffness, supports).

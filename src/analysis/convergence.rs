@@ -94,6 +94,84 @@ pub struct ConvergenceReport {
     pub impact_harmonic_error: f64,
     /// Reference contact-loss fraction of the impacting scenario (max over meshes).
     pub impact_contact_loss_fraction: f64,
+    /// Impacting scenario: worst relative difference of the 99th percentile of the mesh
+    /// force (a statistically stable high-force level; the peak itself is an extreme value).
+    pub impact_p99_error: f64,
+    /// Impacting scenario: every statistic, production against reference.
+    pub impact: ImpactMetrics,
+    /// Impacting scenario: the same statistics, reference (rtol) against reference at
+    /// rtol / 100: the resolution to which each statistic is defined at all.
+    pub reference_spread: ImpactMetrics,
+    /// Smooth scenario: worst acceleration error over *all* DOFs, each relative to
+    /// `max(its RMS fluctuation, floor)`, the floor being `acceleration_floor_fraction` of the
+    /// largest RMS fluctuation of its kind (translations, rotations).
+    pub smooth_floored_acceleration_error: f64,
+    /// The DOF of the worst floored acceleration error.
+    pub smooth_floored_worst_dof: String,
+    /// The floor, as a fraction of the largest RMS fluctuation of the DOF's kind.
+    pub acceleration_floor_fraction: f64,
+}
+
+/// Fraction of the largest RMS acceleration fluctuation of a DOF's kind below which a DOF's
+/// error is judged against that floor (symmetry-cancelled DOFs, docs/solver.md).
+pub const ACCEL_FLOOR: f64 = 0.01;
+
+/// Statistics of the impacting scenario: worst relative difference over the meshes.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct ImpactMetrics {
+    /// Peak mesh force.
+    pub peak: f64,
+    /// 99th percentile of the mesh force.
+    pub p99: f64,
+    /// 99.9th percentile of the mesh force.
+    pub p999: f64,
+    /// RMS mesh force.
+    pub rms: f64,
+    /// Contact-loss fraction.
+    pub contact_loss: f64,
+    /// Spectrum amplitudes at 1-3 × f_m.
+    pub harmonic: f64,
+}
+
+/// The `p`-quantile (0..1) of `x` (nearest rank).
+fn quantile(x: &[f64], p: f64) -> f64 {
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return 0.0;
+    }
+    v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+}
+
+fn impact_metrics(p: &Record, r: &Record, fs: f64, fm: f64) -> ImpactMetrics {
+    let mut m = ImpactMetrics::default();
+    for i in 0..p.force.len() {
+        let peak = |x: &[f64]| x.iter().cloned().fold(f64::MIN, f64::max);
+        m.peak = m.peak.max(rel(peak(&p.force[i]), peak(&r.force[i])));
+        m.p99 = m.p99.max(rel(
+            quantile(&p.force[i], 0.99),
+            quantile(&r.force[i], 0.99),
+        ));
+        m.p999 = m.p999.max(rel(
+            quantile(&p.force[i], 0.999),
+            quantile(&r.force[i], 0.999),
+        ));
+        m.rms = m.rms.max(rel(rms(&p.force[i]), rms(&r.force[i])));
+        let (lp, lr) = (
+            p.separated[i] as f64 / p.n as f64,
+            r.separated[i] as f64 / r.n as f64,
+        );
+        m.contact_loss = m.contact_loss.max(rel(lp, lr));
+        let sp = amplitude_spectrum(&p.force[i], fs);
+        let sr = amplitude_spectrum(&r.force[i], fs);
+        for h in 1..=3 {
+            let f = h as f64 * fm;
+            m.harmonic = m
+                .harmonic
+                .max(rel(sp.amplitude_near(f, 1), sr.amplitude_near(f, 1)));
+        }
+    }
+    m
 }
 
 fn with_method(cfg: &GearboxConfig, reference: bool, substeps: u32, tol: f64) -> GearboxConfig {
@@ -155,6 +233,20 @@ pub fn compare(
             .fold(0.0, f64::max)
     };
     let (mt, mr) = (max_rms(false), max_rms(true));
+    let floor_of = |i: usize| ACCEL_FLOOR * if is_rot(&labels[i]) { mr } else { mt };
+    let floored_of = |i: usize| {
+        // per_dof.0 = rms(d)/rms_i; judged against max(rms_i, floor) instead
+        let (e, s) = per_dof[i];
+        if s > 0.0 {
+            e * s / s.max(floor_of(i))
+        } else {
+            0.0
+        }
+    };
+    let floored_worst = (0..labels.len())
+        .max_by(|&a, &b| floored_of(a).total_cmp(&floored_of(b)))
+        .unwrap_or(0);
+    let floored = floored_of(floored_worst);
     let significant = (0..labels.len())
         .filter(|&i| per_dof[i].1 >= 0.01 * if is_rot(&labels[i]) { mr } else { mt })
         .map(|i| per_dof[i].0)
@@ -171,24 +263,18 @@ pub fn compare(
     )?;
     let fs = impacting.solver.sample_rate_hz;
     let fm = impacting.gears.sun_teeth as f64 * impacting.operating.input_speed_rpm / 60.0;
-    let (mut pk, mut rm, mut cl, mut hm, mut clr) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for i in 0..p.force.len() {
-        let peak = |x: &[f64]| x.iter().cloned().fold(f64::MIN, f64::max);
-        pk = pk.max(rel(peak(&p.force[i]), peak(&r.force[i])));
-        rm = rm.max(rel(rms(&p.force[i]), rms(&r.force[i])));
-        let (lp, lr) = (
-            p.separated[i] as f64 / p.n as f64,
-            r.separated[i] as f64 / r.n as f64,
-        );
-        clr = clr.max(lr);
-        cl = cl.max(rel(lp, lr));
-        let sp = amplitude_spectrum(&p.force[i], fs);
-        let sr = amplitude_spectrum(&r.force[i], fs);
-        for h in 1..=3 {
-            let f = h as f64 * fm;
-            hm = hm.max(rel(sp.amplitude_near(f, 1), sr.amplitude_near(f, 1)));
-        }
-    }
+    let imp = impact_metrics(&p, &r, fs, fm);
+    // the reference against itself at a 100× tighter tolerance: how well posed each
+    // statistic of the impacting (rattling) regime is
+    let r2 = record(
+        &with_method(impacting, true, substeps, tol / 100.0),
+        settle_s,
+        dur_s,
+    )?;
+    let spread = impact_metrics(&r2, &r, fs, fm);
+    let clr = (0..r.force.len())
+        .map(|i| r.separated[i] as f64 / r.n as f64)
+        .fold(0.0, f64::max);
     Ok(ConvergenceReport {
         substeps,
         reference_tolerance: tol,
@@ -197,11 +283,17 @@ pub fn compare(
         smooth_acceleration_error: smooth_a,
         smooth_worst_acceleration_dof: labels[worst].clone(),
         smooth_significant_acceleration_error: significant,
-        impact_peak_error: pk,
-        impact_rms_error: rm,
-        impact_contact_loss_error: cl,
-        impact_harmonic_error: hm,
+        impact_peak_error: imp.peak,
+        impact_rms_error: imp.rms,
+        impact_contact_loss_error: imp.contact_loss,
+        impact_harmonic_error: imp.harmonic,
         impact_contact_loss_fraction: clr,
+        impact_p99_error: imp.p99,
+        impact: imp,
+        reference_spread: spread,
+        smooth_floored_acceleration_error: floored,
+        smooth_floored_worst_dof: labels[floored_worst].clone(),
+        acceleration_floor_fraction: ACCEL_FLOOR,
     })
 }
 
