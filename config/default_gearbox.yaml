@@ -101,7 +101,8 @@ operating:
 solver:
   sample_rate_hz: 51200.0      # vibration sample rate
   method: rk4
-  substeps: 2                  # RK4 steps per sample (see docs/solver.md for the convergence study)
+  substeps: 2                  # RK4 steps per sample: meets issue 3's accuracy criteria except the
+                               # impacting peak force (docs/solver.md, convergence study)
   reference_tolerance: 1.0e-9
   runaway_displacement_m: 0.01
   start_from_static_equilibrium: true
