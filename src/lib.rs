@@ -22,6 +22,7 @@ pub mod mesh;
 pub mod messages;
 pub mod model;
 pub mod outputs;
+pub mod recording;
 pub mod report;
 pub mod sensors;
 pub mod shaft;

@@ -17,11 +17,18 @@ use serde::{Deserialize, Serialize};
 /// relative to the start of the body). This is what RustDDS's `CDRSerializerAdapter` writes and
 /// what rclpy's `serialize_message` returns, and what an MCAP `cdr` channel holds.
 pub fn to_cdr_le<T: Serialize>(msg: &T) -> Result<Vec<u8>, cdr_encoding::Error> {
-    let body = cdr_encoding::to_vec::<T, byteorder::LittleEndian>(msg)?;
-    let mut out = Vec::with_capacity(body.len() + 4);
-    out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
-    out.extend_from_slice(&body);
+    let mut out = Vec::new();
+    to_cdr_le_into(msg, &mut out)?;
     Ok(out)
+}
+
+/// [`to_cdr_le`] into a reused buffer (cleared first), for writers that serialise many
+/// messages without allocating each time.
+pub fn to_cdr_le_into<T: Serialize>(msg: &T, out: &mut Vec<u8>) -> Result<(), cdr_encoding::Error> {
+    out.clear();
+    out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
+    // The serializer counts its own bytes, so alignment is relative to the body start.
+    cdr_encoding::to_writer::<T, byteorder::LittleEndian, _>(&mut *out, msg)
 }
 
 /// Decode a payload written by [`to_cdr_le`] (or by any little-endian CDR writer).

@@ -18,6 +18,9 @@ use gearbox_twin::analysis::{modal, spectrum};
 use gearbox_twin::geometry::CharacteristicFrequencies;
 use gearbox_twin::model::{Half, MeshKind};
 use gearbox_twin::outputs::SummarySink;
+use gearbox_twin::recording::NodeRecorder;
+use gearbox_twin::recording::bag::BagOptions;
+use gearbox_twin::recording::batch::{BatchMessage, BatchSettings, Batcher};
 use gearbox_twin::report::plot::{LineChart, Series};
 use gearbox_twin::simulation::{NullSink, OutputSink, SampleView};
 use gearbox_twin::studies;
@@ -59,7 +62,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run a scenario and write summary.json, timeseries.csv and PNG plots into DIR.
+    /// Run a scenario and write summary.json, timeseries.csv, PNG plots and a rosbag2 bag
+    /// (MCAP, the node's topics: `DIR/bag/`) into DIR.
     Run {
         #[command(flatten)]
         cfg: ConfigArgs,
@@ -75,6 +79,9 @@ enum Command {
         /// Write only every k-th sample to timeseries.csv.
         #[arg(long, default_value_t = 1)]
         csv_every: usize,
+        /// Do not write the rosbag2 (MCAP) bag `DIR/bag/` of the node's topics.
+        #[arg(long)]
+        no_bag: bool,
     },
     /// Compare the production solver (RK4) with the reference mode on a smooth (rated) and an
     /// impacting (1 % load, paper unbalance) scenario.
@@ -146,15 +153,26 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
-    /// Averaged spectrum of one channel of a `run` output, with labelled peaks
+    /// Averaged spectrum of one channel of a `run` output (`--input`, `--column`) or of a
+    /// rosbag2 MCAP bag (`--bag`, `--topic`, `--channel`), with labelled peaks
     /// (n f_m ± m1 f_s ± m2 f_p ± m3 f_r).
     Spectrum {
         /// `timeseries.csv` of `gearbox_twin run`, or its directory.
-        #[arg(long)]
-        input: PathBuf,
-        /// Column name, e.g. `sun_planet1_left_force_n` or `acc_planet1_m_s2`.
-        #[arg(long)]
-        column: String,
+        #[arg(long, conflicts_with_all = ["bag", "topic", "channel"], required_unless_present = "bag")]
+        input: Option<PathBuf>,
+        /// Column name, e.g. `sun_planet1_left_force_n` or `acc_planet1_m_s2` (with `--input`).
+        #[arg(long, requires = "input")]
+        column: Option<String>,
+        /// rosbag2 bag directory (MCAP), e.g. `run`'s `DIR/bag` or a live recording.
+        #[arg(long, requires = "topic")]
+        bag: Option<PathBuf>,
+        /// Topic of the bag (VibrationBatch or MeshForceBatch), e.g. `vibration` or
+        /// `/ns/mesh_forces`.
+        #[arg(long, requires = "bag")]
+        topic: Option<String>,
+        /// Channel (vibration) or mesh name (mesh forces); default: the first.
+        #[arg(long, requires = "bag")]
+        channel: Option<String>,
         /// Output directory (peaks.csv, peaks.json, spectrum.png).
         #[arg(long)]
         out: PathBuf,
@@ -164,7 +182,8 @@ enum Command {
         /// Welch segment length [s].
         #[arg(long, default_value_t = 0.1)]
         segment: f64,
-        /// Config for the characteristic frequencies when the input has no summary.json.
+        /// Config for the characteristic frequencies when the input has no summary.json
+        /// (with `--bag`: the geometry; the speed comes from the bag's joint_states).
         #[arg(long)]
         config: Option<PathBuf>,
     },
@@ -325,21 +344,46 @@ fn run(cli: Cli) -> Result<()> {
         Command::Spectrum {
             input,
             column,
+            bag,
+            topic,
+            channel,
             out,
             settle,
             segment,
             config,
         } => {
-            let opts = studies::cli::SpectrumOptions {
-                input,
-                column,
-                out,
-                settle_s: settle,
-                segment_s: segment,
-                config,
-                peaks: Default::default(),
+            let r = if let Some(bag) = bag {
+                let opts = studies::cli::BagSpectrumOptions {
+                    bag,
+                    topic: topic.unwrap_or_default(),
+                    channel,
+                    out,
+                    settle_s: settle,
+                    segment_s: segment,
+                    config,
+                    peaks: Default::default(),
+                };
+                let b = studies::cli::bag_spectrum_command(&opts).map_err(study_error)?;
+                eprintln!(
+                    "{} {}: {} samples at {} Hz, {} gaps, speed from {}",
+                    b.topic, b.channel, b.samples, b.report.sample_rate_hz, b.gaps, b.speed_source
+                );
+                b.report
+            } else {
+                let column = column.ok_or_else(|| {
+                    UsageError("spectrum --input needs --column NAME".to_string())
+                })?;
+                let opts = studies::cli::SpectrumOptions {
+                    input: input.expect("clap: --input or --bag"),
+                    column,
+                    out,
+                    settle_s: settle,
+                    segment_s: segment,
+                    config,
+                    peaks: Default::default(),
+                };
+                studies::cli::spectrum_command(&opts).map_err(study_error)?
             };
-            let r = studies::cli::spectrum_command(&opts).map_err(study_error)?;
             outln!("{:>12} {:>14}  label", "f [Hz]", "amplitude");
             for p in &r.peaks {
                 outln!(
@@ -379,12 +423,14 @@ fn run(cli: Cli) -> Result<()> {
             out,
             settle,
             csv_every,
+            no_bag,
         } => run_scenario(
             &load_config(&cfg)?,
             duration,
             &out,
             settle,
             csv_every.max(1),
+            !no_bag,
         ),
     }
 }
@@ -458,10 +504,15 @@ struct RunSink<W: Write> {
     /// Mesh indices of planet 1's sun–planet and ring–planet (left or single) meshes.
     sp1_index: usize,
     rp1_index: usize,
+    /// The node's messages, batched as the node does, for the bag.
+    batcher: Option<Batcher<BatchMessage>>,
 }
 
 impl<W: Write> OutputSink for RunSink<W> {
     fn sample(&mut self, s: &SampleView<'_>) {
+        if let Some(b) = &mut self.batcher {
+            b.sample(s);
+        }
         if s.index > self.skip {
             self.summary.sample(s);
             self.t.push(s.time_s);
@@ -496,6 +547,7 @@ fn run_scenario(
     out: &Path,
     settle: f64,
     every: usize,
+    bag: bool,
 ) -> Result<()> {
     check_duration(duration)?;
     if !(settle.is_finite() && settle >= 0.0 && settle < duration) {
@@ -543,6 +595,19 @@ fn run_scenario(
         planet1_mesh(MeshKind::SunPlanet),
         planet1_mesh(MeshKind::RingPlanet),
     );
+    let bag_settings = BatchSettings::default();
+    let mut recorder = if bag {
+        let dir = out.join("bag");
+        if dir.exists() {
+            fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
+        }
+        Some(NodeRecorder::create(&dir, BagOptions::default())?)
+    } else {
+        None
+    };
+    let batcher = recorder
+        .as_ref()
+        .map(|_| Batcher::new(&model, fs_hz, &bag_settings, 0));
     let mut sim = Simulation::new(model);
     let mut sink = RunSink {
         summary: SummarySink::new(sim.model()),
@@ -556,6 +621,7 @@ fn run_scenario(
         err: None,
         sp1_index,
         rp1_index,
+        batcher,
     };
     let total = (duration * fs_hz).round() as usize;
     let chunk = (0.01 * fs_hz).max(1.0) as usize;
@@ -573,15 +639,34 @@ fn run_scenario(
     };
     let t0 = Instant::now();
     let mut done = 0;
+    // energies at chunk boundaries, as the node publishes them
+    let mut next_energy_t = 0.0;
     while done < total {
         let n = chunk.min(total - done);
         sim.advance(n, &mut sink)?;
         done += n;
+        if let (Some(rec), Some(b)) = (&mut recorder, &mut sink.batcher) {
+            let t = sim.time_s();
+            if t + 0.5 / fs_hz >= next_energy_t {
+                b.push_energies(t, sim.energies());
+                next_energy_t = t + 1.0 / bag_settings.energy_rate_hz;
+            }
+            if done == total {
+                b.flush();
+            }
+            for m in b.out.drain(..) {
+                rec.write(&m)?;
+            }
+        }
         if let Some(b) = &bar {
             b.set_position(done as u64);
             b.set_message(format!("{:.3} s", sim.time_s()));
         }
     }
+    let bag_info = match recorder {
+        Some(r) => Some(r.finish()?),
+        None => None,
+    };
     let wall = t0.elapsed().as_secs_f64();
     if let Some(b) = bar {
         b.finish_and_clear();
@@ -640,6 +725,13 @@ fn run_scenario(
         "final_energies": energies,
         "real_time_factor": duration / wall,
         "wall_s": wall,
+        "bag": bag_info.as_ref().map(|i| json!({
+            "path": "bag",
+            "message_count": i.message_count,
+            "topics": i.topics_with_message_count.iter()
+                .map(|t| (t.topic_metadata.name.clone(), json!(t.message_count)))
+                .collect::<serde_json::Map<_, _>>(),
+        })),
     });
     fs::write(
         out.join("summary.json"),

@@ -29,10 +29,9 @@ use crate::messages::builtin_interfaces::Time;
 use crate::messages::gearbox_twin_msgs::{Energies, LoadSharing, MeshForceBatch, VibrationBatch};
 use crate::messages::rosgraph_msgs::Clock;
 use crate::messages::sensor_msgs::JointState;
-use crate::messages::std_msgs::Header;
 use crate::model::Model;
-use crate::outputs::LoadSharingAccumulator;
-use crate::simulation::{Inputs, OutputSink, SampleView, Simulation};
+use crate::recording::batch::{BatchMessage, BatchSettings};
+use crate::simulation::{Inputs, Simulation};
 
 use super::params::{NodeSettings, TimeMode};
 
@@ -140,233 +139,32 @@ fn unix_now_ns() -> i64 {
         .unwrap_or(0)
 }
 
-/// Batches engine samples into messages.
-struct Batcher {
-    fs: f64,
-    frame_id: String,
-    channel_names: Vec<String>,
-    frame_ids: Vec<String>,
-    units: Vec<String>,
-    mesh_names: Vec<String>,
-    body_names: Vec<String>,
-    /// ROS time of sample time 0 [ns].
-    epoch_ns: i64,
-
-    vib_target: usize,
-    vib: Option<VibrationBatch>,
-    vib_bad: bool,
-
-    mesh_dec: u64,
-    mesh_rate: f64,
-    mesh_target: usize,
-    mesh: Option<MeshForceBatch>,
-    mesh_bad: bool,
-
-    js_dec: u64,
-
-    ls: LoadSharingAccumulator,
-    ls_start_ns: Option<i64>,
-
-    out: Vec<Output>,
-    nonfinite: u64,
-}
-
-impl Batcher {
-    fn new(model: &Model, fs: f64, s: &NodeSettings, epoch_ns: i64) -> Batcher {
-        let mesh_dec = ((fs / s.mesh_force_rate_hz).round() as u64).max(1);
-        let mesh_rate = fs / mesh_dec as f64;
-        Batcher {
-            fs,
-            frame_id: s.frame_id.clone(),
-            channel_names: model.vibration_channel_names().to_vec(),
-            frame_ids: model.vibration_frame_ids().to_vec(),
-            units: model.vibration_units().to_vec(),
-            mesh_names: model.mesh_names().to_vec(),
-            body_names: model.body_names().to_vec(),
-            epoch_ns,
-            vib_target: ((s.vibration_batch_s * fs).round() as usize).max(1),
-            vib: None,
-            vib_bad: false,
-            mesh_dec,
-            mesh_rate,
-            mesh_target: ((s.mesh_force_batch_s * mesh_rate).round() as usize).max(1),
-            mesh: None,
-            mesh_bad: false,
-            js_dec: ((fs / s.joint_state_rate_hz).round() as u64).max(1),
-            ls: LoadSharingAccumulator::from_config(model),
-            ls_start_ns: None,
-            out: Vec::new(),
-            nonfinite: 0,
-        }
-    }
-
-    fn stamp_ns(&self, time_s: f64) -> i64 {
-        self.epoch_ns + (time_s * 1e9).round() as i64
-    }
-
-    fn header(&self, ns: i64) -> Header {
-        Header {
-            stamp: Time::from_nanos(ns),
-            frame_id: self.frame_id.clone(),
-        }
-    }
-
-    /// Emit partial batches (so that indices stay contiguous across a rebuild or reset).
-    fn flush(&mut self) {
-        if let Some(v) = self.vib.take()
-            && v.samples_per_channel > 0
-        {
-            self.emit_vib(v);
-        }
-        if let Some(m) = self.mesh.take()
-            && m.samples_per_mesh > 0
-        {
-            self.emit_mesh(m);
-        }
-    }
-
-    fn emit_vib(&mut self, v: VibrationBatch) {
-        if std::mem::take(&mut self.vib_bad) {
-            self.nonfinite += 1;
-        } else {
-            self.out.push(Output::Vibration(v));
-        }
-    }
-
-    fn emit_mesh(&mut self, m: MeshForceBatch) {
-        if std::mem::take(&mut self.mesh_bad) {
-            self.nonfinite += 1;
-        } else {
-            self.out.push(Output::MeshForces(m));
+impl From<BatchMessage> for Output {
+    fn from(m: BatchMessage) -> Output {
+        match m {
+            BatchMessage::Vibration(v) => Output::Vibration(v),
+            BatchMessage::MeshForces(m) => Output::MeshForces(m),
+            BatchMessage::LoadSharing(l) => Output::LoadSharing(l),
+            BatchMessage::Energies(e) => Output::Energies(e),
+            BatchMessage::JointState(j) => Output::JointState(j),
         }
     }
 }
 
-impl OutputSink for Batcher {
-    fn sample(&mut self, s: &SampleView<'_>) {
-        let ns = self.stamp_ns(s.time_s);
-        // Vibration.
-        if self.vib.is_none() {
-            let nch = self.channel_names.len();
-            self.vib = Some(VibrationBatch {
-                header: self.header(ns),
-                sample_rate_hz: self.fs,
-                first_sample_index: s.index,
-                samples_per_channel: 0,
-                channel_names: self.channel_names.clone(),
-                frame_ids: self.frame_ids.clone(),
-                units: self.units.clone(),
-                data: Vec::with_capacity(self.vib_target * nch),
-            });
-        }
-        let vib = self.vib.as_mut().expect("created above");
-        if s.vibration.iter().any(|x| !x.is_finite()) {
-            self.vib_bad = true;
-        }
-        vib.data.extend_from_slice(s.vibration);
-        vib.samples_per_channel += 1;
-        if vib.samples_per_channel as usize >= self.vib_target {
-            let v = self.vib.take().expect("present");
-            self.emit_vib(v);
-        }
-
-        // Mesh forces, decimated.
-        if s.index.is_multiple_of(self.mesh_dec) {
-            if self.mesh.is_none() {
-                let nm = self.mesh_names.len();
-                self.mesh = Some(MeshForceBatch {
-                    header: self.header(ns),
-                    sample_rate_hz: self.mesh_rate,
-                    first_sample_index: s.index / self.mesh_dec,
-                    samples_per_mesh: 0,
-                    mesh_names: self.mesh_names.clone(),
-                    force_n: Vec::with_capacity(self.mesh_target * nm),
-                    deflection_m: Vec::with_capacity(self.mesh_target * nm),
-                    contact_state: Vec::with_capacity(self.mesh_target * nm),
-                });
-            }
-            let m = self.mesh.as_mut().expect("created above");
-            if s.mesh_force_n
-                .iter()
-                .chain(s.mesh_deflection_m)
-                .any(|x| !x.is_finite())
-            {
-                self.mesh_bad = true;
-            }
-            m.force_n.extend_from_slice(s.mesh_force_n);
-            m.deflection_m.extend_from_slice(s.mesh_deflection_m);
-            m.contact_state.extend(s.contact.iter().map(|c| *c as u8));
-            m.samples_per_mesh += 1;
-            if m.samples_per_mesh as usize >= self.mesh_target {
-                let m = self.mesh.take().expect("present");
-                self.emit_mesh(m);
-            }
-        }
-
-        // Joint states.
-        if s.index.is_multiple_of(self.js_dec) {
-            let finite = s
-                .spin_angle_rad
-                .iter()
-                .chain(s.spin_speed_rad_s)
-                .all(|x| x.is_finite());
-            if finite {
-                let wrap = |a: f64| {
-                    let w = a.rem_euclid(std::f64::consts::TAU);
-                    if w > std::f64::consts::PI {
-                        w - std::f64::consts::TAU
-                    } else {
-                        w
-                    }
-                };
-                self.out.push(Output::JointState(JointState {
-                    header: self.header(ns),
-                    name: self.body_names.clone(),
-                    position: s.spin_angle_rad.iter().map(|a| wrap(*a)).collect(),
-                    velocity: s.spin_speed_rad_s.to_vec(),
-                    effort: Vec::new(),
-                }));
-            } else {
-                self.nonfinite += 1;
-            }
-        }
-
-        // Load sharing.
-        if self.ls_start_ns.is_none() {
-            self.ls_start_ns = Some(ns);
-        }
-        if let Some(w) = self.ls.push(s) {
-            let start = self.ls_start_ns.take().unwrap_or(ns);
-            let values = [w.b_s, w.b_s_prime, w.b_r, w.b_r_prime];
-            if values
-                .iter()
-                .chain(&w.sun_left)
-                .chain(&w.ring_left)
-                .all(|x| x.is_finite())
-            {
-                self.out.push(Output::LoadSharing(LoadSharing {
-                    header: self.header(start),
-                    window_s: w.window_s,
-                    planet_names: w.planet_names,
-                    sun_left: w.sun_left,
-                    sun_right: w.sun_right,
-                    ring_left: w.ring_left,
-                    ring_right: w.ring_right,
-                    sun_left_mean: w.sun_left_mean,
-                    sun_right_mean: w.sun_right_mean,
-                    ring_left_mean: w.ring_left_mean,
-                    ring_right_mean: w.ring_right_mean,
-                    b_s: w.b_s,
-                    b_s_prime: w.b_s_prime,
-                    b_r: w.b_r,
-                    b_r_prime: w.b_r_prime,
-                }));
-            } else {
-                self.nonfinite += 1;
-            }
-        }
+/// The node's publication settings as the shared batcher's settings.
+fn batch_settings(s: &NodeSettings) -> BatchSettings {
+    BatchSettings {
+        frame_id: s.frame_id.clone(),
+        vibration_batch_s: s.vibration_batch_s,
+        mesh_force_rate_hz: s.mesh_force_rate_hz,
+        mesh_force_batch_s: s.mesh_force_batch_s,
+        joint_state_rate_hz: s.joint_state_rate_hz,
+        energy_rate_hz: s.energy_rate_hz,
     }
 }
+
+/// The node's batcher (shared with the offline recorder: `recording::batch`).
+type Batcher = crate::recording::batch::Batcher<Output>;
 
 /// Everything the physics thread needs.
 pub struct PhysicsThread {
@@ -440,7 +238,7 @@ impl PhysicsThread {
             TimeMode::External => 0,
         };
         let mut clock_ns: Option<i64> = None;
-        let mut batcher = Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+        let mut batcher = Batcher::new(&self.model, fs, &batch_settings(&self.settings), epoch_ns);
         let mut anchor_wall = Instant::now();
         let mut anchor_sim = self.sim.time_s();
         let mut paused_since: Option<Instant> = None;
@@ -570,7 +368,12 @@ impl PhysicsThread {
                             anchor_sim = self.sim.time_s();
                             next_energy_t = self.sim.time_s();
                             let out = std::mem::take(&mut batcher.out);
-                            batcher = Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+                            batcher = Batcher::new(
+                                &self.model,
+                                fs,
+                                &batch_settings(&self.settings),
+                                epoch_ns,
+                            );
                             batcher.out = out;
                         }
                         Command::Reconfigure(cfg) => {
@@ -586,8 +389,12 @@ impl PhysicsThread {
                                         fs = new_fs;
                                     }
                                     let out = std::mem::take(&mut batcher.out);
-                                    batcher =
-                                        Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+                                    batcher = Batcher::new(
+                                        &self.model,
+                                        fs,
+                                        &batch_settings(&self.settings),
+                                        epoch_ns,
+                                    );
                                     batcher.out = out;
                                 }
                                 Err(e) => {
@@ -608,7 +415,12 @@ impl PhysicsThread {
                             self.settings.max_lag_s = s.max_lag_s;
                             self.settings.frame_id = s.frame_id.clone();
                             let out = std::mem::take(&mut batcher.out);
-                            batcher = Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+                            batcher = Batcher::new(
+                                &self.model,
+                                fs,
+                                &batch_settings(&self.settings),
+                                epoch_ns,
+                            );
                             batcher.out = out;
                         }
                     }
@@ -654,32 +466,12 @@ impl PhysicsThread {
                 anchor_sim = self.sim.time_s();
                 next_energy_t = self.sim.time_s();
                 let out = std::mem::take(&mut batcher.out);
-                batcher = Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+                batcher = Batcher::new(&self.model, fs, &batch_settings(&self.settings), epoch_ns);
                 batcher.out = out;
             }
             let t = self.sim.time_s();
             if t + 0.5 / fs >= next_energy_t {
-                let e = self.sim.energies();
-                let finite = e
-                    .kinetic_energy_j
-                    .iter()
-                    .chain(&e.support_strain_energy_j)
-                    .chain(&e.mesh_strain_energy_j)
-                    .all(|x| x.is_finite());
-                if finite {
-                    let ns = batcher.stamp_ns(t);
-                    batcher.out.push(Output::Energies(Energies {
-                        header: batcher.header(ns),
-                        body_names: e.body_names,
-                        kinetic_energy_j: e.kinetic_energy_j,
-                        support_names: e.support_names,
-                        support_strain_energy_j: e.support_strain_energy_j,
-                        mesh_names: e.mesh_names,
-                        mesh_strain_energy_j: e.mesh_strain_energy_j,
-                    }));
-                } else {
-                    batcher.nonfinite += 1;
-                }
+                batcher.push_energies(t, self.sim.energies());
                 next_energy_t = t + 1.0 / self.settings.energy_rate_hz;
             }
             let stamp_ns = batcher.stamp_ns(t);

@@ -558,18 +558,7 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
             })
         }) {
         Some(b) => b,
-        None => {
-            let c = read_config(opts.config.as_deref())?;
-            let g = &c.gears;
-            let r = SpeedRatios::new(g.arrangement, g.sun_teeth, g.planet_teeth, g.ring_teeth);
-            let w = c.operating.input_speed_rpm * std::f64::consts::PI / 30.0;
-            Basis::from(&CharacteristicFrequencies::new(
-                &r,
-                g.sun_teeth,
-                g.planet_angles_deg.len(),
-                w,
-            ))
-        }
+        None => basis_from_config(opts.config.as_deref(), None)?,
     };
     let source = csv_path
         .parent()
@@ -585,6 +574,272 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
         &opts.peaks,
         &opts.out,
     )
+}
+
+/// f_m, f_s, f_p, f_r of the config at `path` (embedded default when `None`), at
+/// `sun_speed_rad_s` when given, else at the config's input speed.
+fn basis_from_config(path: Option<&Path>, sun_speed_rad_s: Option<f64>) -> Result<Basis> {
+    let c = read_config(path)?;
+    let g = &c.gears;
+    let r = SpeedRatios::new(g.arrangement, g.sun_teeth, g.planet_teeth, g.ring_teeth);
+    let w = sun_speed_rad_s.unwrap_or(c.operating.input_speed_rpm * std::f64::consts::PI / 30.0);
+    Ok(Basis::from(&CharacteristicFrequencies::new(
+        &r,
+        g.sun_teeth,
+        g.planet_angles_deg.len(),
+        w,
+    )))
+}
+
+/// Options of `gearbox_twin spectrum --bag DIR --topic NAME [--channel C]`.
+#[derive(Debug, Clone)]
+pub struct BagSpectrumOptions {
+    /// rosbag2 bag directory (MCAP storage): `gearbox_twin run`'s `DIR/bag`, or a recording of
+    /// the live node.
+    pub bag: PathBuf,
+    /// Topic: its full name (`/ns/vibration`) or a name that ends exactly one topic of the bag
+    /// (`vibration`). Type `gearbox_twin_msgs/msg/VibrationBatch` or `MeshForceBatch`.
+    pub topic: String,
+    /// Channel (vibration) or mesh (mesh forces) name; `None` = the first.
+    pub channel: Option<String>,
+    /// Output directory (as [`SpectrumOptions::out`]).
+    pub out: PathBuf,
+    /// Leading time excluded, from the first sample [s].
+    pub settle_s: f64,
+    /// Welch segment length [s].
+    pub segment_s: f64,
+    /// Config for the gear geometry (embedded default when `None`). The speed is the bag's
+    /// mean sun speed from `joint_states` (same namespace) when the bag has it, else the
+    /// config's input speed.
+    pub config: Option<PathBuf>,
+    /// Peak detection and labelling.
+    pub peaks: PeakOptions,
+}
+
+/// Result of [`bag_spectrum_command`].
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BagSpectrum {
+    /// The spectrum and its peaks.
+    pub report: SpectrumReport,
+    /// The topic used.
+    pub topic: String,
+    /// The channel used.
+    pub channel: String,
+    /// Sample-index gaps found (the longest gap-free stretch is analysed).
+    pub gaps: usize,
+    /// Samples analysed.
+    pub samples: usize,
+    /// Where the sun speed of the labels came from: `joint_states` or `config`.
+    pub speed_source: String,
+}
+
+/// One sampled batch of a bag: first index, rate, samples of the chosen channel.
+struct Stretch {
+    first: u64,
+    rate: f64,
+    x: Vec<f64>,
+}
+
+/// `gearbox_twin spectrum --bag`: the spectrum of one channel of a `VibrationBatch` or
+/// `MeshForceBatch` topic of a rosbag2 MCAP bag, with the outputs of [`spectrum_report`].
+/// Batches are ordered by their running sample index; at a gap (a lost message) the longest
+/// contiguous stretch is used. Missing bag, topic not in the bag, a topic of another type,
+/// unknown channel, too few samples → `StudyError::Input` (exit 2).
+pub fn bag_spectrum_command(opts: &BagSpectrumOptions) -> Result<BagSpectrum> {
+    use crate::messages::from_cdr_le;
+    use crate::messages::gearbox_twin_msgs::{MeshForceBatch, VibrationBatch};
+    use crate::messages::sensor_msgs::JointState;
+    use crate::recording::bag::BagReader;
+
+    let input_err = |m: String| anyhow::Error::from(StudyError::Input(m));
+    let bag = BagReader::open(&opts.bag)
+        .map_err(|e| input_err(format!("cannot read bag {}: {e}", opts.bag.display())))?;
+    let topics = bag.topics();
+    let listing = || {
+        topics
+            .iter()
+            .map(|(n, t)| format!("{n} [{t}]"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let suffix = format!("/{}", opts.topic.trim_start_matches('/'));
+    let exact: Vec<_> = topics.iter().filter(|(n, _)| *n == opts.topic).collect();
+    let matching: Vec<_> = if exact.is_empty() {
+        topics
+            .iter()
+            .filter(|(n, _)| n.ends_with(&suffix))
+            .collect()
+    } else {
+        exact
+    };
+    let (topic, type_name) = match matching.as_slice() {
+        [one] => (*one).clone(),
+        [] => {
+            return Err(input_err(format!(
+                "bag {} has no topic `{}` (topics: {})",
+                opts.bag.display(),
+                opts.topic,
+                listing()
+            )));
+        }
+        _ => {
+            return Err(input_err(format!(
+                "topic `{}` is ambiguous in bag {} (topics: {}); give the full name",
+                opts.topic,
+                opts.bag.display(),
+                listing()
+            )));
+        }
+    };
+    let is_vibration = match type_name.as_str() {
+        "gearbox_twin_msgs/msg/VibrationBatch" => true,
+        "gearbox_twin_msgs/msg/MeshForceBatch" => false,
+        other => {
+            return Err(input_err(format!(
+                "topic {topic} is of type {other}; a spectrum needs a VibrationBatch or MeshForceBatch topic"
+            )));
+        }
+    };
+    let mut names: Option<Vec<String>> = None;
+    let mut col = 0;
+    let mut stretches: Vec<Stretch> = Vec::new();
+    let decode_err = |e: cdr_encoding::Error| {
+        crate::recording::bag::BagError::Metadata(format!("{topic}: undecodable message: {e}"))
+    };
+    let choose = |list: &[String]| -> Result<usize, crate::recording::bag::BagError> {
+        match &opts.channel {
+            None => Ok(0),
+            Some(c) => list.iter().position(|n| n == c).ok_or_else(|| {
+                crate::recording::bag::BagError::Usage(format!(
+                    "topic {topic} has no channel `{c}` (channels: {})",
+                    list.join(", ")
+                ))
+            }),
+        }
+    };
+    bag.for_each(Some(&topic), |m| {
+        let (first, rate, n, list, data): (u64, f64, usize, Vec<String>, Vec<f64>) = if is_vibration
+        {
+            let v: VibrationBatch = from_cdr_le(m.data).map_err(decode_err)?;
+            (
+                v.first_sample_index,
+                v.sample_rate_hz,
+                v.samples_per_channel as usize,
+                v.channel_names,
+                v.data,
+            )
+        } else {
+            let f: MeshForceBatch = from_cdr_le(m.data).map_err(decode_err)?;
+            (
+                f.first_sample_index,
+                f.sample_rate_hz,
+                f.samples_per_mesh as usize,
+                f.mesh_names,
+                f.force_n,
+            )
+        };
+        if names.as_ref() != Some(&list) {
+            col = choose(&list)?;
+            names = Some(list);
+        }
+        let width = names.as_ref().map_or(1, |l| l.len()).max(1);
+        if data.len() != n * width {
+            return Err(crate::recording::bag::BagError::Metadata(format!(
+                "{topic}: batch at index {first} holds {} values, expected {n} x {width}",
+                data.len()
+            )));
+        }
+        stretches.push(Stretch {
+            first,
+            rate,
+            x: data.iter().skip(col).step_by(width).copied().collect(),
+        });
+        Ok(())
+    })
+    .map_err(|e| input_err(format!("bag {}: {e}", opts.bag.display())))?;
+    let channel = names
+        .as_ref()
+        .and_then(|l| l.get(col).cloned())
+        .ok_or_else(|| input_err(format!("topic {topic} holds no messages")))?;
+    stretches.sort_by_key(|s| s.first);
+    // contiguous runs (same rate, next index = previous end)
+    let mut runs: Vec<(f64, u64, Vec<f64>)> = Vec::new();
+    let mut gaps = 0;
+    for s in stretches {
+        match runs.last_mut() {
+            Some((rate, end, x)) if *rate == s.rate && *end == s.first => {
+                x.extend_from_slice(&s.x);
+                *end += s.x.len() as u64;
+            }
+            last => {
+                if last.is_some() {
+                    gaps += 1;
+                }
+                runs.push((s.rate, s.first + s.x.len() as u64, s.x));
+            }
+        }
+    }
+    let (fs_hz, _, x) = runs
+        .into_iter()
+        .max_by_key(|r| r.2.len())
+        .expect("at least one batch");
+    let skip = ((opts.settle_s.max(0.0) * fs_hz).round() as usize).min(x.len());
+    let x = &x[skip..];
+    // sun speed from joint_states in the topic's namespace
+    let ns = &topic[..topic.len() - topic.rsplit('/').next().map_or(0, str::len)];
+    let js_topic = format!("{ns}joint_states");
+    let mut speeds = Vec::new();
+    if topics.iter().any(|(n, _)| *n == js_topic) {
+        bag.for_each(Some(&js_topic), |m| {
+            if let Ok(j) = from_cdr_le::<JointState>(m.data)
+                && let Some(k) = j.name.iter().position(|n| n == "sun")
+                && let Some(w) = j.velocity.get(k)
+                && w.is_finite()
+            {
+                speeds.push(*w);
+            }
+            Ok(())
+        })
+        .map_err(|e| input_err(format!("bag {}: {e}", opts.bag.display())))?;
+    }
+    let (speed, speed_source) = if speeds.is_empty() {
+        (None, "config")
+    } else {
+        (
+            Some(speeds.iter().sum::<f64>() / speeds.len() as f64),
+            "joint_states",
+        )
+    };
+    let basis = basis_from_config(opts.config.as_deref(), speed)?;
+    let source = format!(
+        "bag {}",
+        opts.bag
+            .file_name()
+            .map_or(String::new(), |s| s.to_string_lossy().into_owned())
+    );
+    let report = spectrum_report(
+        x,
+        fs_hz,
+        &basis,
+        &format!("{topic} {channel}"),
+        &source,
+        opts.segment_s,
+        &opts.peaks,
+        &opts.out,
+    )?;
+    let out = BagSpectrum {
+        report,
+        topic,
+        channel,
+        gaps,
+        samples: x.len(),
+        speed_source: speed_source.into(),
+    };
+    fs::write(
+        opts.out.join("bag_spectrum.json"),
+        serde_json::to_string_pretty(&out)? + "\n",
+    )?;
+    Ok(out)
 }
 
 /// The analysis and outputs of `spectrum` for samples from any source (a `run` CSV, a

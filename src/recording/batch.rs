@@ -1,0 +1,325 @@
+//! Batching of engine samples into the published messages: the one implementation shared by
+//! the ROS 2 node (`ros::physics`) and the offline recorder (`gearbox_twin run`), so that a
+//! bag written offline holds exactly what the node publishes (batch lengths, decimation,
+//! header stamps, running sample indices, non-finite batches withheld).
+//!
+//! Pure: no I/O, no clock. Stamps are `epoch_ns` + simulated time; the node passes its clock's
+//! epoch, the offline recorder 0 (stamps are simulated time).
+
+use crate::messages::builtin_interfaces::Time;
+use crate::messages::gearbox_twin_msgs::{Energies, LoadSharing, MeshForceBatch, VibrationBatch};
+use crate::messages::sensor_msgs::JointState;
+use crate::messages::std_msgs::Header;
+use crate::model::Model;
+use crate::outputs::{self, LoadSharingAccumulator};
+use crate::simulation::{OutputSink, SampleView};
+
+/// Publication settings of the batched topics (the node's `publish.*` parameters).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchSettings {
+    /// Header frame of every message.
+    pub frame_id: String,
+    /// Length of one `VibrationBatch` [s].
+    pub vibration_batch_s: f64,
+    /// Rate of the `MeshForceBatch` samples [Hz]; engine samples are decimated by
+    /// `round(sample_rate / this)`.
+    pub mesh_force_rate_hz: f64,
+    /// Length of one `MeshForceBatch` [s].
+    pub mesh_force_batch_s: f64,
+    /// Rate of `JointState` messages [Hz].
+    pub joint_state_rate_hz: f64,
+    /// Rate of `Energies` messages [Hz] (emitted at chunk boundaries by the caller).
+    pub energy_rate_hz: f64,
+}
+
+impl Default for BatchSettings {
+    /// The node's defaults (`config/gearbox_twin_node.yaml`).
+    fn default() -> Self {
+        BatchSettings {
+            frame_id: "gearbox_housing".into(),
+            vibration_batch_s: 0.02,
+            mesh_force_rate_hz: 5120.0,
+            mesh_force_batch_s: 0.02,
+            joint_state_rate_hz: 50.0,
+            energy_rate_hz: 10.0,
+        }
+    }
+}
+
+/// One message produced by the [`Batcher`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum BatchMessage {
+    /// `vibration`.
+    Vibration(VibrationBatch),
+    /// `mesh_forces`.
+    MeshForces(MeshForceBatch),
+    /// `load_sharing`.
+    LoadSharing(LoadSharing),
+    /// `energies`.
+    Energies(Energies),
+    /// `joint_states`.
+    JointState(JointState),
+}
+
+/// Batches engine samples into messages of type `O` (anything a [`BatchMessage`] converts
+/// into), appended to [`Batcher::out`] in the order they complete.
+pub struct Batcher<O> {
+    fs: f64,
+    frame_id: String,
+    channel_names: Vec<String>,
+    frame_ids: Vec<String>,
+    units: Vec<String>,
+    mesh_names: Vec<String>,
+    body_names: Vec<String>,
+    /// Clock time of sample time 0 [ns].
+    pub epoch_ns: i64,
+
+    vib_target: usize,
+    vib: Option<VibrationBatch>,
+    vib_bad: bool,
+
+    mesh_dec: u64,
+    mesh_rate: f64,
+    mesh_target: usize,
+    mesh: Option<MeshForceBatch>,
+    mesh_bad: bool,
+
+    js_dec: u64,
+
+    ls: LoadSharingAccumulator,
+    ls_start_ns: Option<i64>,
+
+    /// Completed messages, oldest first; the caller drains it.
+    pub out: Vec<O>,
+    /// Messages withheld because they held non-finite values (since the caller last took it).
+    pub nonfinite: u64,
+}
+
+impl<O: From<BatchMessage>> Batcher<O> {
+    /// A batcher for `model` sampled at `fs` [Hz], stamping with `epoch_ns` + simulated time.
+    pub fn new(model: &Model, fs: f64, s: &BatchSettings, epoch_ns: i64) -> Batcher<O> {
+        let mesh_dec = ((fs / s.mesh_force_rate_hz).round() as u64).max(1);
+        let mesh_rate = fs / mesh_dec as f64;
+        Batcher {
+            fs,
+            frame_id: s.frame_id.clone(),
+            channel_names: model.vibration_channel_names().to_vec(),
+            frame_ids: model.vibration_frame_ids().to_vec(),
+            units: model.vibration_units().to_vec(),
+            mesh_names: model.mesh_names().to_vec(),
+            body_names: model.body_names().to_vec(),
+            epoch_ns,
+            vib_target: ((s.vibration_batch_s * fs).round() as usize).max(1),
+            vib: None,
+            vib_bad: false,
+            mesh_dec,
+            mesh_rate,
+            mesh_target: ((s.mesh_force_batch_s * mesh_rate).round() as usize).max(1),
+            mesh: None,
+            mesh_bad: false,
+            js_dec: ((fs / s.joint_state_rate_hz).round() as u64).max(1),
+            ls: LoadSharingAccumulator::from_config(model),
+            ls_start_ns: None,
+            out: Vec::new(),
+            nonfinite: 0,
+        }
+    }
+
+    /// Clock time of simulated time `time_s` [ns].
+    pub fn stamp_ns(&self, time_s: f64) -> i64 {
+        self.epoch_ns + (time_s * 1e9).round() as i64
+    }
+
+    /// A header stamped `ns` in the batcher's frame.
+    pub fn header(&self, ns: i64) -> Header {
+        Header {
+            stamp: Time::from_nanos(ns),
+            frame_id: self.frame_id.clone(),
+        }
+    }
+
+    /// Emit partial batches (so that indices stay contiguous across a rebuild or reset, and
+    /// nothing is lost at the end of a recording).
+    pub fn flush(&mut self) {
+        if let Some(v) = self.vib.take()
+            && v.samples_per_channel > 0
+        {
+            self.emit_vib(v);
+        }
+        if let Some(m) = self.mesh.take()
+            && m.samples_per_mesh > 0
+        {
+            self.emit_mesh(m);
+        }
+    }
+
+    /// Append an `Energies` message stamped at simulated time `time_s`, unless it holds a
+    /// non-finite value (then it is counted in [`Batcher::nonfinite`]).
+    pub fn push_energies(&mut self, time_s: f64, e: outputs::Energies) {
+        let finite = e
+            .kinetic_energy_j
+            .iter()
+            .chain(&e.support_strain_energy_j)
+            .chain(&e.mesh_strain_energy_j)
+            .all(|x| x.is_finite());
+        if !finite {
+            self.nonfinite += 1;
+            return;
+        }
+        let header = self.header(self.stamp_ns(time_s));
+        self.out.push(O::from(BatchMessage::Energies(Energies {
+            header,
+            body_names: e.body_names,
+            kinetic_energy_j: e.kinetic_energy_j,
+            support_names: e.support_names,
+            support_strain_energy_j: e.support_strain_energy_j,
+            mesh_names: e.mesh_names,
+            mesh_strain_energy_j: e.mesh_strain_energy_j,
+        })));
+    }
+
+    fn emit_vib(&mut self, v: VibrationBatch) {
+        if std::mem::take(&mut self.vib_bad) {
+            self.nonfinite += 1;
+        } else {
+            self.out.push(O::from(BatchMessage::Vibration(v)));
+        }
+    }
+
+    fn emit_mesh(&mut self, m: MeshForceBatch) {
+        if std::mem::take(&mut self.mesh_bad) {
+            self.nonfinite += 1;
+        } else {
+            self.out.push(O::from(BatchMessage::MeshForces(m)));
+        }
+    }
+}
+
+impl<O: From<BatchMessage>> OutputSink for Batcher<O> {
+    fn sample(&mut self, s: &SampleView<'_>) {
+        let ns = self.stamp_ns(s.time_s);
+        // Vibration.
+        if self.vib.is_none() {
+            let nch = self.channel_names.len();
+            self.vib = Some(VibrationBatch {
+                header: self.header(ns),
+                sample_rate_hz: self.fs,
+                first_sample_index: s.index,
+                samples_per_channel: 0,
+                channel_names: self.channel_names.clone(),
+                frame_ids: self.frame_ids.clone(),
+                units: self.units.clone(),
+                data: Vec::with_capacity(self.vib_target * nch),
+            });
+        }
+        let vib = self.vib.as_mut().expect("created above");
+        if s.vibration.iter().any(|x| !x.is_finite()) {
+            self.vib_bad = true;
+        }
+        vib.data.extend_from_slice(s.vibration);
+        vib.samples_per_channel += 1;
+        if vib.samples_per_channel as usize >= self.vib_target {
+            let v = self.vib.take().expect("present");
+            self.emit_vib(v);
+        }
+
+        // Mesh forces, decimated.
+        if s.index.is_multiple_of(self.mesh_dec) {
+            if self.mesh.is_none() {
+                let nm = self.mesh_names.len();
+                self.mesh = Some(MeshForceBatch {
+                    header: self.header(ns),
+                    sample_rate_hz: self.mesh_rate,
+                    first_sample_index: s.index / self.mesh_dec,
+                    samples_per_mesh: 0,
+                    mesh_names: self.mesh_names.clone(),
+                    force_n: Vec::with_capacity(self.mesh_target * nm),
+                    deflection_m: Vec::with_capacity(self.mesh_target * nm),
+                    contact_state: Vec::with_capacity(self.mesh_target * nm),
+                });
+            }
+            let m = self.mesh.as_mut().expect("created above");
+            if s.mesh_force_n
+                .iter()
+                .chain(s.mesh_deflection_m)
+                .any(|x| !x.is_finite())
+            {
+                self.mesh_bad = true;
+            }
+            m.force_n.extend_from_slice(s.mesh_force_n);
+            m.deflection_m.extend_from_slice(s.mesh_deflection_m);
+            m.contact_state.extend(s.contact.iter().map(|c| *c as u8));
+            m.samples_per_mesh += 1;
+            if m.samples_per_mesh as usize >= self.mesh_target {
+                let m = self.mesh.take().expect("present");
+                self.emit_mesh(m);
+            }
+        }
+
+        // Joint states.
+        if s.index.is_multiple_of(self.js_dec) {
+            let finite = s
+                .spin_angle_rad
+                .iter()
+                .chain(s.spin_speed_rad_s)
+                .all(|x| x.is_finite());
+            if finite {
+                let wrap = |a: f64| {
+                    let w = a.rem_euclid(std::f64::consts::TAU);
+                    if w > std::f64::consts::PI {
+                        w - std::f64::consts::TAU
+                    } else {
+                        w
+                    }
+                };
+                let header = self.header(ns);
+                self.out.push(O::from(BatchMessage::JointState(JointState {
+                    header,
+                    name: self.body_names.clone(),
+                    position: s.spin_angle_rad.iter().map(|a| wrap(*a)).collect(),
+                    velocity: s.spin_speed_rad_s.to_vec(),
+                    effort: Vec::new(),
+                })));
+            } else {
+                self.nonfinite += 1;
+            }
+        }
+
+        // Load sharing.
+        if self.ls_start_ns.is_none() {
+            self.ls_start_ns = Some(ns);
+        }
+        if let Some(w) = self.ls.push(s) {
+            let start = self.ls_start_ns.take().unwrap_or(ns);
+            let values = [w.b_s, w.b_s_prime, w.b_r, w.b_r_prime];
+            if values
+                .iter()
+                .chain(&w.sun_left)
+                .chain(&w.ring_left)
+                .all(|x| x.is_finite())
+            {
+                let header = self.header(start);
+                self.out
+                    .push(O::from(BatchMessage::LoadSharing(LoadSharing {
+                        header,
+                        window_s: w.window_s,
+                        planet_names: w.planet_names,
+                        sun_left: w.sun_left,
+                        sun_right: w.sun_right,
+                        ring_left: w.ring_left,
+                        ring_right: w.ring_right,
+                        sun_left_mean: w.sun_left_mean,
+                        sun_right_mean: w.sun_right_mean,
+                        ring_left_mean: w.ring_left_mean,
+                        ring_right_mean: w.ring_right_mean,
+                        b_s: w.b_s,
+                        b_s_prime: w.b_s_prime,
+                        b_r: w.b_r,
+                        b_r_prime: w.b_r_prime,
+                    })));
+            } else {
+                self.nonfinite += 1;
+            }
+        }
+    }
+}

@@ -1,0 +1,107 @@
+//! Recordings: the node's message batching (pure, shared with the node) and rosbag2/MCAP
+//! bags (files; front-end code like `studies::cli`).
+//!
+//! - [`batch`]: engine samples → the node's messages ([`batch::Batcher`]).
+//! - [`bag`]: a generic rosbag2 (MCAP storage) writer and reader.
+//! - [`NodeRecorder`]: the node's topics in a bag, for `gearbox_twin run`.
+//!
+//! Adding a topic to offline bags is one call: implement [`bag::RosMessage`] for its struct
+//! (type name and `include_str!` of its `.msg`), then `writer.add_typed_topic::<T>("/name")`
+//! and `writer.write(id, log_time_ns, &msg)`.
+
+pub mod bag;
+pub mod batch;
+
+use std::path::Path;
+
+use bag::{BagError, BagInfo, BagOptions, BagWriter, TopicId};
+use batch::BatchMessage;
+
+use crate::messages::builtin_interfaces::Time;
+use crate::messages::gearbox_twin_msgs::{Energies, LoadSharing, MeshForceBatch, VibrationBatch};
+use crate::messages::sensor_msgs::JointState;
+
+/// The node's topic names (in the root namespace, as `gearbox_twin_node` without
+/// `__ns` publishes them).
+pub const TOPIC_VIBRATION: &str = "/vibration";
+/// See [`TOPIC_VIBRATION`].
+pub const TOPIC_MESH_FORCES: &str = "/mesh_forces";
+/// See [`TOPIC_VIBRATION`].
+pub const TOPIC_LOAD_SHARING: &str = "/load_sharing";
+/// See [`TOPIC_VIBRATION`].
+pub const TOPIC_ENERGIES: &str = "/energies";
+/// See [`TOPIC_VIBRATION`].
+pub const TOPIC_JOINT_STATES: &str = "/joint_states";
+
+/// A bag with the node's topics; [`NodeRecorder::write`] takes the [`batch::Batcher`]'s
+/// messages.
+///
+/// Log time of a message = the simulated instant its data were complete, i.e. when the node
+/// (time_mode fast) would publish it: the last sample of a batch, the end of a load-sharing
+/// window, the stamp of an energy or joint-state sample.
+pub struct NodeRecorder {
+    /// The bag (add further topics to it directly).
+    pub writer: BagWriter,
+    vibration: TopicId,
+    mesh_forces: TopicId,
+    load_sharing: TopicId,
+    energies: TopicId,
+    joint_states: TopicId,
+}
+
+fn ns(t: Time) -> u64 {
+    t.to_nanos().max(0) as u64
+}
+
+fn after(t: Time, seconds: f64) -> u64 {
+    ns(t) + (seconds.max(0.0) * 1e9).round() as u64
+}
+
+impl NodeRecorder {
+    /// Create the bag directory `dir` with the node's five topics.
+    pub fn create(dir: &Path, opts: BagOptions) -> Result<NodeRecorder, BagError> {
+        let mut writer = BagWriter::create(dir, opts)?;
+        let vibration = writer.add_typed_topic::<VibrationBatch>(TOPIC_VIBRATION)?;
+        let mesh_forces = writer.add_typed_topic::<MeshForceBatch>(TOPIC_MESH_FORCES)?;
+        let load_sharing = writer.add_typed_topic::<LoadSharing>(TOPIC_LOAD_SHARING)?;
+        let energies = writer.add_typed_topic::<Energies>(TOPIC_ENERGIES)?;
+        let joint_states = writer.add_typed_topic::<JointState>(TOPIC_JOINT_STATES)?;
+        Ok(NodeRecorder {
+            writer,
+            vibration,
+            mesh_forces,
+            load_sharing,
+            energies,
+            joint_states,
+        })
+    }
+
+    /// Write one message of the batcher.
+    pub fn write(&mut self, m: &BatchMessage) -> Result<(), BagError> {
+        match m {
+            BatchMessage::Vibration(v) => {
+                let last = v.samples_per_channel.saturating_sub(1) as f64 / v.sample_rate_hz;
+                self.writer
+                    .write(self.vibration, after(v.header.stamp, last), v)
+            }
+            BatchMessage::MeshForces(f) => {
+                let last = f.samples_per_mesh.saturating_sub(1) as f64 / f.sample_rate_hz;
+                self.writer
+                    .write(self.mesh_forces, after(f.header.stamp, last), f)
+            }
+            BatchMessage::LoadSharing(l) => {
+                self.writer
+                    .write(self.load_sharing, after(l.header.stamp, l.window_s), l)
+            }
+            BatchMessage::Energies(e) => self.writer.write(self.energies, ns(e.header.stamp), e),
+            BatchMessage::JointState(j) => {
+                self.writer.write(self.joint_states, ns(j.header.stamp), j)
+            }
+        }
+    }
+
+    /// Finish the bag (see [`BagWriter::finish`]).
+    pub fn finish(self) -> Result<BagInfo, BagError> {
+        self.writer.finish()
+    }
+}
