@@ -206,3 +206,163 @@ fn spectrum_of_a_time_series_labels_its_combination_tones() {
     let e = spectrum_command(&o).unwrap_err();
     assert!(matches!(study_error(&e), StudyError::Input(_)), "{e}");
 }
+
+/// `gearbox_twin run` (the binary) into a fresh directory; returns it.
+fn offline_run(name: &str, duration: &str) -> PathBuf {
+    let out = tmp(name);
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_gearbox_twin"))
+        .args(["run", "--duration", duration, "--settle", "0.01", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    out
+}
+
+#[test]
+fn run_bag_metadata_agrees_with_its_mcap_summary() {
+    use gearbox_twin::recording::bag::{BagReader, OfferedQos, QosProfile};
+    let out = offline_run("bag_meta", "0.12"); // one 0.1 s load-sharing window
+    let bag = BagReader::open(&out.join("bag")).unwrap();
+    let info = &bag.info;
+    assert_eq!(info.version, 9);
+    assert_eq!(info.storage_identifier, "mcap");
+    assert_eq!(info.relative_file_paths, ["bag_0.mcap"]);
+    let sums = bag.summaries().unwrap();
+    assert_eq!(sums.len(), 1);
+    let s = &sums[0];
+    let stats = s.stats.as_ref().expect("statistics record");
+    assert_eq!(stats.message_count, info.message_count);
+    assert_eq!(info.files[0].message_count, info.message_count);
+    assert_eq!(
+        stats.message_start_time,
+        info.starting_time.nanoseconds_since_epoch
+    );
+    assert_eq!(
+        stats.message_end_time - stats.message_start_time,
+        info.duration.nanoseconds
+    );
+    assert_eq!(info.topics_with_message_count.len(), 5);
+    for t in &info.topics_with_message_count {
+        let md = &t.topic_metadata;
+        let (id, ch) = s
+            .channels
+            .iter()
+            .find(|(_, c)| c.topic == md.name)
+            .unwrap_or_else(|| panic!("no channel {}", md.name));
+        assert_eq!(
+            stats.channel_message_counts.get(id).copied(),
+            Some(t.message_count)
+        );
+        assert!(t.message_count > 0, "{}", md.name);
+        assert_eq!(ch.message_encoding, "cdr");
+        let schema = ch.schema.as_ref().expect("schema");
+        assert_eq!(schema.name, md.type_name);
+        assert_eq!(schema.encoding, "ros2msg");
+        let def = std::str::from_utf8(&schema.data).unwrap();
+        assert!(def.contains("\nMSG: std_msgs/Header\n"), "{def}");
+        // the channel's QoS is the same list as metadata.yaml's (rosbags matches them)
+        let from_channel: Vec<QosProfile> =
+            serde_yaml_ng::from_str(&ch.metadata["offered_qos_profiles"]).unwrap();
+        assert_eq!(md.offered_qos_profiles, OfferedQos::List(from_channel));
+    }
+    // every message is counted where metadata.yaml says
+    let mut counts = std::collections::BTreeMap::<String, u64>::new();
+    bag.for_each(None, |m| {
+        *counts.entry(m.topic.to_string()).or_default() += 1;
+        Ok(())
+    })
+    .unwrap();
+    for t in &info.topics_with_message_count {
+        assert_eq!(counts[&t.topic_metadata.name], t.message_count);
+    }
+    // the custom types' schemas are the msg/ files verbatim (include_str!)
+    let vib = s
+        .schemas
+        .values()
+        .find(|x| x.name == "gearbox_twin_msgs/msg/VibrationBatch")
+        .unwrap();
+    let text = std::fs::read_to_string("msg/msg/VibrationBatch.msg").unwrap();
+    assert!(
+        std::str::from_utf8(&vib.data)
+            .unwrap()
+            .starts_with(text.trim_end())
+    );
+}
+
+#[test]
+fn spectrum_of_a_bag_finds_the_mesh_line_and_rejects_bad_input() {
+    use gearbox_twin::studies::cli::{BagSpectrumOptions, bag_spectrum_command};
+    let out = offline_run("bag_spec", "0.1");
+    let spec_out = tmp("bag_spec_out");
+    let mut o = BagSpectrumOptions {
+        bag: out.join("bag"),
+        topic: "vibration".into(),
+        channel: None,
+        out: spec_out.clone(),
+        settle_s: 0.02,
+        segment_s: 0.04,
+        config: None,
+        peaks: PeakOptions::default(),
+    };
+    let r = bag_spectrum_command(&o).unwrap();
+    assert_eq!(r.topic, "/vibration");
+    assert_eq!(r.gaps, 0);
+    assert_eq!(r.speed_source, "joint_states");
+    assert_eq!(r.samples, (0.08 * 51200.0) as usize);
+    // f_m = Z_s f_s = 48 x 150 Hz (star gearbox, carrier held) is labelled in the housing
+    // accelerometer, and it is the largest line above 1 kHz
+    let fm = r
+        .report
+        .peaks
+        .iter()
+        .filter(|p| p.frequency_hz > 1000.0)
+        .max_by(|a, b| a.amplitude.total_cmp(&b.amplitude))
+        .unwrap();
+    assert!(
+        (fm.frequency_hz - 7200.0).abs() < r.report.resolution_hz,
+        "{fm:?}"
+    );
+    assert_eq!(fm.label.text(), "f_m");
+    for f in [
+        "peaks.csv",
+        "peaks.json",
+        "spectrum.png",
+        "bag_spectrum.json",
+    ] {
+        assert!(spec_out.join(f).is_file(), "{f}");
+    }
+    // mesh forces by mesh name
+    o.topic = "/mesh_forces".into();
+    o.channel = Some("ring_planet2_right".into());
+    let r = bag_spectrum_command(&o).unwrap();
+    assert_eq!(r.channel, "ring_planet2_right");
+    assert_eq!(r.report.sample_rate_hz, 5120.0);
+    // bad input: a clear StudyError::Input (exit code 2)
+    for (bag, topic, channel) in [
+        (out.join("bag"), "nope", None),
+        (out.join("bag"), "energies", None),
+        (out.join("bag"), "vibration", Some("no_such_channel")),
+        (out.join("no_bag_here"), "vibration", None),
+    ] {
+        o.bag = bag;
+        o.topic = topic.into();
+        o.channel = channel.map(String::from);
+        let e = bag_spectrum_command(&o).unwrap_err();
+        assert_eq!(study_error(&e).exit_code(), 2, "{e}");
+    }
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_gearbox_twin"))
+        .args(["spectrum", "--topic", "nope", "--bag"])
+        .arg(out.join("bag"))
+        .arg("--out")
+        .arg(tmp("bag_spec_cli"))
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(err.contains("has no topic `nope`"), "{err}");
+}

@@ -8,6 +8,7 @@
 # Extra arguments go to pytest, e.g. `tests/interop/run.sh -k golden -x`.
 # Environment: GEARBOX_TWIN_VENV (venv path), GEARBOX_TWIN_INTEROP_TIMEOUT (seconds, default 900),
 #              GEARBOX_TWIN_NODE_BIN (node binary; default: build the release one),
+#              GEARBOX_TWIN_CLI_BIN (gearbox_twin binary; default: build the release one),
 #              GEARBOX_TWIN_SOAK_S (soak length, >= 60 s).
 # Exit: pytest's exit code; "no tests collected" (pytest's 5) is turned into a failure (1);
 #       124 if the time limit was hit.
@@ -27,6 +28,12 @@ if [[ -z "${GEARBOX_TWIN_NODE_BIN:-}" ]]; then
     echo "[interop] cargo build --release --bin gearbox_twin_node"
     (cd "${repo}" && cargo build --release --bin gearbox_twin_node)
     export GEARBOX_TWIN_NODE_BIN="${CARGO_TARGET_DIR:-${repo}/target}/release/gearbox_twin_node"
+fi
+# The offline program (tests/interop/test_offline_bag.py: bags written by `gearbox_twin run`).
+if [[ -z "${GEARBOX_TWIN_CLI_BIN:-}" ]]; then
+    echo "[interop] cargo build --release --bin gearbox_twin"
+    (cd "${repo}" && cargo build --release --bin gearbox_twin)
+    export GEARBOX_TWIN_CLI_BIN="${CARGO_TARGET_DIR:-${repo}/target}/release/gearbox_twin"
 fi
 
 # Quote the arguments for the command line that netns.sh evaluates.

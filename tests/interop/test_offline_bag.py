@@ -240,3 +240,49 @@ def test_joint_states_carry_the_input_speed(decoded):
     k = list(js[0].name).index("sun")
     w = np.array([m.velocity[k] for m in js[len(js) // 2 :]])
     assert np.all(np.abs(w - SPEED_9000_RPM) < 0.01 * SPEED_9000_RPM)
+
+
+def test_spectrum_reads_a_rosbags_recording_like_the_live_test(offline_run, tmp_path):
+    """`gearbox_twin spectrum --bag` on a bag written by the rosbags writer, as
+    test_node_bag.py records the live node (namespaced topics, rosbags' own metadata.yaml,
+    no QoS profiles), with a lost message: the longest gap-free stretch is analysed."""
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+    out, _ = offline_run
+    ts = typestore_with_msgs()
+    live = tmp_path / "live_style"
+    with Reader(out / "bag") as r, Writer(live, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {
+            c.topic: w.add_connection("/gbt_ns" + c.topic, c.msgtype, typestore=ts)
+            for c in r.connections
+        }
+        k = 0
+        for c, t, raw in r.messages():
+            if c.topic == "/vibration":
+                k += 1
+                if k == 5:  # drop one batch: a gap after 4 x 20 ms
+                    continue
+            w.write(conns[c.topic], t, bytes(raw))
+    spec = tmp_path / "spec"
+    proc = subprocess.run(
+        [cli_binary(), "spectrum", "--bag", str(live), "--topic", "vibration", "--out", str(spec)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    with open(spec / "bag_spectrum.json") as fh:
+        res = json.load(fh)
+    assert res["topic"] == "/gbt_ns/vibration"
+    assert res["gaps"] == 1
+    assert res["speed_source"] == "joint_states"
+    assert res["samples"] == round((DURATION_S - 5 * 0.02) * 51200)
+    fm = max((p for p in res["report"]["peaks"] if p["frequency_hz"] > 1000), key=lambda p: p["amplitude"])
+    assert abs(fm["frequency_hz"] - Z_SUN * SPEED_9000_RPM / (2 * math.pi)) <= res["report"]["resolution_hz"]
+    bad = subprocess.run(
+        [cli_binary(), "spectrum", "--bag", str(live), "--topic", "/vibration_nope", "--out", str(spec)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert bad.returncode == 2 and "has no topic" in bad.stderr
