@@ -493,14 +493,16 @@ fn bench(cfg: &GearboxConfig, duration: f64, json: bool) -> Result<()> {
 /// Collects the time series written to CSV and used for plots and spectra.
 struct RunSink<W: Write> {
     summary: SummarySink,
-    csv: csv::Writer<W>,
+    /// `timeseries.csv` after its header (plain numbers: written directly, one reused line
+    /// buffer, no allocation per sample).
+    csv: W,
     every: usize,
     skip: u64,
-    record: Vec<String>,
+    line: String,
     sp1: Vec<f64>,
     rp1: Vec<f64>,
     t: Vec<f64>,
-    err: Option<csv::Error>,
+    err: Option<std::io::Error>,
     /// Mesh indices of planet 1's sun–planet and ring–planet (left or single) meshes.
     sp1_index: usize,
     rp1_index: usize,
@@ -520,21 +522,26 @@ impl<W: Write> OutputSink for RunSink<W> {
             self.rp1.push(s.mesh_force_n[self.rp1_index]);
         }
         if (s.index as usize).is_multiple_of(self.every) && self.err.is_none() {
-            self.record.clear();
-            self.record.push(format!("{:.9}", s.time_s));
-            self.record
-                .push(format!("{:.6}", s.inputs.input_speed_rad_s));
-            self.record.push(format!("{:.6}", s.inputs.load_torque_n_m));
+            use std::fmt::Write as _;
+            let l = &mut self.line;
+            l.clear();
+            // formatting into a String cannot fail
+            let _ = write!(
+                l,
+                "{:.9},{:.6},{:.6}",
+                s.time_s, s.inputs.input_speed_rad_s, s.inputs.load_torque_n_m
+            );
             for f in s.mesh_force_n {
-                self.record.push(format!("{f:.6}"));
+                let _ = write!(l, ",{f:.6}");
             }
             for c in s.contact {
-                self.record.push((*c as u8).to_string());
+                let _ = write!(l, ",{}", *c as u8);
             }
             for a in s.vibration {
-                self.record.push(format!("{a:.6}"));
+                let _ = write!(l, ",{a:.6}");
             }
-            if let Err(e) = self.csv.write_record(&self.record) {
+            l.push('\n');
+            if let Err(e) = self.csv.write_all(self.line.as_bytes()) {
                 self.err = Some(e);
             }
         }
@@ -582,8 +589,11 @@ fn run_scenario(
             }),
     );
     let file = fs::File::create(out.join("timeseries.csv"))?;
-    let mut csv = csv::Writer::from_writer(std::io::BufWriter::new(file));
+    let mut csv = csv::Writer::from_writer(std::io::BufWriter::with_capacity(1 << 20, file));
     csv.write_record(&header)?;
+    let csv = csv
+        .into_inner()
+        .map_err(|e| anyhow::anyhow!("timeseries.csv: {}", e.error()))?;
     let mesh_names = model.mesh_names().to_vec();
     let planet1_mesh = |kind| {
         model
@@ -614,7 +624,7 @@ fn run_scenario(
         csv,
         every,
         skip: (settle * fs_hz) as u64,
-        record: Vec::new(),
+        line: String::with_capacity(1024),
         sp1: Vec::new(),
         rp1: Vec::new(),
         t: Vec::new(),
