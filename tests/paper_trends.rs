@@ -143,3 +143,33 @@ fn backlash_has_no_effect_while_the_back_flank_never_touches() {
     assert!(rel(narrow.sun_planet_peak_force_n, wide.sun_planet_peak_force_n) < 1e-6);
     assert!(rel(narrow.contact_loss_fraction, wide.contact_loss_fraction) < 1e-6);
 }
+
+#[test]
+fn support_strain_energy_follows_the_bearing_stiffness_and_grows_with_load() {
+    // Fig. 12 (paper): the ring support stores far less than the planet bearings, and the
+    // right (softer) planet bearing more than the left. For one planet the two bearings share
+    // the planet load; with E = F^2 / (2 k) the softer bearing stores more (config: radial
+    // 5e8 N/m left, 3e8 N/m right). Fig. 13(c): strain energy rises steeply with load —
+    // quadratically in a linear support (E ~ F^2), so x 4 from 100 % to 200 % (load_200pct
+    // vs the rated default, both with small TE, contact never lost).
+    let heavy = metrics("load_200pct");
+    let e = |m: &RunMetrics, name: &str| {
+        let k = m
+            .support_names
+            .iter()
+            .position(|n| n == name)
+            .unwrap_or_else(|| panic!("no support {name}"));
+        m.support_strain_energy_j[k].mean
+    };
+    for p in 1..=5 {
+        let (l, r) = (
+            e(&heavy, &format!("planet{p}_bearing_left")),
+            e(&heavy, &format!("planet{p}_bearing_right")),
+        );
+        assert!(r > l, "planet {p}: right {r} J <= left {l} J");
+        assert!(e(&heavy, "ring_support") < 0.1 * l, "ring support vs planet {p}");
+    }
+    let rated = run_config(&gearbox_twin::GearboxConfig::embedded_default(), &SETTINGS).unwrap();
+    let ratio = e(&heavy, "planet1_bearing_right") / e(&rated, "planet1_bearing_right");
+    assert!((ratio - 4.0).abs() < 0.4, "E(200 %) / E(100 %) = {ratio}");
+}

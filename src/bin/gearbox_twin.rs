@@ -187,6 +187,16 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
     },
+    /// Run the paper's scenarios (config/paper/*.yaml) and the energy cases and write the
+    /// report (README.md with our results beside the paper's claims, PNGs, results.json).
+    PaperReport {
+        /// Output directory.
+        #[arg(long, default_value = "docs/paper")]
+        out: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
     /// Measure the real-time factor on one thread.
     Bench {
         #[command(flatten)]
@@ -393,6 +403,16 @@ fn run(cli: Cli) -> Result<()> {
                     p.label.text()
                 );
             }
+            Ok(())
+        }
+        Command::PaperReport { out, jobs } => {
+            let wall = gearbox_twin::report::paper::paper_report_command(
+                &gearbox_twin::report::paper::PaperReportOptions {
+                    out: out.clone(),
+                    jobs,
+                },
+            )?;
+            eprintln!("paper report in {:.1} s; wrote {}", wall, out.display());
             Ok(())
         }
         Command::Convergence {

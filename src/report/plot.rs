@@ -78,12 +78,18 @@ fn bounds(series: &[Series<'_>], log_y: bool) -> (f64, f64, f64, f64) {
 impl LineChart<'_> {
     /// Writes a 1200×700 PNG.
     pub fn write_png(&self, path: &Path) -> Result<(), PlotError> {
+        self.write_png_sized(path, (1200, 700))
+    }
+
+    /// Writes a PNG of `size` pixels (width, height). Series of at most 20 points get a
+    /// marker on each point.
+    pub fn write_png_sized(&self, path: &Path, size: (u32, u32)) -> Result<(), PlotError> {
         register_font();
         let err = |e: &dyn std::fmt::Display| PlotError {
             path: path.display().to_string(),
             reason: e.to_string(),
         };
-        let root = BitMapBackend::new(path, (1200, 700)).into_drawing_area();
+        let root = BitMapBackend::new(path, size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let (x0, x1, y0, y1) = bounds(&self.series, self.log_y);
         let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
@@ -121,6 +127,18 @@ impl LineChart<'_> {
                         .legend(move |(x, y)| {
                             PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3))
                         });
+                    if s.x.len() <= 20 {
+                        chart
+                            .draw_series(
+                                s.x.iter()
+                                    .zip(s.y)
+                                    .filter(|(a, b)| {
+                                        a.is_finite() && b.is_finite() && (!self.log_y || **b > 0.0)
+                                    })
+                                    .map(|(a, b)| Circle::new((*a, *b), 4, c.filled())),
+                            )
+                            .map_err(|e| err(&e))?;
+                    }
                 }
                 chart
                     .configure_series_labels()

@@ -858,6 +858,32 @@ pub fn spectrum_report(
     peaks: &PeakOptions,
     out: &Path,
 ) -> Result<SpectrumReport> {
+    spectrum_report_sized(
+        x,
+        fs_hz,
+        basis,
+        channel,
+        source,
+        segment_s,
+        peaks,
+        out,
+        (1400, 800),
+    )
+}
+
+/// [`spectrum_report`] with PNGs of `size` pixels (width, height).
+#[allow(clippy::too_many_arguments)]
+pub fn spectrum_report_sized(
+    x: &[f64],
+    fs_hz: f64,
+    basis: &Basis,
+    channel: &str,
+    source: &str,
+    segment_s: f64,
+    peaks: &PeakOptions,
+    out: &Path,
+    size: (u32, u32),
+) -> Result<SpectrumReport> {
     let basis = *basis;
     if x.len() < 64 || x.iter().any(|v| !v.is_finite()) || !(fs_hz.is_finite() && fs_hz > 0.0) {
         return Err(StudyError::Input(format!(
@@ -933,6 +959,7 @@ pub fn spectrum_report(
         &report.peaks,
         (0.0, fs_hz / 2.0),
         14,
+        size,
     )?;
     let span = 8.0 * basis.sun_hz.max(basis.planet_hz);
     draw_labelled_spectrum(
@@ -943,12 +970,14 @@ pub fn spectrum_report(
         &report.peaks,
         ((basis.mesh_hz - span).max(0.0), basis.mesh_hz + span),
         24,
+        size,
     )?;
     Ok(report)
 }
 
 /// A log-amplitude spectrum in `[f0, f1]` with markers on every peak and labels on the
 /// largest `max_labels` that do not overlap an already placed label.
+#[allow(clippy::too_many_arguments)]
 fn draw_labelled_spectrum(
     path: &Path,
     title: &str,
@@ -957,6 +986,7 @@ fn draw_labelled_spectrum(
     peaks: &[Peak],
     (f0, f1): (f64, f64),
     max_labels: usize,
+    size: (u32, u32),
 ) -> Result<()> {
     crate::report::plot::register_font();
     let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("drawing {}: {e}", path.display());
@@ -968,7 +998,7 @@ fn draw_labelled_spectrum(
         .collect();
     let ymax = pts.iter().map(|p| p.1).fold(1e-300, f64::max);
     let (y0, y1) = (ymax * 1e-6, ymax * 8.0);
-    let root = BitMapBackend::new(path, (1400, 800)).into_drawing_area();
+    let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
