@@ -207,7 +207,7 @@ pub fn paper_report_command(opts: &PaperReportOptions) -> Result<f64> {
             &r.sp1,
             fs_hz,
             &r.metrics.characteristic_frequencies_hz,
-            "F_sp1 (sun-planet 1, left) [N]",
+            "F_sp1 [N]",
             name,
             0.1,
             &PeakOptions::default(),
@@ -268,10 +268,10 @@ pub fn paper_report_command(opts: &PaperReportOptions) -> Result<f64> {
                     log_y: bool|
      -> Result<()> {
         let labels = [
-            "b̄_s (sun, left)",
-            "b̄_s' (sun, right)",
-            "b̄_r (ring, left)",
-            "b̄_r' (ring, right)",
+            "mean b_s (sun, left)",
+            "mean b_s' (sun, right)",
+            "mean b_r (ring, left)",
+            "mean b_r' (ring, right)",
         ];
         let ys: Vec<Vec<f64>> = (0..4)
             .map(|k| names.iter().map(|n| bbar(n)[k]).collect())

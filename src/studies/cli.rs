@@ -1001,7 +1001,10 @@ fn draw_labelled_spectrum(
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 24))
+        .caption(
+            title,
+            ("sans-serif", (f64::from(size.0) / 56.0).clamp(14.0, 24.0)),
+        )
         .margin(15)
         .x_label_area_size(50)
         .y_label_area_size(90)
