@@ -167,7 +167,10 @@ fn support_strain_energy_follows_the_bearing_stiffness_and_grows_with_load() {
             e(&heavy, &format!("planet{p}_bearing_right")),
         );
         assert!(r > l, "planet {p}: right {r} J <= left {l} J");
-        assert!(e(&heavy, "ring_support") < 0.1 * l, "ring support vs planet {p}");
+        assert!(
+            e(&heavy, "ring_support") < 0.1 * l,
+            "ring support vs planet {p}"
+        );
     }
     let rated = run_config(&gearbox_twin::GearboxConfig::embedded_default(), &SETTINGS).unwrap();
     let ratio = e(&heavy, "planet1_bearing_right") / e(&rated, "planet1_bearing_right");
