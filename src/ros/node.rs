@@ -647,7 +647,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
                         Output::LoadSharing(m) => p_ls.publish(m).map_err(|e| format!("{e:?}")),
                         Output::Energies(m) => p_en.publish(m).map_err(|e| format!("{e:?}")),
                         Output::FaultState(m) => p_fs.publish(m).map_err(|e| format!("{e:?}")),
-                        Output::Features(w) => match super::physics::features_message(&w) {
+                        Output::Features(w) => match w.message() {
                             Some(m) => p_feat.publish(m).map_err(|e| format!("{e:?}")),
                             None => {
                                 stats.lock().expect("stats lock").nonfinite_batches += 1;

@@ -25,19 +25,16 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use crate::config::GearboxConfig;
-use crate::faults::FaultState as EngineFaultState;
-use crate::indicators;
 use crate::messages::builtin_interfaces::Time;
 use crate::messages::gearbox_twin_msgs::{
-    ConditionFeatures, Energies, Fault, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
+    Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
 };
 use crate::messages::rosgraph_msgs::Clock;
 use crate::messages::sensor_msgs::JointState;
-use crate::messages::std_msgs::Header;
 use crate::model::Model;
-use crate::outputs::LoadSharingAccumulator;
-use crate::sensors::{ChannelKind, SensorBank};
-use crate::simulation::{Inputs, OutputSink, SampleView, Simulation};
+use crate::recording::batch::{BatchMessage, BatchSettings};
+use crate::recording::ground_truth::{FaultStateTracker, FeatureWindow};
+use crate::simulation::{Inputs, Simulation};
 
 use super::params::{NodeSettings, TimeMode};
 
@@ -150,443 +147,34 @@ fn unix_now_ns() -> i64 {
         .unwrap_or(0)
 }
 
-/// Batches engine samples into messages.
-struct Batcher {
-    fs: f64,
-    frame_id: String,
-    channel_names: Vec<String>,
-    frame_ids: Vec<String>,
-    units: Vec<String>,
-    mesh_names: Vec<String>,
-    body_names: Vec<String>,
-    /// ROS time of sample time 0 [ns].
-    epoch_ns: i64,
-
-    vib_target: usize,
-    vib: Option<VibrationBatch>,
-    vib_bad: bool,
-
-    mesh_dec: u64,
-    mesh_rate: f64,
-    mesh_target: usize,
-    mesh: Option<MeshForceBatch>,
-    mesh_bad: bool,
-
-    js_dec: u64,
-
-    ls: LoadSharingAccumulator,
-    ls_start_ns: Option<i64>,
-
-    out: Vec<Output>,
-    nonfinite: u64,
-
-    features: FeatureAccumulator,
-}
-
-/// One window of acceleration samples for the `features` topic.
-#[derive(Debug, Clone)]
-pub struct FeatureWindow {
-    /// Stamp of the first sample.
-    pub header: Header,
-    /// Sample rate [Hz].
-    pub fs: f64,
-    /// The model (gear-set data for the indicators).
-    pub model: Arc<Model>,
-    /// Channel names.
-    pub names: Vec<String>,
-    /// Samples per channel.
-    pub data: Vec<Vec<f64>>,
-    /// Unwrapped input-shaft (sun) absolute angle per sample [rad]: what an angle
-    /// tachometer on the input shaft reads.
-    pub input_angle_rad: Vec<f64>,
-}
-
-/// Collects acceleration samples into feature windows.
-#[derive(Debug)]
-struct FeatureAccumulator {
-    model: Arc<Model>,
-    /// (index in `SampleView::sensors`, name) of each acceleration channel.
-    channels: Vec<(usize, String)>,
-    target: usize,
-    start_ns: Option<i64>,
-    data: Vec<Vec<f64>>,
-    angle: Vec<f64>,
-    last_wrapped: f64,
-    bad: bool,
-}
-
-impl FeatureAccumulator {
-    fn new(model: &Model, fs: f64, window_s: f64) -> FeatureAccumulator {
-        let channels: Vec<(usize, String)> = SensorBank::new(model)
-            .map(|b| {
-                b.channels()
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, c)| c.kind == ChannelKind::Acceleration)
-                    .map(|(i, c)| (i, c.name.clone()))
-                    .collect()
-            })
-            .unwrap_or_default();
-        FeatureAccumulator {
-            model: Arc::new(model.clone()),
-            target: ((window_s * fs).round() as usize).max(2),
-            start_ns: None,
-            data: vec![Vec::new(); channels.len()],
-            channels,
-            angle: Vec::new(),
-            last_wrapped: 0.0,
-            bad: false,
-        }
-    }
-
-    /// Adds sample `s` (stamped `ns`); returns a full window.
-    fn push(&mut self, s: &SampleView<'_>, ns: i64) -> Option<(i64, Vec<Vec<f64>>, Vec<f64>)> {
-        if self.channels.is_empty() || s.spin_angle_rad.is_empty() {
-            return None;
-        }
-        if self.start_ns.is_none() {
-            self.start_ns = Some(ns);
-        }
-        for ((i, _), d) in self.channels.iter().zip(self.data.iter_mut()) {
-            let v = s.sensors.get(*i).copied().unwrap_or(f64::NAN);
-            if !v.is_finite() {
-                self.bad = true;
-            }
-            d.push(v);
-        }
-        let a = s.spin_angle_rad[0];
-        let unwrapped = match self.angle.last() {
-            Some(prev) => {
-                let d = (a - self.last_wrapped + std::f64::consts::PI)
-                    .rem_euclid(std::f64::consts::TAU)
-                    - std::f64::consts::PI;
-                prev + d
-            }
-            None => a,
-        };
-        self.last_wrapped = a;
-        self.angle.push(unwrapped);
-        if self.angle.len() < self.target {
-            return None;
-        }
-        let start = self.start_ns.take().unwrap_or(ns);
-        let n = self.channels.len();
-        let data = std::mem::replace(&mut self.data, vec![Vec::new(); n]);
-        let angle = std::mem::take(&mut self.angle);
-        if std::mem::take(&mut self.bad) {
-            return Some((start, Vec::new(), angle));
-        }
-        Some((start, data, angle))
-    }
-}
-
-/// The `features` message of a window, or `None` when an indicator is not finite (the window
-/// is then counted as withheld, never published).
-pub fn features_message(w: &FeatureWindow) -> Option<ConditionFeatures> {
-    let n = w.data.first().map_or(0, Vec::len);
-    let mut m = ConditionFeatures {
-        header: w.header.clone(),
-        window_s: n as f64 / w.fs,
-        mesh_harmonics: indicators::MESH_HARMONICS as u32,
-        channel_names: w.names.clone(),
-        ..ConditionFeatures::default()
-    };
-    for (c, x) in w.data.iter().enumerate() {
-        let ci = indicators::compute(&w.model, x, w.fs, &w.input_angle_rad);
-        if c == 0 {
-            m.mesh_frequency_hz = ci.mesh_frequency_hz;
-            m.members = ci.members.iter().map(|t| t.member.clone()).collect();
-        }
-        if ci.members.len() != m.members.len() {
-            return None;
-        }
-        m.rms.push(ci.rms);
-        m.peak.push(ci.peak);
-        m.crest_factor.push(ci.crest_factor);
-        m.kurtosis.push(ci.kurtosis);
-        m.mesh_harmonic_amplitudes
-            .extend_from_slice(&ci.mesh_harmonic_amplitudes);
-        m.sideband_energy_sun.push(ci.sideband_energy_sun);
-        m.sideband_energy_planet.push(ci.sideband_energy_planet);
-        m.sideband_energy_ring.push(ci.sideband_energy_ring);
-        for t in &ci.members {
-            m.revolutions.push(t.revolutions as u32);
-            m.fm0.push(t.fm0);
-            m.fm4.push(t.fm4);
-            m.residual_kurtosis.push(t.residual_kurtosis);
-        }
-    }
-    let finite = [m.window_s, m.mesh_frequency_hz]
-        .iter()
-        .chain(&m.rms)
-        .chain(&m.peak)
-        .chain(&m.crest_factor)
-        .chain(&m.kurtosis)
-        .chain(&m.mesh_harmonic_amplitudes)
-        .chain(&m.sideband_energy_sun)
-        .chain(&m.sideband_energy_planet)
-        .chain(&m.sideband_energy_ring)
-        .chain(&m.fm0)
-        .chain(&m.fm4)
-        .chain(&m.residual_kurtosis)
-        .all(|v| v.is_finite());
-    (finite && !w.data.is_empty()).then_some(m)
-}
-
-/// The `fault_state` message of the engine's ground truth `st`, stamped `header`.
-pub fn fault_state_message(st: &EngineFaultState, header: Header) -> FaultState {
-    FaultState {
-        header,
-        sim_time_s: st.time_s,
-        faults: st
-            .faults
-            .iter()
-            .map(|f| Fault {
-                name: f.name.clone(),
-                kind: f.kind.name().into(),
-                member: f.member.clone(),
-                tooth: f.tooth.map_or(-1, |t| t as i32),
-                severity: f.severity,
-                current_severity: f.current_severity,
-                onset_s: f.onset_s,
-                ramp_s: f.ramp_s,
-                active: f.active,
-            })
-            .collect(),
-    }
-}
-
-/// What makes a fault state "changed": the configured faults, which are active and which
-/// have finished their ramp (the current severity of a ramping fault is in the message but
-/// does not trigger one).
-fn fault_key(st: &EngineFaultState) -> String {
-    st.faults
-        .iter()
-        .map(|f| {
-            let full = f.active && f.current_severity == f.severity;
-            format!(
-                "{}|{:?}|{}|{:?}|{}|{}|{}|{}|{}",
-                f.name, f.kind, f.member, f.tooth, f.severity, f.onset_s, f.ramp_s, f.active, full
-            )
-        })
-        .collect::<Vec<_>>()
-        .join(";")
-}
-
-impl Batcher {
-    fn new(model: &Model, fs: f64, s: &NodeSettings, epoch_ns: i64) -> Batcher {
-        let mesh_dec = ((fs / s.mesh_force_rate_hz).round() as u64).max(1);
-        let mesh_rate = fs / mesh_dec as f64;
-        Batcher {
-            fs,
-            frame_id: s.frame_id.clone(),
-            channel_names: model.vibration_channel_names().to_vec(),
-            frame_ids: model.vibration_frame_ids().to_vec(),
-            units: model.vibration_units().to_vec(),
-            mesh_names: model.mesh_names().to_vec(),
-            body_names: model.body_names().to_vec(),
-            epoch_ns,
-            vib_target: ((s.vibration_batch_s * fs).round() as usize).max(1),
-            vib: None,
-            vib_bad: false,
-            mesh_dec,
-            mesh_rate,
-            mesh_target: ((s.mesh_force_batch_s * mesh_rate).round() as usize).max(1),
-            mesh: None,
-            mesh_bad: false,
-            js_dec: ((fs / s.joint_state_rate_hz).round() as u64).max(1),
-            ls: LoadSharingAccumulator::from_config(model),
-            ls_start_ns: None,
-            out: Vec::new(),
-            nonfinite: 0,
-            features: FeatureAccumulator::new(model, fs, s.features_window_s),
-        }
-    }
-
-    fn stamp_ns(&self, time_s: f64) -> i64 {
-        self.epoch_ns + (time_s * 1e9).round() as i64
-    }
-
-    fn header(&self, ns: i64) -> Header {
-        Header {
-            stamp: Time::from_nanos(ns),
-            frame_id: self.frame_id.clone(),
-        }
-    }
-
-    /// Emit partial batches (so that indices stay contiguous across a rebuild or reset).
-    fn flush(&mut self) {
-        if let Some(v) = self.vib.take()
-            && v.samples_per_channel > 0
-        {
-            self.emit_vib(v);
-        }
-        if let Some(m) = self.mesh.take()
-            && m.samples_per_mesh > 0
-        {
-            self.emit_mesh(m);
-        }
-    }
-
-    fn emit_vib(&mut self, v: VibrationBatch) {
-        if std::mem::take(&mut self.vib_bad) {
-            self.nonfinite += 1;
-        } else {
-            self.out.push(Output::Vibration(v));
-        }
-    }
-
-    fn emit_mesh(&mut self, m: MeshForceBatch) {
-        if std::mem::take(&mut self.mesh_bad) {
-            self.nonfinite += 1;
-        } else {
-            self.out.push(Output::MeshForces(m));
+impl From<BatchMessage> for Output {
+    fn from(m: BatchMessage) -> Output {
+        match m {
+            BatchMessage::Vibration(v) => Output::Vibration(v),
+            BatchMessage::MeshForces(m) => Output::MeshForces(m),
+            BatchMessage::LoadSharing(l) => Output::LoadSharing(l),
+            BatchMessage::Energies(e) => Output::Energies(e),
+            BatchMessage::JointState(j) => Output::JointState(j),
+            BatchMessage::Features(w) => Output::Features(w),
         }
     }
 }
 
-impl OutputSink for Batcher {
-    fn sample(&mut self, s: &SampleView<'_>) {
-        let ns = self.stamp_ns(s.time_s);
-        // Vibration.
-        if self.vib.is_none() {
-            let nch = self.channel_names.len();
-            self.vib = Some(VibrationBatch {
-                header: self.header(ns),
-                sample_rate_hz: self.fs,
-                first_sample_index: s.index,
-                samples_per_channel: 0,
-                channel_names: self.channel_names.clone(),
-                frame_ids: self.frame_ids.clone(),
-                units: self.units.clone(),
-                data: Vec::with_capacity(self.vib_target * nch),
-            });
-        }
-        let vib = self.vib.as_mut().expect("created above");
-        if s.vibration.iter().any(|x| !x.is_finite()) {
-            self.vib_bad = true;
-        }
-        vib.data.extend_from_slice(s.vibration);
-        vib.samples_per_channel += 1;
-        if vib.samples_per_channel as usize >= self.vib_target {
-            let v = self.vib.take().expect("present");
-            self.emit_vib(v);
-        }
-
-        // Mesh forces, decimated.
-        if s.index.is_multiple_of(self.mesh_dec) {
-            if self.mesh.is_none() {
-                let nm = self.mesh_names.len();
-                self.mesh = Some(MeshForceBatch {
-                    header: self.header(ns),
-                    sample_rate_hz: self.mesh_rate,
-                    first_sample_index: s.index / self.mesh_dec,
-                    samples_per_mesh: 0,
-                    mesh_names: self.mesh_names.clone(),
-                    force_n: Vec::with_capacity(self.mesh_target * nm),
-                    deflection_m: Vec::with_capacity(self.mesh_target * nm),
-                    contact_state: Vec::with_capacity(self.mesh_target * nm),
-                });
-            }
-            let m = self.mesh.as_mut().expect("created above");
-            if s.mesh_force_n
-                .iter()
-                .chain(s.mesh_deflection_m)
-                .any(|x| !x.is_finite())
-            {
-                self.mesh_bad = true;
-            }
-            m.force_n.extend_from_slice(s.mesh_force_n);
-            m.deflection_m.extend_from_slice(s.mesh_deflection_m);
-            m.contact_state.extend(s.contact.iter().map(|c| *c as u8));
-            m.samples_per_mesh += 1;
-            if m.samples_per_mesh as usize >= self.mesh_target {
-                let m = self.mesh.take().expect("present");
-                self.emit_mesh(m);
-            }
-        }
-
-        // Joint states.
-        if s.index.is_multiple_of(self.js_dec) {
-            let finite = s
-                .spin_angle_rad
-                .iter()
-                .chain(s.spin_speed_rad_s)
-                .all(|x| x.is_finite());
-            if finite {
-                let wrap = |a: f64| {
-                    let w = a.rem_euclid(std::f64::consts::TAU);
-                    if w > std::f64::consts::PI {
-                        w - std::f64::consts::TAU
-                    } else {
-                        w
-                    }
-                };
-                self.out.push(Output::JointState(JointState {
-                    header: self.header(ns),
-                    name: self.body_names.clone(),
-                    position: s.spin_angle_rad.iter().map(|a| wrap(*a)).collect(),
-                    velocity: s.spin_speed_rad_s.to_vec(),
-                    effort: Vec::new(),
-                }));
-            } else {
-                self.nonfinite += 1;
-            }
-        }
-
-        // Condition-indicator windows.
-        if let Some((start, data, angle)) = self.features.push(s, ns) {
-            if data.is_empty() {
-                self.nonfinite += 1;
-            } else {
-                let names = self.features.channels.iter().map(|c| c.1.clone()).collect();
-                self.out.push(Output::Features(Box::new(FeatureWindow {
-                    header: self.header(start),
-                    fs: self.fs,
-                    model: self.features.model.clone(),
-                    names,
-                    data,
-                    input_angle_rad: angle,
-                })));
-            }
-        }
-
-        // Load sharing.
-        if self.ls_start_ns.is_none() {
-            self.ls_start_ns = Some(ns);
-        }
-        if let Some(w) = self.ls.push(s) {
-            let start = self.ls_start_ns.take().unwrap_or(ns);
-            let values = [w.b_s, w.b_s_prime, w.b_r, w.b_r_prime];
-            if values
-                .iter()
-                .chain(&w.sun_left)
-                .chain(&w.ring_left)
-                .all(|x| x.is_finite())
-            {
-                self.out.push(Output::LoadSharing(LoadSharing {
-                    header: self.header(start),
-                    window_s: w.window_s,
-                    planet_names: w.planet_names,
-                    sun_left: w.sun_left,
-                    sun_right: w.sun_right,
-                    ring_left: w.ring_left,
-                    ring_right: w.ring_right,
-                    sun_left_mean: w.sun_left_mean,
-                    sun_right_mean: w.sun_right_mean,
-                    ring_left_mean: w.ring_left_mean,
-                    ring_right_mean: w.ring_right_mean,
-                    b_s: w.b_s,
-                    b_s_prime: w.b_s_prime,
-                    b_r: w.b_r,
-                    b_r_prime: w.b_r_prime,
-                }));
-            } else {
-                self.nonfinite += 1;
-            }
-        }
+/// The node's publication settings as the shared batcher's settings.
+fn batch_settings(s: &NodeSettings) -> BatchSettings {
+    BatchSettings {
+        frame_id: s.frame_id.clone(),
+        vibration_batch_s: s.vibration_batch_s,
+        mesh_force_rate_hz: s.mesh_force_rate_hz,
+        mesh_force_batch_s: s.mesh_force_batch_s,
+        joint_state_rate_hz: s.joint_state_rate_hz,
+        energy_rate_hz: s.energy_rate_hz,
+        features_window_s: s.features_window_s,
     }
 }
+
+/// The node's batcher (shared with the offline recorder: `recording::batch`).
+type Batcher = crate::recording::batch::Batcher<Output>;
 
 /// Everything the physics thread needs.
 pub struct PhysicsThread {
@@ -660,23 +248,21 @@ impl PhysicsThread {
             TimeMode::External => 0,
         };
         let mut clock_ns: Option<i64> = None;
-        let mut batcher = Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+        let mut batcher = Batcher::new(&self.model, fs, &batch_settings(&self.settings), epoch_ns);
         let mut anchor_wall = Instant::now();
         let mut anchor_sim = self.sim.time_s();
         let mut paused_since: Option<Instant> = None;
         let mut lagging = false;
         let mut next_energy_t = self.sim.time_s();
         let mut last_inputs: Option<Inputs> = None;
-        let mut last_faults: Option<String> = None;
+        let mut faults = FaultStateTracker::default();
 
         'outer: loop {
             // 0. Ground truth: republish the fault state whenever it changed (start, a
             // reconfiguration or reset, an onset, the end of a ramp).
-            let st = self.sim.fault_state();
-            let key = fault_key(&st);
-            if last_faults.as_deref() != Some(key.as_str()) {
-                let msg = fault_state_message(&st, batcher.header(batcher.stamp_ns(st.time_s)));
-                last_faults = Some(key);
+            if let Some(msg) = faults.changed(&self.sim.fault_state(), |t| {
+                batcher.header(batcher.stamp_ns(t))
+            }) {
                 // never dropped (ground truth): a blocking send, the publisher drains it
                 if self.outputs.send(Output::FaultState(msg)).is_err() {
                     break 'outer;
@@ -803,7 +389,12 @@ impl PhysicsThread {
                             anchor_sim = self.sim.time_s();
                             next_energy_t = self.sim.time_s();
                             let out = std::mem::take(&mut batcher.out);
-                            batcher = Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+                            batcher = Batcher::new(
+                                &self.model,
+                                fs,
+                                &batch_settings(&self.settings),
+                                epoch_ns,
+                            );
                             batcher.out = out;
                         }
                         Command::Reconfigure(cfg) => {
@@ -819,8 +410,12 @@ impl PhysicsThread {
                                         fs = new_fs;
                                     }
                                     let out = std::mem::take(&mut batcher.out);
-                                    batcher =
-                                        Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+                                    batcher = Batcher::new(
+                                        &self.model,
+                                        fs,
+                                        &batch_settings(&self.settings),
+                                        epoch_ns,
+                                    );
                                     batcher.out = out;
                                 }
                                 Err(e) => {
@@ -842,7 +437,12 @@ impl PhysicsThread {
                             self.settings.max_lag_s = s.max_lag_s;
                             self.settings.frame_id = s.frame_id.clone();
                             let out = std::mem::take(&mut batcher.out);
-                            batcher = Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+                            batcher = Batcher::new(
+                                &self.model,
+                                fs,
+                                &batch_settings(&self.settings),
+                                epoch_ns,
+                            );
                             batcher.out = out;
                         }
                     }
@@ -888,32 +488,12 @@ impl PhysicsThread {
                 anchor_sim = self.sim.time_s();
                 next_energy_t = self.sim.time_s();
                 let out = std::mem::take(&mut batcher.out);
-                batcher = Batcher::new(&self.model, fs, &self.settings, epoch_ns);
+                batcher = Batcher::new(&self.model, fs, &batch_settings(&self.settings), epoch_ns);
                 batcher.out = out;
             }
             let t = self.sim.time_s();
             if t + 0.5 / fs >= next_energy_t {
-                let e = self.sim.energies();
-                let finite = e
-                    .kinetic_energy_j
-                    .iter()
-                    .chain(&e.support_strain_energy_j)
-                    .chain(&e.mesh_strain_energy_j)
-                    .all(|x| x.is_finite());
-                if finite {
-                    let ns = batcher.stamp_ns(t);
-                    batcher.out.push(Output::Energies(Energies {
-                        header: batcher.header(ns),
-                        body_names: e.body_names,
-                        kinetic_energy_j: e.kinetic_energy_j,
-                        support_names: e.support_names,
-                        support_strain_energy_j: e.support_strain_energy_j,
-                        mesh_names: e.mesh_names,
-                        mesh_strain_energy_j: e.mesh_strain_energy_j,
-                    }));
-                } else {
-                    batcher.nonfinite += 1;
-                }
+                batcher.push_energies(t, self.sim.energies());
                 next_energy_t = t + 1.0 / self.settings.energy_rate_hz;
             }
             let stamp_ns = batcher.stamp_ns(t);
@@ -1067,12 +647,12 @@ mod tests {
         ctx.send(Command::Shutdown).unwrap();
         h.join().unwrap();
     }
-
     /// The fault state is sent at start, again when a run-time reconfiguration adds a fault
     /// (what a `gearbox.faults` parameter set does) and when that fault reaches its onset; a
     /// features window of the default accelerometers gives finite indicators.
     #[test]
     fn fault_state_follows_changes_and_features_are_finite() {
+        use crate::messages::gearbox_twin_msgs::ConditionFeatures;
         let (ctx, orx, _stats, h) = start(TimeMode::Fast);
         let mut states: Vec<FaultState> = Vec::new();
         let mut features: Option<ConditionFeatures> = None;
@@ -1082,7 +662,7 @@ mod tests {
             match orx.recv_timeout(Duration::from_secs(60)).expect("output") {
                 Output::FaultState(f) => states.push(f),
                 Output::Features(w) => {
-                    features = Some(features_message(&w).expect("finite features"));
+                    features = Some(w.message().expect("finite features"));
                 }
                 Output::Clock(_) if !reconfigured => {
                     let mut c = GearboxConfig::embedded_default();

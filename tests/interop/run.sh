@@ -8,6 +8,7 @@
 # Extra arguments go to pytest, e.g. `tests/interop/run.sh -k golden -x`.
 # Environment: GEARBOX_TWIN_VENV (venv path), GEARBOX_TWIN_INTEROP_TIMEOUT (seconds, default 900),
 #              GEARBOX_TWIN_NODE_BIN (node binary; default: build the release one),
+#              GEARBOX_TWIN_CLI_BIN (gearbox_twin binary; default: build the release one),
 #              GEARBOX_TWIN_SOAK_S (soak length, >= 60 s),
 #              GEARBOX_TWIN_COLCON_WS (an already built colcon workspace; default: build
 #              <target>/colcon_ws with launch_scripts/colcon_build.sh).
@@ -29,6 +30,12 @@ if [[ -z "${GEARBOX_TWIN_NODE_BIN:-}" ]]; then
     echo "[interop] cargo build --release --bin gearbox_twin_node"
     (cd "${repo}" && cargo build --release --bin gearbox_twin_node)
     export GEARBOX_TWIN_NODE_BIN="${CARGO_TARGET_DIR:-${repo}/target}/release/gearbox_twin_node"
+fi
+# The offline program (tests/interop/test_offline_bag.py: bags written by `gearbox_twin run`).
+if [[ -z "${GEARBOX_TWIN_CLI_BIN:-}" ]]; then
+    echo "[interop] cargo build --release --bin gearbox_twin"
+    (cd "${repo}" && cargo build --release --bin gearbox_twin)
+    export GEARBOX_TWIN_CLI_BIN="${CARGO_TARGET_DIR:-${repo}/target}/release/gearbox_twin"
 fi
 
 # The colcon workspace (tests/interop/test_colcon_install.py): `colcon build` of both packages
