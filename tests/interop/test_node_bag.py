@@ -1,4 +1,4 @@
-"""A recording of the live topics (rclpy raw subscriptions written with the rosbags MCAP
+"""A recording of the live topics, the latched fault_state included (rclpy raw subscriptions written with the rosbags MCAP
 writer, rosbag2 itself is not installable here) reads back with rosbags, which decodes every
 message with the types registered from the .msg files in msg/."""
 
@@ -13,7 +13,20 @@ TOPICS = {
     "mesh_forces": "gearbox_twin_msgs/msg/MeshForceBatch",
     "load_sharing": "gearbox_twin_msgs/msg/LoadSharing",
     "energies": "gearbox_twin_msgs/msg/Energies",
+    # ground truth, latched by the node: a recorder that joins late still gets it
+    "fault_state": "gearbox_twin_msgs/msg/FaultState",
 }
+
+
+def latched_qos():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        history=HistoryPolicy.KEEP_LAST,
+    )
 
 
 def typestore_with_msgs():
@@ -43,7 +56,7 @@ def test_live_recording_reads_back_with_rosbags(ros_venv, private_netns, rclpy_n
             mod = importlib.import_module(ty.rsplit("/", 2)[0] + ".msg")
             cls = getattr(mod, ty.rsplit("/", 1)[1])
             rclpy_node.create_subscription(
-                cls, gb.topic(rel), lambda data, rel=rel: raw[rel].append((rclpy_node.get_clock().now().nanoseconds, data)), reliable_qos(100), raw=True
+                cls, gb.topic(rel), lambda data, rel=rel: raw[rel].append((rclpy_node.get_clock().now().nanoseconds, data)), latched_qos() if rel == "fault_state" else reliable_qos(100), raw=True
             )
         assert spin_until(rclpy_node, lambda: len(raw["vibration"]) >= 50 and all(raw.values()), 20.0), {k: len(v) for k, v in raw.items()}
     finally:
@@ -70,6 +83,8 @@ def test_live_recording_reads_back_with_rosbags(ros_venv, private_netns, rclpy_n
                 if last_index is not None:
                     assert msg.first_sample_index == last_index
                 last_index = msg.first_sample_index + msg.samples_per_channel
+            if rel == "fault_state":
+                assert list(msg.faults) == []  # the healthy default
             if rel == "mesh_forces":
                 assert len(msg.force_n) == msg.samples_per_mesh * len(msg.mesh_names)
     assert counts == {rel: len(v) for rel, v in raw.items()}
