@@ -19,6 +19,7 @@ pub mod assembly;
 pub mod bearing;
 pub mod campbell;
 pub mod config;
+pub mod craig_bampton;
 pub mod disk;
 pub mod eigen;
 pub mod element;
@@ -34,6 +35,7 @@ pub use config::{
     AnalysisConfig, BearingConfig, ConstraintConfig, DiskConfig, Dof, MaterialConfig,
     RayleighConfig, SegmentConfig, ShaftLine, ShaftLineConfig,
 };
+pub use craig_bampton::{CraigBampton, ModeSelection, damped_frequencies_hz};
 pub use disk::Disk;
 pub use eigen::EigenError;
 pub use element::TimoshenkoElement;
