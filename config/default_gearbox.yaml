@@ -121,3 +121,50 @@ sensors:
   tachometers:
     - {name: tach_input, shaft: input, signal: pulse, pulses_per_rev: 1}
     - {name: tach_output, shaft: output, signal: pulse, pulses_per_rev: 1}
+
+# Model fidelity (docs/shaft_model.md): `rigid` (the lumped model above), `flexible_reduced`
+# (each member's shaft as Timoshenko finite elements, Craig-Bampton reduced: real time) or
+# `flexible_full` (unreduced: the offline reference). With a flexible fidelity the gear is a
+# rigid disk with the `bodies` mass and inertias at `gear_station`, and the shaft bearings
+# below replace `supports` for that member. The paper gives no shaft dimensions: these are
+# sized from the torque and the gear geometry (steel, τ = 16 T / π d³ (1 − (d_i/d)⁴)).
+model:
+  fidelity: rigid
+  cutoff_frequency_hz: 20000.0   # fixed-interface modes kept below 20 kHz (2.8 × the 7.2 kHz
+                                 # mesh frequency): system modes up to the mesh frequency within
+                                 # 0.1 % of the unreduced model (docs/shaft_model.md)
+  shafts:
+    sun:                         # sun gear on the input quill shaft (z = 0 at the gear centre)
+      gear_station: 0
+      material: {youngs_modulus_pa: 2.06e11, poissons_ratio: 0.3, density_kg_m3: 7850.0}
+      rayleigh: {alpha_per_s: 0.0, beta_s: 6.4e-7}   # ζ = βω/2: 1 % at 5 kHz (steel, joints)
+      segments:                  # quill Ø75 mm × 0.25 m, the rigid model's input shaft
+        - {length_m: 0.25, outer_diameter_m: 0.075, subdivisions: 5}   # (GJ/L = 1.0e6 N m/rad);
+      bearings:                  # input torque 9840/(122/48) = 3872 N m: τ = 47 MPa
+        - {name: sun_support, station: 0, stiffness: [2.0e7, 2.0e7, 1.0e7, 1.0e5, 1.0e5, 0.0],
+           damping_ratio: 0.05}  # the floating sun's spline, as supports.sun
+        - {name: input_shaft, station: 1, stiffness: [1.0e8, 1.0e8, 0.0, 0.0, 0.0, 1.0e7],
+           damping_ratio: 0.05}  # drive coupling: pinned laterally; torsionally 10 × the quill
+    planet:                      # planet gear with its two journals (bearings at ±60 mm, as
+      gear_station: 1            # supports.planet_bearing_*)
+      material: {youngs_modulus_pa: 2.06e11, poissons_ratio: 0.3, density_kg_m3: 7850.0}
+      rayleigh: {alpha_per_s: 0.0, beta_s: 6.4e-7}   # ζ = βω/2: 1 % at 5 kHz (steel, joints)
+      segments:                  # journals Ø60/40 mm (config/shaft_planet.yaml); bending at the
+        - {length_m: 0.06, outer_diameter_m: 0.060, inner_diameter_m: 0.040, subdivisions: 3}
+        - {length_m: 0.06, outer_diameter_m: 0.060, inner_diameter_m: 0.040, subdivisions: 3}
+      bearings:                  # root under 2 × 8.7 kN tooth force: σ ≈ 31 MPa
+        - {name: bearing_right, station: 0, stiffness: [3.0e8, 3.0e8, 1.0e8, 0.0, 0.0, 0.0],
+           damping_ratio: 0.03}
+        - {name: bearing_left, station: 2, stiffness: [5.0e8, 5.0e8, 2.0e8, 0.0, 0.0, 0.0],
+           damping_ratio: 0.03}
+    ring:                        # ring gear bolted to the output shaft
+      gear_station: 0
+      material: {youngs_modulus_pa: 2.06e11, poissons_ratio: 0.3, density_kg_m3: 7850.0}
+      rayleigh: {alpha_per_s: 0.0, beta_s: 6.4e-7}   # ζ = βω/2: 1 % at 5 kHz (steel, joints)
+      segments:                  # output shaft Ø120/80 mm × 0.30 m: 9840 N m gives τ = 36 MPa
+        - {length_m: 0.30, outer_diameter_m: 0.120, inner_diameter_m: 0.080, subdivisions: 6}
+      bearings:
+        - {name: ring_support, station: 0, stiffness: [1.0e8, 1.0e8, 1.0e8, 5.0e6, 5.0e6, 0.0],
+           damping_ratio: 0.05}  # the semi-floating ring's support, as supports.ring
+        - {name: output_bearing, station: 1, stiffness: [5.0e8, 5.0e8, 0.0, 0.0, 0.0, 0.0],
+           damping_ratio: 0.03}  # output bearing (rolling element, 5e8 N/m as the planets')

@@ -121,6 +121,9 @@ pub struct GearboxConfig {
     /// Virtual sensors (housing accelerometers, tachometers); see [`crate::sensors`].
     #[serde(default)]
     pub sensors: crate::sensors::SensorsConfig,
+    /// Model fidelity (rigid or flexible shafts) and the member shafts; see [`crate::flex`].
+    #[serde(default)]
+    pub model: crate::flex::ModelConfig,
 }
 
 /// Gear-set geometry (paper Table 3).
@@ -392,6 +395,7 @@ const STRUCTURAL_PREFIXES: &[&str] = &[
     "unbalance.planets",
     "solver.sample_rate_hz",
     "solver.method",
+    "model",
 ];
 
 impl Default for GearboxConfig {
@@ -751,6 +755,7 @@ impl GearboxConfig {
         }
         crate::faults::validate(self)?;
         crate::sensors::validate(self)?;
+        crate::flex::validate(self)?;
         Ok(())
     }
 }

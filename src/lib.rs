@@ -16,6 +16,7 @@
 pub mod analysis;
 pub mod config;
 pub mod faults;
+pub mod flex;
 pub mod geometry;
 pub mod indicators;
 pub mod mesh;

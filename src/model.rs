@@ -239,6 +239,8 @@ pub struct Model {
     vibration_frames: Vec<String>,
     vibration_units: Vec<String>,
     faults: crate::faults::FaultSet,
+    /// Flexible shaft blocks (`model.fidelity` flexible), see [`crate::flex`].
+    flex: Option<crate::flex::FlexBlocks>,
 }
 
 /// Time-only excitation at one instant: nominal kinematics, loads, mesh-angle basis.
@@ -460,6 +462,14 @@ impl Model {
                 value: "no DOF".into(),
                 rule: "the model needs at least one DOF".into(),
             });
+        }
+        // flexible shafts (crate::flex): extra coordinates after all bodies' DOFs
+        let flex = crate::flex::FlexBlocks::build(config, &bodies, mass.len())?;
+        if let Some(f) = &flex {
+            for e in &f.extra {
+                dof_labels.push(e.label.clone());
+                mass.push(e.mass);
+            }
         }
         let body_index = |k: BodyKind| bodies.iter().position(|b| b.kind == k);
         let sun_i = body_index(BodyKind::Sun).expect("sun");
@@ -760,13 +770,20 @@ impl Model {
                 vibration_channels.push((format!("ring_acc_{axis}"), "ring".to_string(), ix));
             }
         }
-        let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
+        if let Some(f) = &flex {
+            f.replace_supports(&bodies, &mut supports, &mut support_rows, &mut gyro);
+        }
+        let mut inv_mass: Vec<f64> = mass.iter().map(|m| 1.0 / m).collect();
+        if let Some(f) = &flex {
+            f.unit_inverse_mass(&mut inv_mass);
+        }
         let body_names = bodies.iter().map(|b| b.name.clone()).collect();
         let planet_names = (1..=n_planets).map(|i| format!("planet{i}")).collect();
         let mesh_names = meshes.iter().map(|m| m.name.clone()).collect();
         let support_names = supports.iter().map(|s| s.name.clone()).collect();
         let mut model = Model {
             faults: crate::faults::FaultSet::default(),
+            flex,
             config: config.clone(),
             geometry: geo,
             ratios,
@@ -807,6 +824,20 @@ impl Model {
     /// The configured faults, prepared for this model.
     pub fn faults(&self) -> &crate::faults::FaultSet {
         &self.faults
+    }
+
+    /// The flexible shaft blocks, if `model.fidelity` is flexible.
+    pub fn flex(&self) -> Option<&crate::flex::FlexBlocks> {
+        self.flex.as_ref()
+    }
+
+    /// Full mass matrix (the diagonal, with the dense flexible blocks written in).
+    pub fn mass_matrix(&self) -> DMatrix<f64> {
+        let mut m = DMatrix::from_diagonal(&DVector::from_column_slice(&self.mass));
+        if let Some(f) = &self.flex {
+            f.set_mass(&mut m);
+        }
+        m
     }
 
     /// The config the model was built from.
@@ -865,7 +896,9 @@ impl Model {
     pub fn support_names(&self) -> &[String] {
         &self.support_names
     }
-    /// Diagonal mass matrix entries.
+    /// Diagonal mass matrix entries (with flexible shafts: the gear bodies' rigid inertias
+    /// and the diagonal of the block mass for the extra coordinates; the full matrix is
+    /// [`Model::mass_matrix`]).
     pub fn mass_diagonal(&self) -> &[f64] {
         &self.mass
     }
@@ -1087,6 +1120,10 @@ impl Model {
         for (a, im) in acc.iter_mut().zip(&self.inv_mass) {
             *a *= im;
         }
+        // flexible shafts: dense block forces and mass solve (crate::flex)
+        if let Some(f) = &self.flex {
+            f.apply(w, al, q, v, acc);
+        }
         // nominal spin acceleration: the vibratory coordinate sees −θ̈_nominal
         if al != 0.0 {
             for (bi, &(ix, _)) in self.spin.iter().enumerate() {
@@ -1113,6 +1150,9 @@ impl Model {
         }
         for m in &self.meshes {
             add(&m.row, m.mean_stiffness_n_m);
+        }
+        if let Some(f) = &self.flex {
+            f.add_stiffness(&mut k);
         }
         k
     }

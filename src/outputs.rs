@@ -70,11 +70,28 @@ impl Energies {
                 0.5 * s.mesh_stiffness_n_m[i] * g * g
             })
             .collect();
+        let mut sse: Vec<f64> = sse;
+        let mut support_names = model.support_names().to_vec();
+        // flexible shafts: the body's kinetic energies are those of its whole block (gear and
+        // shaft), and each shaft's strain energy follows the supports as `<body>_shaft`
+        if let Some(f) = model.flex() {
+            for b in &f.blocks {
+                let (k, strain, ip, r_m_v) = f.energies(b, s.displacement, s.velocity);
+                // spin_speed_rad_s includes the gear's vibratory rz velocity; the nominal part
+                // turns the whole block: ½ (v + ω r)ᵀ M (v + ω r)
+                let v_rz = model.bodies()[b.body].dof_index[5].map_or(0.0, |i| s.velocity[i]);
+                let w = s.spin_speed_rad_s[b.body] - v_rz;
+                vke[b.body] = k;
+                ke[b.body] = k + w * r_m_v + 0.5 * ip * w * w;
+                support_names.push(b.name.clone());
+                sse.push(strain);
+            }
+        }
         Energies {
             body_names: model.body_names().to_vec(),
             kinetic_energy_j: ke,
             vibration_kinetic_energy_j: vke,
-            support_names: model.support_names().to_vec(),
+            support_names,
             support_strain_energy_j: sse,
             mesh_names: model.mesh_names().to_vec(),
             mesh_strain_energy_j: mse,

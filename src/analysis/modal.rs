@@ -9,7 +9,7 @@
 //! translate and tilt in the transverse plane (multiplicity 2); in *planet* modes the central
 //! members do not move at all (multiplicity N − 3).
 
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::SymmetricEigen;
 
 use crate::config::Dof;
 use crate::model::{BodyKind, Model};
@@ -51,11 +51,25 @@ pub struct Mode {
 pub fn modes(model: &Model) -> Vec<Mode> {
     let n = model.dof_count();
     let k = model.mean_stiffness_matrix();
-    let m = model.mass_diagonal();
-    let s: Vec<f64> = m.iter().map(|x| 1.0 / x.sqrt()).collect();
-    let a = DMatrix::from_fn(n, n, |i, j| s[i] * k[(i, j)] * s[j]);
+    // K φ = ω² M φ with M = L Lᵀ (diagonal for rigid bodies, dense blocks for flexible
+    // shafts): A = L⁻¹ K L⁻ᵀ, φ = L⁻ᵀ ψ
+    let mm = model.mass_matrix();
+    let l = mm
+        .clone()
+        .cholesky()
+        .expect("the mass matrix is positive definite")
+        .l();
+    let a = l.solve_lower_triangular(&k).expect("non-singular factor");
+    let a = l
+        .solve_lower_triangular(&a.transpose())
+        .expect("non-singular factor");
     let a = 0.5 * (&a + a.transpose());
     let eig = SymmetricEigen::new(a);
+    let phi = l
+        .transpose()
+        .solve_upper_triangular(&eig.eigenvectors)
+        .expect("non-singular factor");
+    let m_phi = &mm * &phi;
     // classify each eigenvector
     let mut central = vec![false; n];
     let mut dof_type = vec![Dof::X; n];
@@ -67,13 +81,19 @@ pub fn modes(model: &Model) -> Vec<Mode> {
             }
         }
     }
+    if let Some(f) = model.flex() {
+        let first = n - f.extra.len();
+        for (k, e) in f.extra.iter().enumerate() {
+            central[first + k] = !matches!(model.bodies()[e.body].kind, BodyKind::Planet(_));
+            dof_type[first + k] = e.dof;
+        }
+    }
     let mut out: Vec<Mode> = (0..n)
         .map(|c| {
             let lam = eig.eigenvalues[c].max(0.0);
-            let psi = eig.eigenvectors.column(c);
-            let shape: Vec<f64> = (0..n).map(|i| psi[i] * s[i]).collect();
-            // kinetic energy distribution ∝ m φ² = ψ²
-            let e: Vec<f64> = (0..n).map(|i| psi[i] * psi[i]).collect();
+            let shape: Vec<f64> = phi.column(c).iter().copied().collect();
+            // kinetic energy distribution φ_i (M φ)_i (= m φ² for a diagonal mass)
+            let e: Vec<f64> = (0..n).map(|i| phi[(i, c)] * m_phi[(i, c)]).collect();
             let total: f64 = e.iter().sum();
             let ec: f64 = (0..n).filter(|&i| central[i]).map(|i| e[i]).sum::<f64>() / total;
             let mut by = [0.0; 6];

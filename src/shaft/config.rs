@@ -15,7 +15,7 @@ use super::element::TimoshenkoElement;
 use super::section::{CircularSection, Material};
 
 /// Isotropic material. Give exactly one of `poissons_ratio` and `shear_modulus_pa`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialConfig {
     /// Young's modulus `E` [Pa]; required, > 0.
@@ -31,7 +31,7 @@ pub struct MaterialConfig {
 }
 
 /// A uniform shaft segment between two consecutive stations.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentConfig {
     /// Segment length [m]; > 0.
@@ -170,7 +170,7 @@ pub struct ConstraintConfig {
 
 /// Rayleigh damping `C_R = α M_rotor + β K_shaft` (rotor mass incl. disks, shaft stiffness
 /// without bearings).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RayleighConfig {
     /// Mass-proportional coefficient `α` [1/s]; default 0, ≥ 0.

@@ -53,7 +53,7 @@ impl CraigBampton {
     pub fn new(
         full: &ShaftMatrices,
         boundary: &[usize],
-        modes: ModeSelection,
+        modes_sel: ModeSelection,
     ) -> Result<Self, ShaftError> {
         let n = full.mass.nrows();
         let mut is_b = vec![false; n];
@@ -84,35 +84,51 @@ impl CraigBampton {
                 value: format!("{nb} DOFs"),
                 rule: "the interior stiffness must be non-singular (the boundary must hold the line)",
             })?;
-            let chol = mii
-                .clone()
-                .cholesky()
-                .ok_or(ShaftError::MassNotPositiveDefinite { group: "interior" })?;
-            let l = chol.l();
+            // The interior eigenproblem splits into uncoupled DOF sets (connected components
+            // of the pattern of M_ii + K_ii: for a shaft the x–z plane, the y–z plane, axial
+            // and torsion), solved one by one so that degenerate x/y pairs come out as
+            // pure-plane modes and the reduced matrices keep the block sparsity.
             let ksym = 0.5 * (&kii + kii.transpose());
-            // A = L⁻¹ K Lᵀ⁻¹
-            let linv_k = l
-                .solve_lower_triangular(&ksym)
-                .expect("Cholesky factor is non-singular");
-            let a = l
-                .solve_lower_triangular(&linv_k.transpose())
-                .expect("Cholesky factor is non-singular");
-            let a = 0.5 * (&a + a.transpose());
-            let eig = SymmetricEigen::new(a);
-            let mut order: Vec<usize> = (0..ni).collect();
-            order.sort_by(|&x, &y| eig.eigenvalues[x].total_cmp(&eig.eigenvalues[y]));
-            let freq = |c: usize| eig.eigenvalues[c].max(0.0).sqrt() / (2.0 * PI);
-            let kept: Vec<usize> = match modes {
-                ModeSelection::BelowHz(f) => order.into_iter().filter(|&c| freq(c) < f).collect(),
-                ModeSelection::Count(k) => order.into_iter().take(k).collect(),
+            let comps = components(&mii, &ksym);
+            let mut modes: Vec<(f64, Vec<(usize, f64)>)> = Vec::new();
+            for comp in &comps {
+                let mc = sub(&mii, comp, comp);
+                let kc = sub(&ksym, comp, comp);
+                let l = mc
+                    .cholesky()
+                    .ok_or(ShaftError::MassNotPositiveDefinite { group: "interior" })?
+                    .l();
+                // A = L⁻¹ K L⁻ᵀ
+                let a = l
+                    .solve_lower_triangular(&kc)
+                    .expect("Cholesky factor is non-singular");
+                let a = l
+                    .solve_lower_triangular(&a.transpose())
+                    .expect("Cholesky factor is non-singular");
+                let eig = SymmetricEigen::new(0.5 * (&a + a.transpose()));
+                // Φ = L⁻ᵀ ψ (mass-normalised)
+                let phi = l
+                    .transpose()
+                    .solve_upper_triangular(&eig.eigenvectors)
+                    .expect("Cholesky factor is non-singular");
+                for c in 0..comp.len() {
+                    let f = eig.eigenvalues[c].max(0.0).sqrt() / (2.0 * PI);
+                    let shape = comp.iter().enumerate().map(|(r, &i)| (i, phi[(r, c)]));
+                    modes.push((f, shape.collect()));
+                }
+            }
+            modes.sort_by(|x, y| x.0.total_cmp(&y.0));
+            let kept: Vec<&(f64, Vec<(usize, f64)>)> = match modes_sel {
+                ModeSelection::BelowHz(f) => modes.iter().filter(|m| m.0 < f).collect(),
+                ModeSelection::Count(k) => modes.iter().take(k).collect(),
             };
-            let psi_cols = DMatrix::from_fn(ni, kept.len(), |i, j| eig.eigenvectors[(i, kept[j])]);
-            // Φ = L⁻ᵀ ψ (mass-normalised)
-            let phi = l
-                .transpose()
-                .solve_upper_triangular(&psi_cols)
-                .expect("Cholesky factor is non-singular");
-            (psi, phi, kept.iter().map(|&c| freq(c)).collect())
+            let mut phi = DMatrix::zeros(ni, kept.len());
+            for (j, m) in kept.iter().enumerate() {
+                for &(i, x) in &m.1 {
+                    phi[(i, j)] = x;
+                }
+            }
+            (psi, phi, kept.iter().map(|m| m.0).collect())
         };
         let nm = freqs.len();
         let mut t = DMatrix::zeros(n, nb + nm);
@@ -152,6 +168,35 @@ impl CraigBampton {
     pub fn reduced_dof_count(&self) -> usize {
         self.transform.ncols()
     }
+}
+
+/// Connected components of the DOF coupling graph of `a + b` (non-zero off-diagonals).
+fn components(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Vec<Vec<usize>> {
+    let n = a.nrows();
+    let mut comp = vec![usize::MAX; n];
+    let mut out = Vec::new();
+    for s in 0..n {
+        if comp[s] != usize::MAX {
+            continue;
+        }
+        let id = out.len();
+        let mut members = vec![s];
+        comp[s] = id;
+        let mut k = 0;
+        while k < members.len() {
+            let i = members[k];
+            k += 1;
+            for j in 0..n {
+                if comp[j] == usize::MAX && (a[(i, j)] != 0.0 || b[(i, j)] != 0.0) {
+                    comp[j] = id;
+                    members.push(j);
+                }
+            }
+        }
+        members.sort_unstable();
+        out.push(members);
+    }
+    out
 }
 
 /// Damped natural frequencies [Hz] (positive imaginary parts, ascending) of

@@ -1,0 +1,840 @@
+//! The flexible gearbox: each member's shaft (sun, planets, ring/output) as a Timoshenko
+//! finite-element shaft line ([`crate::shaft`]) with its gear as a rigid disk at the gear node,
+//! bearings at its support nodes and the engine's meshes coupling the gear nodes.
+//!
+//! # How a shaft enters the engine
+//! * The gear body's six DOFs *are* the gear node's DOFs (same axes and signs: `x, y, z`
+//!   translations, right-handed small rotations `rx, ry, rz`; the shaft axis is the gear axis,
+//!   the gear node sits at the body centre). Meshes, unbalance, the output torque and the
+//!   vibration channels therefore act on it unchanged.
+//! * The shaft's remaining coordinates are appended to the state after all bodies: for
+//!   [`Fidelity::FlexibleFull`] every other node's six DOFs; for
+//!   [`Fidelity::FlexibleReduced`] the Craig–Bampton coordinates ([`crate::shaft::craig_bampton`]):
+//!   the bearing-node DOFs that carry a bearing term, then the fixed-interface modes below
+//!   `model.cutoff_frequency_hz`.
+//! * The body's rigid support rows (sun support and input shaft, ring support, planet bearings)
+//!   are dropped and replaced by the shaft's bearings, which are ordinary
+//!   [`SupportRow`]s on the bearing-node DOFs (so the housing path, the support strain
+//!   energies and the studies see them under the usual names) plus, for cross-coupled
+//!   bearings, a non-symmetric term in the block stiffness.
+//! * The shaft's mass (elements and the gear disk), stiffness, Rayleigh damping and gyroscopic
+//!   matrix form one dense *flexible block* over its state indices. [`FlexBlocks::apply`] adds
+//!   `−(K q + (C + Ω G) q̇)` and then solves `M a = f` on the block in place with the Cholesky
+//!   factor computed at build time (no allocation). The body's own gyroscopic entry is
+//!   dropped: the disk's `±I_p` is in `G`.
+//! * Nominal spin: every torsional coordinate of the block turns rigidly with the body, so,
+//!   like the body's `rz`, it sees `−θ̈_nominal` (in the reduced model the rigid rotation is
+//!   spanned exactly by the boundary `rz` coordinates: modal coordinates see nothing).
+//!
+//! Only the star arrangement with every body at six DOFs is supported (validated).
+//! See `docs/shaft_model.md` for the default shafts and the accuracy of the reduction.
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{ConfigError, Dof, DofSet, GearboxConfig};
+use crate::geometry::Arrangement;
+use crate::model::{Body, BodyKind, Row, SupportRow};
+use crate::shaft::{
+    CraigBampton, DiskConfig, MaterialConfig, ModeSelection, RayleighConfig, SegmentConfig,
+    ShaftLine, ShaftLineConfig, ShaftMatrices,
+};
+
+/// Which model of the gear bodies and their shafts the engine builds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fidelity {
+    /// Rigid bodies on lumped supports (the engine's lumped-parameter model).
+    #[default]
+    Rigid,
+    /// Finite-element shafts reduced by Craig–Bampton (for real time).
+    FlexibleReduced,
+    /// Finite-element shafts, unreduced (the offline reference).
+    FlexibleFull,
+}
+
+/// `model:` section of the gearbox config. Structural (it changes the state).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// `rigid` (default), `flexible_reduced` or `flexible_full`.
+    #[serde(default)]
+    pub fidelity: Fidelity,
+    /// Fixed-interface modes of each shaft kept below this frequency [Hz] (reduced fidelity);
+    /// default 20000, > 0.
+    #[serde(default = "default_cutoff")]
+    pub cutoff_frequency_hz: f64,
+    /// The member shafts; required unless `fidelity` is `rigid`.
+    #[serde(default)]
+    pub shafts: Option<MemberShaftsConfig>,
+}
+
+fn default_cutoff() -> f64 {
+    20_000.0
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            fidelity: Fidelity::Rigid,
+            cutoff_frequency_hz: default_cutoff(),
+            shafts: None,
+        }
+    }
+}
+
+/// One shaft per member kind (every planet gets the planet shaft).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MemberShaftsConfig {
+    /// Sun and its input (quill) shaft.
+    pub sun: MemberShaftConfig,
+    /// Planet gear with its journals.
+    pub planet: MemberShaftConfig,
+    /// Ring gear and the output shaft it is bolted to.
+    pub ring: MemberShaftConfig,
+}
+
+/// A member's shaft line. Stations are segment ends (station 0 = the first segment's start);
+/// the shaft axis is the gear axis (`+z`), and the gear node sits at the body centre.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MemberShaftConfig {
+    /// Station of the gear: the body's mass and inertias (`bodies.*`) become a rigid disk
+    /// there.
+    pub gear_station: usize,
+    /// Default material of the segments.
+    pub material: MaterialConfig,
+    /// Uniform segments in order (see [`SegmentConfig`]).
+    pub segments: Vec<SegmentConfig>,
+    /// Bearings to the housing (star: the carrier is the housing's torsion bracket).
+    #[serde(default)]
+    pub bearings: Vec<ShaftBearingConfig>,
+    /// Rayleigh damping of the shaft (`α M + β K_shaft`); default none.
+    #[serde(default)]
+    pub rayleigh: RayleighConfig,
+}
+
+/// A bearing between a shaft station and the housing, in the member's support frame (global
+/// `x, y, z` for sun and ring; radial, tangential, axial for a planet, as the rigid planet
+/// bearings).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShaftBearingConfig {
+    /// Support name: as given for sun and ring (`sun_support`, `input_shaft`,
+    /// `ring_support`, …), prefixed `planet<i>_` for planets (`bearing_left` →
+    /// `planet1_bearing_left`). The housing path recognises the rigid model's names.
+    pub name: String,
+    /// Station index.
+    pub station: usize,
+    /// Stiffness on `[x, y, z, rx, ry, rz]` [N/m, N m/rad], each ≥ 0.
+    pub stiffness: [f64; 6],
+    /// Damping ratio ζ of each direction, `c = 2ζ√(k m)` with the gear body's mass or inertia
+    /// (as the rigid supports); default 0, in [0, 2].
+    #[serde(default)]
+    pub damping_ratio: f64,
+    /// Cross-coupled lateral stiffness `[k_xy, k_yx]` [N/m] (x force per y displacement and
+    /// y per x); default 0.
+    #[serde(default)]
+    pub cross_stiffness_n_m: [f64; 2],
+}
+
+fn shaft_error(path: &str, e: crate::shaft::ShaftError) -> ConfigError {
+    match e {
+        crate::shaft::ShaftError::InvalidField { field, value, rule } => ConfigError::Invalid {
+            path: format!("{path}.{}", field.replace('[', ".").replace(']', "")),
+            value,
+            rule: rule.to_string(),
+        },
+        other => ConfigError::Invalid {
+            path: path.to_string(),
+            value: "shaft line".into(),
+            rule: other.to_string(),
+        },
+    }
+}
+
+fn invalid(path: String, value: impl std::fmt::Display, rule: &str) -> ConfigError {
+    ConfigError::Invalid {
+        path,
+        value: value.to_string(),
+        rule: rule.to_string(),
+    }
+}
+
+impl MemberShaftConfig {
+    /// The validated shaft line with the gear disk (mass `m`, inertias `ip`, `id`) and
+    /// without bearings (they are added by the engine as support rows).
+    fn line(&self, path: &str, m: f64, ip: f64, id: f64) -> Result<ShaftLine, ConfigError> {
+        let cfg = ShaftLineConfig {
+            material: self.material.clone(),
+            segments: self.segments.clone(),
+            disks: vec![DiskConfig {
+                station: self.gear_station,
+                mass_kg: Some(m),
+                polar_inertia_kg_m2: Some(ip),
+                diametral_inertia_kg_m2: Some(id),
+                outer_diameter_m: None,
+                inner_diameter_m: None,
+                width_m: None,
+                density_kg_m3: None,
+            }],
+            bearings: Vec::new(),
+            constraints: Vec::new(),
+            rayleigh: self.rayleigh,
+            analysis: Default::default(),
+        };
+        let line = cfg.validate().map_err(|e| shaft_error(path, e))?;
+        let n_st = line.station_nodes.len();
+        if self.gear_station >= n_st {
+            return Err(invalid(
+                format!("{path}.gear_station"),
+                self.gear_station,
+                &format!("must be a station index < {n_st}"),
+            ));
+        }
+        let mut names: Vec<&str> = Vec::new();
+        for (i, b) in self.bearings.iter().enumerate() {
+            let p = format!("{path}.bearings.{i}");
+            if b.name.is_empty() || names.contains(&b.name.as_str()) {
+                return Err(invalid(
+                    format!("{p}.name"),
+                    format!("{:?}", b.name),
+                    "must be non-empty and unique within the shaft",
+                ));
+            }
+            names.push(&b.name);
+            if b.station >= n_st {
+                return Err(invalid(
+                    format!("{p}.station"),
+                    b.station,
+                    &format!("must be a station index < {n_st}"),
+                ));
+            }
+            for (k, s) in b.stiffness.iter().enumerate() {
+                if !(s.is_finite() && *s >= 0.0) {
+                    return Err(invalid(
+                        format!("{p}.stiffness.{k}"),
+                        s,
+                        "must be finite and >= 0",
+                    ));
+                }
+            }
+            for (k, s) in b.cross_stiffness_n_m.iter().enumerate() {
+                if !s.is_finite() {
+                    return Err(invalid(
+                        format!("{p}.cross_stiffness_n_m.{k}"),
+                        s,
+                        "must be finite",
+                    ));
+                }
+            }
+            if !(b.damping_ratio.is_finite() && (0.0..=2.0).contains(&b.damping_ratio)) {
+                return Err(invalid(
+                    format!("{p}.damping_ratio"),
+                    b.damping_ratio,
+                    "must be in [0, 2]",
+                ));
+            }
+        }
+        Ok(line)
+    }
+}
+
+/// Checks the `model` section (called by [`GearboxConfig::validate`]).
+pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
+    let m = &cfg.model;
+    if !(m.cutoff_frequency_hz.is_finite() && m.cutoff_frequency_hz > 0.0) {
+        return Err(invalid(
+            "model.cutoff_frequency_hz".into(),
+            m.cutoff_frequency_hz,
+            "must be finite and > 0",
+        ));
+    }
+    if let Some(s) = &m.shafts {
+        let b = &cfg.bodies;
+        for (name, sh, body) in [
+            ("sun", &s.sun, &b.sun),
+            ("planet", &s.planet, &b.planet),
+            ("ring", &s.ring, &b.ring),
+        ] {
+            sh.line(
+                &format!("model.shafts.{name}"),
+                body.mass_kg,
+                body.polar_inertia_kg_m2,
+                body.diametral_inertia_kg_m2,
+            )?;
+        }
+    }
+    if m.fidelity == Fidelity::Rigid {
+        return Ok(());
+    }
+    let rule = |r: &str| {
+        Err(invalid(
+            "model.fidelity".into(),
+            fidelity_name(m.fidelity),
+            r,
+        ))
+    };
+    if m.shafts.is_none() {
+        return rule("needs model.shafts");
+    }
+    if cfg.gears.arrangement != Arrangement::Star {
+        return rule("flexible shafts need gears.arrangement: star");
+    }
+    let b = &cfg.bodies;
+    let full = |d: &Option<Vec<Dof>>| match d {
+        Some(d) => Dof::ALL.iter().all(|x| d.contains(x)),
+        None => b.dof_set == DofSet::Full,
+    };
+    if !(full(&b.sun.dofs) && full(&b.planet.dofs) && full(&b.ring.dofs)) {
+        return rule("flexible shafts need all six DOFs on sun, planets and ring");
+    }
+    Ok(())
+}
+
+fn fidelity_name(f: Fidelity) -> &'static str {
+    match f {
+        Fidelity::Rigid => "rigid",
+        Fidelity::FlexibleReduced => "flexible_reduced",
+        Fidelity::FlexibleFull => "flexible_full",
+    }
+}
+
+/// One dense coupled block of the state: a flexible shaft.
+#[derive(Debug, Clone)]
+pub struct FlexBlock {
+    /// Body (gear) index.
+    pub body: usize,
+    /// Name of the shaft, `<body>_shaft`.
+    pub name: String,
+    /// State index of each block coordinate (the gear node's six first).
+    pub idx: Vec<u32>,
+    /// Block mass matrix [kg, kg m²] (symmetric positive definite).
+    pub mass: DMatrix<f64>,
+    /// Block shaft stiffness (elements plus bearing cross-coupling) [N/m, N m/rad].
+    pub stiffness: DMatrix<f64>,
+    /// Whether each coordinate turns with the nominal spin (rigid torsion vector entry).
+    pub torsion: Vec<bool>,
+    /// Fixed-interface modal frequencies kept [Hz] (reduced fidelity).
+    pub modal_frequencies_hz: Vec<f64>,
+    /// Physical nodal DOFs (`6·node + d`) from block coordinates: `x = T x_b`.
+    pub transform: DMatrix<f64>,
+    /// Absolute spin speed of the body per unit sun speed.
+    speed_ratio: f64,
+    n: usize,
+    /// `(K, C, G)` rows.
+    kcg: Csr<3>,
+    /// Strictly lower part of the Cholesky factor `L` of `mass`.
+    l: Csr<1>,
+    /// Strictly upper part of `Lᵀ`.
+    lt: Csr<1>,
+    /// `1 / L_ii`.
+    l_dinv: Vec<f64>,
+    /// State indices (other than the gear's `rz`) that see the nominal spin acceleration.
+    spin_idx: Vec<u32>,
+}
+
+/// A state coordinate added by a flexible shaft.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtraDof {
+    /// `<body>_shaft.n<node>.<dof>` or `<body>_shaft.mode<k>`.
+    pub label: String,
+    /// Owning body.
+    pub body: usize,
+    /// DOF type (for modal coordinates: the type holding most of the mode's kinetic energy).
+    pub dof: Dof,
+    /// Diagonal entry of the block mass.
+    pub mass: f64,
+}
+
+/// A support built from a shaft bearing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlexSupport {
+    /// Support name.
+    pub name: String,
+    /// Rows.
+    pub rows: Vec<SupportRow>,
+    /// Row labels (`x`, `y`, `z`, `rx`, `ry`, `rz`).
+    pub labels: Vec<&'static str>,
+}
+
+/// All flexible blocks of a model and what the engine needs from them.
+#[derive(Debug, Clone)]
+pub struct FlexBlocks {
+    /// Blocks, one per flexible body.
+    pub blocks: Vec<FlexBlock>,
+    /// Coordinates appended after the bodies' DOFs, in state order.
+    pub extra: Vec<ExtraDof>,
+    /// Supports that replace the rigid supports of the flexible bodies.
+    pub supports: Vec<FlexSupport>,
+    /// Fidelity the blocks were built for.
+    pub fidelity: Fidelity,
+}
+
+const LABELS: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+
+/// Blocks up to this size are gathered into stack buffers (contiguous, vectorisable loops);
+/// larger ones (the unreduced reference) are worked on in place through their indices.
+const FAST_BLOCK: usize = 64;
+
+/// Compressed sparse rows of a block matrix (entries below `1e-13 · max|x|` dropped: the
+/// shaft's plane, axial and torsion groups do not couple except through `G`).
+#[derive(Debug, Clone, Default)]
+struct Csr<const W: usize> {
+    ptr: Vec<u32>,
+    col: Vec<u32>,
+    val: Vec<[f64; W]>,
+}
+
+impl<const W: usize> Csr<W> {
+    /// From `W` dense matrices over the same pattern, `keep(i, j)` selecting the region.
+    fn new(mats: [&DMatrix<f64>; W], keep: impl Fn(usize, usize) -> bool) -> Self {
+        let n = mats[0].nrows();
+        let tol: [f64; W] = std::array::from_fn(|w| 1e-13 * mats[w].amax());
+        let mut c = Csr {
+            ptr: vec![0],
+            col: Vec::new(),
+            val: Vec::new(),
+        };
+        for i in 0..n {
+            for j in 0..n {
+                let v: [f64; W] = std::array::from_fn(|w| mats[w][(i, j)]);
+                if keep(i, j) && (0..W).any(|w| v[w].abs() > tol[w]) {
+                    c.col.push(j as u32);
+                    c.val.push(v);
+                }
+            }
+            c.ptr.push(c.col.len() as u32);
+        }
+        c
+    }
+
+    #[inline(always)]
+    fn row(&self, i: usize) -> (&[u32], &[[f64; W]]) {
+        let r = self.ptr[i] as usize..self.ptr[i + 1] as usize;
+        (&self.col[r.clone()], &self.val[r])
+    }
+}
+
+impl FlexBlock {
+    /// `a ← M⁻¹ (a − K q − (C + Ω G) v)`; `get(x, j)` reads block coordinate `j` of a state
+    /// or gathered vector, `a` is read and written through `get`/`set`.
+    #[inline(always)]
+    fn solve_with(
+        &self,
+        w: f64,
+        q: impl Fn(usize) -> f64,
+        v: impl Fn(usize) -> f64,
+        a: &mut [f64],
+        at: impl Fn(usize) -> usize,
+    ) {
+        let n = self.n;
+        let om = self.speed_ratio * w;
+        for i in 0..n {
+            let (cols, vals) = self.kcg.row(i);
+            let mut s = 0.0;
+            for (&j, x) in cols.iter().zip(vals) {
+                let j = j as usize;
+                s += x[0] * q(j) + (x[1] + om * x[2]) * v(j);
+            }
+            a[at(i)] -= s;
+        }
+        // forward L y = f, backward Lᵀ a = y (diagonal stored inverted)
+        for i in 0..n {
+            let (cols, vals) = self.l.row(i);
+            let mut s = a[at(i)];
+            for (&j, x) in cols.iter().zip(vals) {
+                s -= x[0] * a[at(j as usize)];
+            }
+            a[at(i)] = s * self.l_dinv[i];
+        }
+        for i in (0..n).rev() {
+            let (cols, vals) = self.lt.row(i);
+            let mut s = a[at(i)];
+            for (&j, x) in cols.iter().zip(vals) {
+                s -= x[0] * a[at(j as usize)];
+            }
+            a[at(i)] = s * self.l_dinv[i];
+        }
+    }
+}
+
+impl FlexBlocks {
+    /// Builds the blocks for `bodies` (with their DOF map; extra coordinates start at state
+    /// index `first_extra`). `None` for the rigid fidelity.
+    pub fn build(
+        cfg: &GearboxConfig,
+        bodies: &[Body],
+        first_extra: usize,
+    ) -> Result<Option<FlexBlocks>, ConfigError> {
+        let fidelity = cfg.model.fidelity;
+        let Some(shafts) = cfg
+            .model
+            .shafts
+            .as_ref()
+            .filter(|_| fidelity != Fidelity::Rigid)
+        else {
+            return Ok(None);
+        };
+        let mut out = FlexBlocks {
+            blocks: Vec::new(),
+            extra: Vec::new(),
+            supports: Vec::new(),
+            fidelity,
+        };
+        for (bi, b) in bodies.iter().enumerate() {
+            let (sh, path) = match b.kind {
+                BodyKind::Sun => (&shafts.sun, "model.shafts.sun"),
+                BodyKind::Planet(_) => (&shafts.planet, "model.shafts.planet"),
+                BodyKind::Ring => (&shafts.ring, "model.shafts.ring"),
+                BodyKind::Carrier => continue,
+            };
+            let frame = match b.kind {
+                BodyKind::Planet(_) => {
+                    let psi = b.centre_m[1].atan2(b.centre_m[0]);
+                    let (s, c) = psi.sin_cos();
+                    [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]
+                }
+                _ => [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            };
+            out.add_shaft(cfg, bi, b, sh, path, frame, first_extra)?;
+        }
+        Ok(Some(out))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn add_shaft(
+        &mut self,
+        cfg: &GearboxConfig,
+        bi: usize,
+        b: &Body,
+        sh: &MemberShaftConfig,
+        path: &str,
+        frame: [[f64; 3]; 3],
+        first_extra: usize,
+    ) -> Result<(), ConfigError> {
+        // `first_extra`: state index of the first extra coordinate of all blocks
+        let line = sh.line(
+            path,
+            b.mass_kg,
+            b.polar_inertia_kg_m2,
+            b.diametral_inertia_kg_m2,
+        )?;
+        let mut mats: ShaftMatrices = line.assemble();
+        let gear = line.station_nodes[sh.gear_station];
+        // bearing cross-coupling (support frame → global: R [[0, kxy], [kyx, 0]] Rᵀ)
+        let mut bearing_dofs: Vec<usize> = Vec::new();
+        for bc in &sh.bearings {
+            let node = line.station_nodes[bc.station];
+            let o = 6 * node;
+            let [kxy, kyx] = bc.cross_stiffness_n_m;
+            let local = [[0.0, kxy], [kyx, 0.0]];
+            for i in 0..2 {
+                for j in 0..2 {
+                    let mut s = 0.0;
+                    for a in 0..2 {
+                        for c in 0..2 {
+                            s += frame[a][i] * local[a][c] * frame[c][j];
+                        }
+                    }
+                    mats.stiffness[(o + i, o + j)] += s;
+                }
+            }
+            let s = &bc.stiffness;
+            let lateral = s[0] > 0.0 || s[1] > 0.0 || kxy != 0.0 || kyx != 0.0;
+            let mut add = |d: usize| {
+                if node != gear && !bearing_dofs.contains(&(o + d)) {
+                    bearing_dofs.push(o + d);
+                }
+            };
+            if lateral {
+                add(0);
+                add(1);
+            }
+            if s[2] > 0.0 {
+                add(2);
+            }
+            if s[3] > 0.0 || s[4] > 0.0 {
+                add(3);
+                add(4);
+            }
+            if s[5] > 0.0 {
+                add(5);
+            }
+        }
+        bearing_dofs.sort_unstable();
+        let n_full = mats.mass.nrows();
+        let og = 6 * gear;
+        let mut boundary: Vec<usize> = (og..og + 6).collect();
+        let (red, modal_hz) = match self.fidelity {
+            Fidelity::FlexibleReduced => {
+                boundary.extend(&bearing_dofs);
+                let cb = CraigBampton::new(
+                    &mats,
+                    &boundary,
+                    ModeSelection::BelowHz(cfg.model.cutoff_frequency_hz),
+                )
+                .map_err(|e| shaft_error(path, e))?;
+                (cb.clone(), cb.modal_frequencies_hz)
+            }
+            _ => {
+                boundary.extend((0..n_full).filter(|d| !(og..og + 6).contains(d)));
+                let cb = CraigBampton::new(&mats, &boundary, ModeSelection::Count(0))
+                    .map_err(|e| shaft_error(path, e))?;
+                (cb, Vec::new())
+            }
+        };
+        let nb = boundary.len();
+        let n = red.reduced_dof_count();
+        let r = &red.matrices;
+        let name = format!("{}_shaft", b.name);
+        let mut idx = Vec::with_capacity(n);
+        let mut torsion = vec![false; n];
+        let diag_mass = r.mass.diagonal();
+        for c in 0..n {
+            if c < 6 {
+                idx.push(b.dof_index[c].expect("validated: six DOFs") as u32);
+                torsion[c] = c == 5;
+                continue;
+            }
+            let (label, dof) = if c < nb {
+                let d = boundary[c];
+                torsion[c] = d % 6 == 5;
+                (
+                    format!("{name}.n{}.{}", d / 6, LABELS[d % 6]),
+                    Dof::ALL[d % 6],
+                )
+            } else {
+                // dominant DOF type by kinetic energy (diagonal mass weighting)
+                let mut by = [0.0; 6];
+                for i in 0..n_full {
+                    by[i % 6] += mats.mass[(i, i)] * red.transform[(i, c)].powi(2);
+                }
+                let d = (0..6).max_by(|&x, &y| by[x].total_cmp(&by[y])).unwrap_or(0);
+                (format!("{name}.mode{}", c - nb + 1), Dof::ALL[d])
+            };
+            idx.push((first_extra + self.extra.len()) as u32);
+            self.extra.push(ExtraDof {
+                label,
+                body: bi,
+                dof,
+                mass: diag_mass[c],
+            });
+        }
+        let chol = r.mass.clone().cholesky().ok_or_else(|| {
+            invalid(
+                path.to_string(),
+                "shaft line",
+                "block mass matrix is not positive definite (a massless node?)",
+            )
+        })?;
+        let l = chol.l();
+        let l = l.clone_owned();
+        let lt = l.transpose();
+        // bearings as support rows on the block's coordinates
+        let coord_of = |d: usize| -> Option<u32> {
+            boundary[..nb].iter().position(|&x| x == d).map(|c| idx[c])
+        };
+        let prefix = match b.kind {
+            BodyKind::Planet(_) => format!("{}_", b.name),
+            _ => String::new(),
+        };
+        for bc in &sh.bearings {
+            let o = 6 * line.station_nodes[bc.station];
+            let mut rows = Vec::new();
+            let mut labels = Vec::new();
+            for k in 0..6 {
+                let kk = bc.stiffness[k];
+                let c = 2.0 * bc.damping_ratio * (kk * b.inertia_for(Dof::ALL[k])).sqrt();
+                if kk == 0.0 && c == 0.0 {
+                    continue;
+                }
+                let axis = frame[k % 3];
+                let base = if k < 3 { o } else { o + 3 };
+                let mut row = Row::default();
+                for (a, &coef) in axis.iter().enumerate() {
+                    if coef == 0.0 {
+                        continue;
+                    }
+                    let ix = coord_of(base + a).expect("bearing DOFs are block coordinates");
+                    row.idx[row.len] = ix;
+                    row.coef[row.len] = coef;
+                    row.len += 1;
+                }
+                rows.push(SupportRow {
+                    row,
+                    stiffness: kk,
+                    damping: c,
+                });
+                labels.push(LABELS[k]);
+            }
+            if !rows.is_empty() {
+                self.supports.push(FlexSupport {
+                    name: format!("{prefix}{}", bc.name),
+                    rows,
+                    labels,
+                });
+            }
+        }
+        let spin_idx = (6..n).filter(|&c| torsion[c]).map(|c| idx[c]).collect();
+        self.blocks.push(FlexBlock {
+            body: bi,
+            name,
+            speed_ratio: b.absolute_speed_ratio,
+            n,
+            kcg: Csr::new([&r.stiffness, &r.damping, &r.gyroscopic], |_, _| true),
+            l: Csr::new([&l], |i, j| j < i),
+            lt: Csr::new([&lt], |i, j| j > i),
+            l_dinv: (0..n).map(|i| 1.0 / l[(i, i)]).collect(),
+            spin_idx,
+            idx,
+            mass: r.mass.clone(),
+            stiffness: r.stiffness.clone(),
+            torsion,
+            modal_frequencies_hz: modal_hz,
+            transform: red.transform.clone(),
+        });
+        Ok(())
+    }
+
+    /// Whether body `bi` is a flexible shaft.
+    pub fn is_flexible(&self, bi: usize) -> bool {
+        self.blocks.iter().any(|b| b.body == bi)
+    }
+
+    /// The engine hook, called after the diagonal inverse mass has been applied (the block
+    /// coordinates carry a unit entry there, so `acc` holds forces on them): adds each
+    /// block's `−(K q + (C + Ω G) q̇)` at sun speed `w`, solves `M a = f` in place, and
+    /// subtracts the nominal spin acceleration (sun acceleration `al`) from the block's
+    /// torsional coordinates other than the gear's. No allocation.
+    #[inline]
+    pub fn apply(&self, w: f64, al: f64, q: &[f64], v: &[f64], acc: &mut [f64]) {
+        for b in &self.blocks {
+            if b.n <= FAST_BLOCK {
+                let mut qb = [0.0; FAST_BLOCK];
+                let mut vb = [0.0; FAST_BLOCK];
+                let mut ab = [0.0; FAST_BLOCK];
+                for (i, &ix) in b.idx.iter().enumerate() {
+                    qb[i] = q[ix as usize];
+                    vb[i] = v[ix as usize];
+                    ab[i] = acc[ix as usize];
+                }
+                b.solve_with(w, |j| qb[j], |j| vb[j], &mut ab, |i| i);
+                for (i, &ix) in b.idx.iter().enumerate() {
+                    acc[ix as usize] = ab[i];
+                }
+            } else {
+                let ix = |j: usize| b.idx[j] as usize;
+                b.solve_with(w, |j| q[ix(j)], |j| v[ix(j)], acc, ix);
+            }
+            if al != 0.0 {
+                for &ix in &b.spin_idx {
+                    acc[ix as usize] -= b.speed_ratio * al;
+                }
+            }
+        }
+    }
+    /// Adds the block stiffness matrices into the system stiffness `k` (state order).
+    pub fn add_stiffness(&self, k: &mut DMatrix<f64>) {
+        for b in &self.blocks {
+            for (i, &a) in b.idx.iter().enumerate() {
+                for (j, &c) in b.idx.iter().enumerate() {
+                    k[(a as usize, c as usize)] += b.stiffness[(i, j)];
+                }
+            }
+        }
+    }
+
+    /// Writes the block mass matrices into the system mass `m` (state order), replacing the
+    /// diagonal entries of the gear bodies' DOFs.
+    pub fn set_mass(&self, m: &mut DMatrix<f64>) {
+        for b in &self.blocks {
+            for (i, &a) in b.idx.iter().enumerate() {
+                for (j, &c) in b.idx.iter().enumerate() {
+                    m[(a as usize, c as usize)] = b.mass[(i, j)];
+                }
+            }
+        }
+    }
+
+    /// Of block `b`: the vibratory kinetic energy `½ vᵀ M v` [J], the strain energy
+    /// `½ qᵀ K_s q` (symmetric part of the shaft stiffness; the bearings are support rows) [J],
+    /// the rigid polar inertia `rᵀ M r` (gear and shaft) [kg m²] and `rᵀ M v` [kg m²/s], with
+    /// `r` the rigid rotation about the axis.
+    pub fn energies(&self, b: &FlexBlock, q: &[f64], v: &[f64]) -> (f64, f64, f64, f64) {
+        let n = b.n;
+        let (mut ke, mut se, mut ip, mut rmv) = (0.0, 0.0, 0.0, 0.0);
+        for i in 0..n {
+            let (vi, qi) = (v[b.idx[i] as usize], q[b.idx[i] as usize]);
+            for j in 0..n {
+                let (vj, qj) = (v[b.idx[j] as usize], q[b.idx[j] as usize]);
+                ke += 0.5 * vi * b.mass[(i, j)] * vj;
+                se += 0.25 * qi * (b.stiffness[(i, j)] + b.stiffness[(j, i)]) * qj;
+                if b.torsion[i] {
+                    rmv += b.mass[(i, j)] * vj;
+                    if b.torsion[j] {
+                        ip += b.mass[(i, j)];
+                    }
+                }
+            }
+        }
+        (ke, se, ip, rmv)
+    }
+}
+
+impl FlexBlocks {
+    /// The engine's build hook: drops the rigid supports and gyroscopic entries of the
+    /// flexible bodies (`gyro` entries are `(rx index, ry index, I_p, speed ratio)`) and
+    /// appends the shaft bearings as supports.
+    pub fn replace_supports(
+        &self,
+        bodies: &[Body],
+        supports: &mut Vec<crate::model::Support>,
+        rows: &mut Vec<SupportRow>,
+        gyro: &mut Vec<(usize, usize, f64, f64)>,
+    ) {
+        let owned = |ix: usize| {
+            self.blocks
+                .iter()
+                .any(|b| bodies[b.body].dof_index.contains(&Some(ix)))
+        };
+        gyro.retain(|g| !owned(g.0));
+        let old_rows = std::mem::take(rows);
+        let old = std::mem::take(supports);
+        for s in old {
+            let r = &old_rows[s.first_row..s.first_row + s.row_count];
+            if r.iter()
+                .any(|r| r.row.idx[..r.row.len].iter().any(|&i| owned(i as usize)))
+            {
+                continue;
+            }
+            let first = rows.len();
+            rows.extend_from_slice(r);
+            supports.push(crate::model::Support {
+                first_row: first,
+                ..s
+            });
+        }
+        for s in &self.supports {
+            let first = rows.len();
+            rows.extend_from_slice(&s.rows);
+            supports.push(crate::model::Support {
+                name: s.name.clone(),
+                first_row: first,
+                row_count: s.rows.len(),
+                row_labels: s.labels.clone(),
+            });
+        }
+    }
+
+    /// Sets the diagonal inverse mass of every block coordinate to 1 (the block solve in
+    /// [`FlexBlocks::apply`] does the inversion).
+    pub fn unit_inverse_mass(&self, inv_mass: &mut [f64]) {
+        for b in &self.blocks {
+            for &i in &b.idx {
+                inv_mass[i as usize] = 1.0;
+            }
+        }
+    }
+}
