@@ -1,0 +1,254 @@
+//! The flexible gearbox (issue 7): member shafts as finite-element shaft lines, reduced by
+//! Craig–Bampton or unreduced, inside the engine.
+
+use std::process::Command;
+
+use gearbox_twin::analysis::{modal, spectrum};
+use gearbox_twin::geometry::CharacteristicFrequencies;
+use gearbox_twin::model::{Half, MeshKind};
+use gearbox_twin::{GearboxConfig, Model, SampleView, Simulation};
+
+fn with(mut c: GearboxConfig, sets: &[(&str, &str)]) -> GearboxConfig {
+    for (p, v) in sets {
+        c.set_path(p, v).unwrap_or_else(|e| panic!("{p}={v}: {e}"));
+    }
+    c
+}
+
+fn freqs(c: &GearboxConfig) -> Vec<f64> {
+    modal::modes(&Model::new(c).unwrap())
+        .iter()
+        .map(|m| m.frequency_hz)
+        .collect()
+}
+
+/// Shafts that stand in for the rigid supports exactly: bearings with the rigid model's
+/// stiffness and damping ratio at the rigid supports' axial positions, a shaft 1000× stiffer
+/// than steel and 10⁴× lighter.
+fn stiff_shafts(fidelity: &str) -> GearboxConfig {
+    let mat = "{youngs_modulus_pa: 2.0e14, poissons_ratio: 0.3, density_kg_m3: 0.785}";
+    let shafts = format!(
+        r#"
+sun:
+  gear_station: 0
+  material: {mat}
+  segments: [{{length_m: 0.1, outer_diameter_m: 0.075, subdivisions: 2}}]
+  bearings:
+    - {{name: sun_support, station: 0, stiffness: [2.0e7, 2.0e7, 1.0e7, 1.0e5, 1.0e5, 0.0], damping_ratio: 0.05}}
+    - {{name: input_shaft, station: 0, stiffness: [0, 0, 0, 0, 0, 1.0e6], damping_ratio: 0.05}}
+planet:
+  gear_station: 1
+  material: {mat}
+  segments:
+    - {{length_m: 0.06, outer_diameter_m: 0.06, inner_diameter_m: 0.04, subdivisions: 2}}
+    - {{length_m: 0.06, outer_diameter_m: 0.06, inner_diameter_m: 0.04, subdivisions: 2}}
+  bearings:
+    - {{name: bearing_right, station: 0, stiffness: [3.0e8, 3.0e8, 1.0e8, 0, 0, 0], damping_ratio: 0.03}}
+    - {{name: bearing_left, station: 2, stiffness: [5.0e8, 5.0e8, 2.0e8, 0, 0, 0], damping_ratio: 0.03}}
+ring:
+  gear_station: 0
+  material: {mat}
+  segments: [{{length_m: 0.1, outer_diameter_m: 0.12, inner_diameter_m: 0.08, subdivisions: 2}}]
+  bearings:
+    - {{name: ring_support, station: 0, stiffness: [1.0e8, 1.0e8, 1.0e8, 5.0e6, 5.0e6, 0.0], damping_ratio: 0.05}}
+"#
+    );
+    with(
+        GearboxConfig::embedded_default(),
+        &[("model.shafts", &shafts), ("model.fidelity", fidelity)],
+    )
+}
+
+#[test]
+fn stiff_light_shafts_reproduce_the_rigid_model_modes() {
+    // limiting case: a rigid, massless shaft on the rigid model's supports is the rigid body
+    let rigid = freqs(&GearboxConfig::embedded_default());
+    assert_eq!(rigid.len(), 42);
+    for fid in ["flexible_reduced", "flexible_full"] {
+        let f = freqs(&stiff_shafts(fid));
+        assert!(f.len() > 42);
+        for (a, b) in rigid.iter().zip(&f) {
+            assert!(((b - a) / a).abs() < 1e-3, "{fid}: {a} vs {b}");
+        }
+        // the next mode is a shaft mode far above the gear modes
+        assert!(f[42] > 10.0 * rigid[41], "{fid}: {}", f[42]);
+    }
+}
+
+#[test]
+fn reduced_modes_below_the_cutoff_agree_with_the_full_model() {
+    // Craig–Bampton with fixed-interface modes below 20 kHz (the default): the system modes
+    // up to the mesh frequency (7.2 kHz) within 2e-3 (measured 7.7e-4), all below half the
+    // cutoff within 2e-2 (measured 1.1e-2); the reduction is Rayleigh–Ritz, so never below
+    let d = GearboxConfig::embedded_default();
+    let red = freqs(&with(d.clone(), &[("model.fidelity", "flexible_reduced")]));
+    let full = freqs(&with(d, &[("model.fidelity", "flexible_full")]));
+    assert!(red.len() < full.len());
+    let cutoff = 20_000.0;
+    let n_below = |f: &[f64], lim: f64| f.iter().filter(|&&x| x < lim).count();
+    // (a mode may cross the cutoff itself: counts compared below half of it)
+    assert_eq!(n_below(&red, 0.5 * cutoff), n_below(&full, 0.5 * cutoff));
+    for (a, b) in full.iter().zip(&red).filter(|(a, _)| **a < 0.5 * cutoff) {
+        let e = (b - a) / a;
+        let tol = if *a < 7200.0 { 2e-3 } else { 2e-2 };
+        assert!(e.abs() < tol, "{a} vs {b}");
+        assert!(e > -1e-6, "below the full model: {a} vs {b}");
+    }
+}
+
+fn mesh_force(c: &GearboxConfig, settle_s: f64, dur_s: f64) -> (Vec<f64>, f64, Simulation) {
+    let model = Model::new(c).unwrap();
+    let idx = model
+        .mesh_index(MeshKind::SunPlanet, 0, Half::Left)
+        .unwrap();
+    let mut sim = Simulation::new(model);
+    let fs = sim.sample_rate_hz();
+    sim.advance((settle_s * fs) as usize, &mut |_: &SampleView<'_>| {})
+        .unwrap();
+    let mut x = Vec::new();
+    let mut finite = true;
+    sim.advance((dur_s * fs) as usize, &mut |s: &SampleView<'_>| {
+        x.push(s.mesh_force_n[idx]);
+        finite &= s
+            .displacement
+            .iter()
+            .chain(s.velocity)
+            .all(|v| v.is_finite());
+    })
+    .unwrap();
+    assert!(finite);
+    (x, fs, sim)
+}
+
+#[test]
+fn reduced_time_response_matches_the_full_model() {
+    // the same run (static start, rated load) in both models, RK4 at 8 substeps (stable for
+    // the full model's 128 kHz top mode): sun–planet 1 left mesh force over 20 ms
+    let d = with(
+        GearboxConfig::embedded_default(),
+        &[("solver.substeps", "8")],
+    );
+    let (r, _, _) = mesh_force(
+        &with(d.clone(), &[("model.fidelity", "flexible_reduced")]),
+        0.0,
+        0.02,
+    );
+    let (f, _, _) = mesh_force(&with(d, &[("model.fidelity", "flexible_full")]), 0.0, 0.02);
+    let mean = f.iter().sum::<f64>() / f.len() as f64;
+    let rms_dyn = (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / f.len() as f64).sqrt();
+    let rms_diff =
+        (f.iter().zip(&r).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / f.len() as f64).sqrt();
+    eprintln!("mesh force: dynamic RMS {rms_dyn:.1} N, reduced − full RMS {rms_diff:.2} N");
+    assert!(
+        rms_dyn > 0.01 * mean,
+        "no dynamics to compare: {rms_dyn} of {mean}"
+    );
+    assert!(
+        rms_diff < 1e-3 * rms_dyn, // measured 1.0e-4
+        "difference {rms_diff} N vs dynamic RMS {rms_dyn} N"
+    );
+}
+
+#[test]
+fn flexible_default_run_shows_the_mesh_frequency_and_finite_outputs() {
+    // the mesh frequency Z_s f_s (48 × 150 Hz = 7200 Hz) dominates the mesh force spectrum
+    let c = with(
+        GearboxConfig::embedded_default(),
+        &[("model.fidelity", "flexible_reduced")],
+    );
+    let (x, fs, sim) = mesh_force(&c, 0.05, 0.1);
+    let f = CharacteristicFrequencies::new(
+        sim.model().ratios(),
+        48,
+        5,
+        9000.0 * std::f64::consts::PI / 30.0,
+    );
+    assert!((f.mesh_hz - 7200.0).abs() < 1e-6);
+    let s = spectrum::amplitude_spectrum(&x, fs);
+    let (peak, _) = s.peak_in(500.0, 25000.0).unwrap();
+    assert!((peak - f.mesh_hz).abs() < s.resolution_hz, "{peak}");
+    // mean force near the torque balance (the shafts do not change the statics of sharing)
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let ideal = sim.model().ideal_mesh_force_n(9840.0);
+    assert!((mean / ideal - 1.0).abs() < 0.1, "{mean} vs {ideal}");
+    let e = sim.energies();
+    let all = e
+        .kinetic_energy_j
+        .iter()
+        .chain(&e.vibration_kinetic_energy_j)
+        .chain(&e.support_strain_energy_j)
+        .chain(&e.mesh_strain_energy_j);
+    assert!(all.clone().all(|v| v.is_finite() && *v >= 0.0));
+    // the shafts' strain energies are reported with the supports
+    assert!(e.support_names.iter().any(|n| n == "planet1_shaft"));
+    assert!(e.support_names.iter().any(|n| n == "planet1_bearing_left"));
+}
+
+#[test]
+fn fidelity_is_validated() {
+    let mut c = GearboxConfig::embedded_default();
+    let e = c.set_path("model.fidelity", "\"elastic\"").unwrap_err();
+    assert!(e.to_string().contains("model.fidelity"), "{e}");
+    let mut p = with(
+        GearboxConfig::embedded_default(),
+        &[("gears.arrangement", "planetary")],
+    );
+    let e = p
+        .set_path("model.fidelity", "flexible_reduced")
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("model.fidelity") && e.to_string().contains("star"),
+        "{e}"
+    );
+    let e = c
+        .set_path("model.shafts.planet.segments.0.outer_diameter_m", "-0.06")
+        .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("model.shafts.planet.segments.0.outer_diameter_m"),
+        "{e}"
+    );
+    assert!(GearboxConfig::is_structural("model.fidelity"));
+}
+
+fn gt(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gearbox_twin"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+#[test]
+fn modes_and_run_commands_work_with_the_reduced_flexible_model() {
+    let o = gt(&[
+        "modes",
+        "--json",
+        "--set",
+        "model.fidelity=flexible_reduced",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let n = v["dof"].as_u64().unwrap() as usize;
+    assert!(n > 42);
+    assert_eq!(v["modes"].as_array().unwrap().len(), n);
+
+    let dir = std::env::temp_dir().join(format!("gt_flex_run_{}", std::process::id()));
+    let o = gt(&[
+        "run",
+        "--duration",
+        "0.05",
+        "--out",
+        dir.to_str().unwrap(),
+        "--set",
+        "model.fidelity=flexible_reduced",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    let fm = s["measured_mesh_frequency_hz"].as_f64().unwrap();
+    assert!((fm - 7200.0).abs() < 50.0, "{fm}");
+    let _ = std::fs::remove_dir_all(&dir);
+
+    let o = gt(&["modes", "--json", "--set", "model.fidelity=wobbly"]);
+    assert_eq!(o.status.code(), Some(2));
+}
