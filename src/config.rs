@@ -495,10 +495,12 @@ impl GearboxConfig {
                 }
             }
         }
+        // compare by path: a list that changed length (e.g. `faults`) shifts the leaves after it
+        let other: std::collections::HashMap<&str, &serde_yaml_ng::Value> =
+            b.iter().map(|(p, v)| (p.as_str(), v)).collect();
         a.iter()
-            .zip(b.iter())
-            .find(|((pa, va), (pb, vb))| Self::is_structural(pa) && (pa != pb || va != vb))
-            .map(|((pa, _), _)| pa.clone())
+            .find(|(pa, va)| Self::is_structural(pa) && other.get(pa.as_str()) != Some(&va))
+            .map(|(pa, _)| pa.clone())
     }
 
     /// Checks every rule; the first broken one is returned.
