@@ -121,6 +121,9 @@ pub struct GearboxConfig {
     /// Virtual sensors (housing accelerometers, tachometers); see [`crate::sensors`].
     #[serde(default)]
     pub sensors: crate::sensors::SensorsConfig,
+    /// Model fidelity (rigid or flexible shafts) and the member shafts; see [`crate::flex`].
+    #[serde(default)]
+    pub model: crate::flex::ModelConfig,
 }
 
 /// Gear-set geometry (paper Table 3).
@@ -392,6 +395,7 @@ const STRUCTURAL_PREFIXES: &[&str] = &[
     "unbalance.planets",
     "solver.sample_rate_hz",
     "solver.method",
+    "model",
 ];
 
 impl Default for GearboxConfig {
@@ -491,10 +495,12 @@ impl GearboxConfig {
                 }
             }
         }
+        // compare by path: a list that changed length (e.g. `faults`) shifts the leaves after it
+        let other: std::collections::HashMap<&str, &serde_yaml_ng::Value> =
+            b.iter().map(|(p, v)| (p.as_str(), v)).collect();
         a.iter()
-            .zip(b.iter())
-            .find(|((pa, va), (pb, vb))| Self::is_structural(pa) && (pa != pb || va != vb))
-            .map(|((pa, _), _)| pa.clone())
+            .find(|(pa, va)| Self::is_structural(pa) && other.get(pa.as_str()) != Some(&va))
+            .map(|(pa, _)| pa.clone())
     }
 
     /// Checks every rule; the first broken one is returned.
@@ -751,6 +757,7 @@ impl GearboxConfig {
         }
         crate::faults::validate(self)?;
         crate::sensors::validate(self)?;
+        crate::flex::validate(self)?;
         Ok(())
     }
 }
