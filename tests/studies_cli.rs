@@ -209,9 +209,16 @@ fn spectrum_of_a_time_series_labels_its_combination_tones() {
 
 /// `gearbox_twin run` (the binary) into a fresh directory; returns it.
 fn offline_run(name: &str, duration: &str) -> PathBuf {
+    offline_run_with(name, duration, &[])
+}
+
+/// [`offline_run`] with extra arguments (e.g. `--set PATH=V`).
+fn offline_run_with(name: &str, duration: &str, extra: &[&str]) -> PathBuf {
     let out = tmp(name);
     let st = std::process::Command::new(env!("CARGO_BIN_EXE_gearbox_twin"))
-        .args(["run", "--duration", duration, "--settle", "0.01", "--out"])
+        .args(["run", "--duration", duration, "--settle", "0.01"])
+        .args(extra)
+        .arg("--out")
         .arg(&out)
         .output()
         .unwrap();
@@ -383,25 +390,13 @@ fn spectrum_of_a_bag_finds_the_mesh_line_and_rejects_bad_input() {
 #[test]
 fn run_bag_records_fault_state_changes_and_features() {
     use gearbox_twin::recording::bag::{BagReader, OfferedQos};
-    let out = tmp("bag_faults");
-    let st = std::process::Command::new(env!("CARGO_BIN_EXE_gearbox_twin"))
-        .args([
-            "run",
-            "--duration",
-            "1.05",
-            "--settle",
-            "0.01",
+    let out = offline_run_with(
+        "bag_faults",
+        "1.05",
+        &[
             "--set",
             "faults=[{kind: tooth_crack, member: sun, tooth: 3, severity: 0.5, onset_s: 0.3}]",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
+        ],
     );
     let bag = BagReader::open(&out.join("bag")).unwrap();
     let count = |name: &str| {
