@@ -16,13 +16,17 @@ gearbox_twin:
     publish:
       vibration_batch_s: 0.02        # [s] one VibrationBatch per 20 ms (1024 samples at 51.2 kHz)
       mesh_force_rate_hz: 5120.0     # [Hz] mesh forces decimated from the engine sample rate
-      mesh_force_batch_s: 0.02       # [s]
+      mesh_force_batch_s: 0.01       # [s] short: a load change shows within ~30 ms
       energy_rate_hz: 10.0           # [Hz]
       joint_state_rate_hz: 50.0      # [Hz]
       features_window_s: 1.0         # [s] one `features` message (condition indicators) per window
     realtime:
       chunk_s: 0.005                 # [s] simulated time between two looks at inputs/commands
       max_lag_s: 0.25                # [s] lag beyond which the clock is re-anchored (a "slip")
+      # [s] compute this far ahead of the wall clock; data is still published only when it has
+      # happened, so physics stalls shorter than this (preemption, a stolen vCPU) delay nothing.
+      # Costs the same in input-to-output latency. 0: compute at the deadline.
+      lead_s: 0.015
       # 0: normal scheduling. 1-99: the physics thread runs under SCHED_FIFO at this priority
       # (needs root or CAP_SYS_NICE, else a warning and normal scheduling). It keeps real time
       # on a busy machine (measured: 44 -> 3 overruns in 5 min beside other load; four

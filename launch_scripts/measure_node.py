@@ -38,7 +38,7 @@ def main():
         ap.error("give one --pid per --ns")
     rclpy.init()
     node = rclpy.create_node("gearbox_twin_measure")
-    st = {ns: {"diag": [], "gaps": 0, "next": None, "samples": 0} for ns in a.ns}
+    st = {ns: {"diag": [], "gaps": 0, "next": None, "samples": 0, "delays": []} for ns in a.ns}
 
     def diag_cb(m):
         for s in m.status:
@@ -53,6 +53,10 @@ def main():
                 d["gaps"] += 1
             d["next"] = m.first_sample_index + m.samples_per_channel
             d["samples"] += m.samples_per_channel
+            # delivery delay: arrival (system clock, as the realtime stamps) after the end of
+            # the batch's data
+            end = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 + m.samples_per_channel / m.sample_rate_hz
+            d["delays"].append((time.monotonic(), time.time() - end))
         return cb
 
     node.create_subscription(DiagnosticArray, "/diagnostics", diag_cb, 50)
@@ -69,6 +73,7 @@ def main():
     while time.monotonic() < t0 + a.duration:
         rclpy.spin_once(node, timeout_sec=0.05)
     wall = time.monotonic() - t0
+    keys = ["max_lag_s", "max_chunk_compute_s", "max_wake_late_s", "max_runqueue_wait_s", "max_release_delay_s"]
     ok = True
     for ns, pid in zip(a.ns, a.pid):
         d = st[ns]
@@ -89,6 +94,13 @@ def main():
             "dropped_in_window": delta("dropped_batches"),
             "overruns_total": int(last.get("overruns", 0)),
             "sample_gaps_in_window": d["gaps"] - g0[ns],
+            "max_delivery_delay_s": round(max((x for t, x in d["delays"] if t >= t0), default=float("nan")), 4),
+            "delivery_delays_over_20ms": sum(1 for t, x in d["delays"] if t >= t0 and x > 0.02),
+            # the diagnostics seconds with the largest lag, with what the physics thread saw
+            "worst_seconds": [
+                {k: v.get(k) for k in keys}
+                for v in sorted(window, key=lambda v: -float(v.get("max_lag_s", 0)))[:3]
+            ],
         }
         ok = ok and out["sample_gaps_in_window"] == 0
         print(json.dumps(out), flush=True)

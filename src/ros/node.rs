@@ -38,7 +38,7 @@ use crate::simulation::Simulation;
 
 use super::args::{LogLevel, NameResolver, RosArgs};
 use super::params::{NodeConfig, TimeMode, parameters_from_file_text, yaml_to_parameter};
-use super::physics::{Command, Output, PhysicsThread, Stats, Targets};
+use super::physics::{Command, Output, PhysicsThread, Release, Stats, Targets};
 
 impl Message for VibrationBatch {}
 impl Message for MeshForceBatch {}
@@ -616,7 +616,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     let targets = Arc::new(Targets::new(initial_speed, op.load_torque_n_m));
     let stats = Arc::new(Mutex::new(Stats::default()));
     let finished = Arc::new(AtomicBool::new(false));
-    let (out_tx, out_rx) = mpsc::sync_channel::<Output>(64);
+    let (out_tx, out_rx) = mpsc::sync_channel::<Release>(64);
     let sim = Simulation::new(model.clone());
     let physics = PhysicsThread {
         sim,
@@ -640,8 +640,19 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
             .spawn(move || {
                 let mut failures = 0u64;
                 let mut last_warn: Option<Instant> = None;
-                for o in out_rx {
-                    let r = match o {
+                for Release { at, output } in out_rx {
+                    if let Some(at) = at {
+                        // data computed ahead (realtime.lead_s) waits until it has happened
+                        let now = Instant::now();
+                        if at > now {
+                            std::thread::sleep(at - now);
+                        } else {
+                            let late = (now - at).as_secs_f64();
+                            let mut st = stats.lock().expect("stats lock");
+                            st.max_release_delay_s = st.max_release_delay_s.max(late);
+                        }
+                    }
+                    let r = match output {
                         Output::Vibration(m) => p_vib.publish(m).map_err(|e| format!("{e:?}")),
                         Output::MeshForces(m) => p_mesh.publish(m).map_err(|e| format!("{e:?}")),
                         Output::LoadSharing(m) => p_ls.publish(m).map_err(|e| format!("{e:?}")),
@@ -809,7 +820,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
                 let st = {
                     let mut g = stats.lock().expect("stats lock");
                     let copy = g.clone();
-                    g.max_lag_s = g.lag_s;
+                    g.restart_maxima();
                     copy
                 };
                 let (rtf, load) = match last {
@@ -969,6 +980,11 @@ fn diagnostics(
             kv("real_time_factor", f(rtf)),
             kv("lag_s", f(st.lag_s)),
             kv("max_lag_s", f(st.max_lag_s)),
+            kv("lead_s", f(st.lead_s)),
+            kv("max_chunk_compute_s", f(st.max_chunk_compute_s)),
+            kv("max_wake_late_s", f(st.max_wake_late_s)),
+            kv("max_runqueue_wait_s", f(st.max_runqueue_wait_s)),
+            kv("max_release_delay_s", f(st.max_release_delay_s)),
             kv("overruns", st.overruns),
             kv("slips", st.slips),
             kv("dropped_batches", st.dropped_batches),

@@ -55,7 +55,8 @@ pub struct NodeSettings {
     /// [`publish.mesh_force_rate_hz`] sample rate of published mesh forces [Hz]; the engine's
     /// samples are decimated by round(sample_rate / this). Default 5120.
     pub mesh_force_rate_hz: f64,
-    /// [`publish.mesh_force_batch_s`] length of one mesh-force batch [s]. Default 0.02.
+    /// [`publish.mesh_force_batch_s`] length of one mesh-force batch [s]. Default 0.01 (a
+    /// load change shows sooner; offline bags keep 0.02, where latency does not matter).
     pub mesh_force_batch_s: f64,
     /// [`publish.energy_rate_hz`] rate of `energies` messages [Hz]. Default 10.
     pub energy_rate_hz: f64,
@@ -70,6 +71,11 @@ pub struct NodeSettings {
     /// [`realtime.max_lag_s`] in realtime mode, the lag behind the wall clock beyond which the
     /// node stops catching up and re-anchors its clock (a "slip") [s]. Default 0.25.
     pub max_lag_s: f64,
+    /// [`realtime.lead_s`] in realtime mode, how far ahead of the wall clock the physics
+    /// computes [s]. Its data is still published only when it has happened, so a stall of the
+    /// physics thread shorter than the lead (a preempted or stolen CPU) delays nothing; the
+    /// price is that an input change takes effect up to the lead later. Default 0.015.
+    pub lead_s: f64,
     /// [`realtime.sched_fifo_priority`] 0: normal scheduling (default); 1-99: run the physics
     /// thread under SCHED_FIFO at this priority (needs root or CAP_SYS_NICE; refused with a
     /// warning otherwise). Read at start.
@@ -86,12 +92,13 @@ impl Default for NodeSettings {
             frame_id: "gearbox_housing".into(),
             vibration_batch_s: 0.02,
             mesh_force_rate_hz: 5120.0,
-            mesh_force_batch_s: 0.02,
+            mesh_force_batch_s: 0.01,
             energy_rate_hz: 10.0,
             joint_state_rate_hz: 50.0,
             features_window_s: 1.0,
             chunk_s: 0.005,
             max_lag_s: 0.25,
+            lead_s: 0.015,
             sched_fifo_priority: 0,
             max_input_rate_hz: 200.0,
         }
@@ -146,6 +153,7 @@ impl NodeSettings {
             ),
             ("realtime.chunk_s".into(), Double(self.chunk_s)),
             ("realtime.max_lag_s".into(), Double(self.max_lag_s)),
+            ("realtime.lead_s".into(), Double(self.lead_s)),
             (
                 "realtime.sched_fifo_priority".into(),
                 ParameterValue::Integer(self.sched_fifo_priority),
@@ -190,6 +198,7 @@ impl NodeSettings {
             "publish.features_window_s" => self.features_window_s = num(0.05, 60.0)?,
             "realtime.chunk_s" => self.chunk_s = num(1e-4, 0.1)?,
             "realtime.max_lag_s" => self.max_lag_s = num(0.01, 60.0)?,
+            "realtime.lead_s" => self.lead_s = num(0.0, 0.2)?,
             "realtime.sched_fifo_priority" => match value {
                 ParameterValue::Integer(p) if (0..=99).contains(p) => self.sched_fifo_priority = *p,
                 _ => {

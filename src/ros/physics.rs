@@ -138,6 +138,68 @@ pub struct Stats {
     pub waiting_for_clock: bool,
     /// The inputs the engine is applying (after its slew limit).
     pub inputs_in_force: Option<Inputs>,
+    /// Longest wall time of one chunk's computation since the last diagnostics read [s].
+    pub max_chunk_compute_s: f64,
+    /// Latest wake-up of the physics thread after its deadline, since the last read [s].
+    pub max_wake_late_s: f64,
+    /// Longest run-queue wait of the physics thread within one chunk (runnable but not
+    /// running: CPU contention or a stolen virtual CPU), since the last read [s]; from
+    /// `/proc/thread-self/schedstat`, 0 where that does not exist.
+    pub max_runqueue_wait_s: f64,
+    /// Largest delay of a publication past its release time on the publishing side, since
+    /// the last read [s].
+    pub max_release_delay_s: f64,
+    /// The lead in force (`realtime.lead_s`; 0 outside realtime mode) [s].
+    pub lead_s: f64,
+}
+
+impl Stats {
+    /// Restart the "since the last diagnostics read" maxima.
+    pub fn restart_maxima(&mut self) {
+        self.max_lag_s = self.lag_s;
+        self.max_chunk_compute_s = 0.0;
+        self.max_wake_late_s = 0.0;
+        self.max_runqueue_wait_s = 0.0;
+        self.max_release_delay_s = 0.0;
+    }
+}
+
+/// One message for the publishing side and the wall-clock instant before which it must not be
+/// published (realtime mode: the wall time of the end of the data it carries, so that data
+/// computed ahead by `realtime.lead_s` never reaches subscribers before it has happened).
+#[derive(Debug)]
+pub struct Release {
+    /// Publish no earlier than this (None: at once).
+    pub at: Option<Instant>,
+    /// The message.
+    pub output: Output,
+}
+
+/// Run-queue wait of the calling thread from `/proc/thread-self/schedstat` (its second
+/// field, nanoseconds spent runnable but not running).
+struct RunqueueClock {
+    file: Option<std::fs::File>,
+    buf: [u8; 96],
+}
+
+impl RunqueueClock {
+    /// Opens the calling thread's schedstat (None on kernels without it).
+    fn for_this_thread() -> RunqueueClock {
+        RunqueueClock {
+            file: std::fs::File::open("/proc/thread-self/schedstat").ok(),
+            buf: [0; 96],
+        }
+    }
+
+    /// Total run-queue wait so far [s], or None.
+    fn wait_s(&mut self) -> Option<f64> {
+        use std::os::unix::fs::FileExt;
+        let f = self.file.as_ref()?;
+        let n = f.read_at(&mut self.buf, 0).ok()?;
+        let text = std::str::from_utf8(&self.buf[..n]).ok()?;
+        let ns: u64 = text.split_whitespace().nth(1)?.parse().ok()?;
+        Some(ns as f64 * 1e-9)
+    }
 }
 
 fn unix_now_ns() -> i64 {
@@ -183,7 +245,7 @@ pub struct PhysicsThread {
     pub settings: NodeSettings,
     pub targets: Arc<Targets>,
     pub commands: Receiver<Command>,
-    pub outputs: SyncSender<Output>,
+    pub outputs: SyncSender<Release>,
     pub stats: Arc<Mutex<Stats>>,
     /// Set when the thread ends (for the node's shutdown).
     pub finished: Arc<AtomicBool>,
@@ -197,12 +259,19 @@ impl PhysicsThread {
             .spawn(move || self.run())
     }
 
+    /// Hands `o` to the publishing side at once (logs, warnings).
     fn send(&self, o: Output) -> bool {
+        self.send_at(None, o)
+    }
+
+    /// Hands `o` to the publishing side, to be published no earlier than `at`.
+    fn send_at(&self, at: Option<Instant>, output: Output) -> bool {
+        let r = Release { at, output };
         if self.settings.time_mode == TimeMode::Fast {
             // Simulated time is free in fast mode: wait for the publisher instead of dropping.
-            return self.outputs.send(o).is_ok();
+            return self.outputs.send(r).is_ok();
         }
-        match self.outputs.try_send(o) {
+        match self.outputs.try_send(r) {
             Ok(()) => true,
             Err(TrySendError::Full(_)) => {
                 self.stats.lock().expect("stats lock").dropped_batches += 1;
@@ -256,6 +325,13 @@ impl PhysicsThread {
         let mut next_energy_t = self.sim.time_s();
         let mut last_inputs: Option<Inputs> = None;
         let mut faults = FaultStateTracker::default();
+        let mut runqueue = RunqueueClock::for_this_thread();
+        let mut last_runqueue_s = runqueue.wait_s();
+        // Wall-clock instant at which simulated time `t` is real (realtime mode only).
+        let wall_of = |anchor_wall: Instant, anchor_sim: f64, t: f64| {
+            (mode == TimeMode::Realtime)
+                .then(|| anchor_wall + Duration::from_secs_f64((t - anchor_sim).max(0.0)))
+        };
 
         'outer: loop {
             // 0. Ground truth: republish the fault state whenever it changed (start, a
@@ -263,8 +339,14 @@ impl PhysicsThread {
             if let Some(msg) = faults.changed(&self.sim.fault_state(), |t| {
                 batcher.header(batcher.stamp_ns(t))
             }) {
-                // never dropped (ground truth): a blocking send, the publisher drains it
-                if self.outputs.send(Output::FaultState(msg)).is_err() {
+                // never dropped (ground truth): a blocking send, the publisher drains it; in
+                // realtime mode it is released when its time has come, like the data
+                let at = wall_of(anchor_wall, anchor_sim, self.sim.time_s());
+                let release = Release {
+                    at,
+                    output: Output::FaultState(msg),
+                };
+                if self.outputs.send(release).is_err() {
                     break 'outer;
                 }
             }
@@ -279,15 +361,19 @@ impl PhysicsThread {
                 } else {
                     match mode {
                         TimeMode::Realtime => {
+                            // A chunk is computed `lead_s` before its end is real; its data
+                            // is released (published) when it is.
+                            let lead = self.settings.lead_s;
                             let due = anchor_wall
                                 + Duration::from_secs_f64(
-                                    (self.sim.time_s() + chunk_dt - anchor_sim).max(0.0),
+                                    (self.sim.time_s() + chunk_dt - anchor_sim - lead).max(0.0),
                                 );
                             let now = Instant::now();
                             if now < due {
                                 Some(due - now)
                             } else {
-                                let lag = (now - due).as_secs_f64();
+                                // behind real time: how late the chunk's data is
+                                let lag = (now - due).as_secs_f64() - lead;
                                 let batch_period = self.settings.vibration_batch_s;
                                 let mut st = self.stats.lock().expect("stats lock");
                                 st.lag_s = lag;
@@ -329,9 +415,16 @@ impl PhysicsThread {
                     }
                 };
                 if let Some(w) = wait {
+                    let deadline = Instant::now() + w;
                     match self.commands.recv_timeout(w) {
                         Ok(c) => pending.push(c),
                         Err(RecvTimeoutError::Timeout) => {
+                            let late = Instant::now()
+                                .saturating_duration_since(deadline)
+                                .as_secs_f64();
+                            let mut st = self.stats.lock().expect("stats lock");
+                            st.max_wake_late_s = st.max_wake_late_s.max(late);
+                            drop(st);
                             if paused_since.is_some() || mode == TimeMode::External {
                                 continue 'outer;
                             }
@@ -435,6 +528,7 @@ impl PhysicsThread {
                             self.settings.features_window_s = s.features_window_s;
                             self.settings.chunk_s = s.chunk_s;
                             self.settings.max_lag_s = s.max_lag_s;
+                            self.settings.lead_s = s.lead_s;
                             self.settings.frame_id = s.frame_id.clone();
                             let out = std::mem::take(&mut batcher.out);
                             batcher = Batcher::new(
@@ -447,8 +541,9 @@ impl PhysicsThread {
                         }
                     }
                 }
+                let at = wall_of(anchor_wall, anchor_sim, self.sim.time_s());
                 for o in std::mem::take(&mut batcher.out) {
-                    if !self.send(o) {
+                    if !self.send_at(at, o) {
                         break 'outer;
                     }
                 }
@@ -470,6 +565,12 @@ impl PhysicsThread {
             let t0 = Instant::now();
             let result = self.sim.advance(chunk_n, &mut batcher);
             let compute = t0.elapsed().as_secs_f64();
+            let runqueue_now = runqueue.wait_s();
+            let runqueue_wait = match (last_runqueue_s, runqueue_now) {
+                (Some(a), Some(b)) => b - a,
+                _ => 0.0,
+            };
+            last_runqueue_s = runqueue_now;
             if let Err(e) = result {
                 batcher.flush();
                 let text = e.to_string();
@@ -509,15 +610,28 @@ impl PhysicsThread {
                 st.sample_rate_hz = fs;
                 st.stamp_ns = stamp_ns;
                 st.compute_s += compute;
+                st.max_chunk_compute_s = st.max_chunk_compute_s.max(compute);
+                st.lead_s = if mode == TimeMode::Realtime {
+                    self.settings.lead_s
+                } else {
+                    0.0
+                };
+                st.max_runqueue_wait_s = st.max_runqueue_wait_s.max(runqueue_wait);
                 st.nonfinite_batches += std::mem::take(&mut batcher.nonfinite);
                 st.inputs_in_force = Some(self.sim.inputs_in_force());
-                if mode == TimeMode::Realtime {
-                    let due = anchor_wall + Duration::from_secs_f64((t - anchor_sim).max(0.0));
-                    st.lag_s = Instant::now().saturating_duration_since(due).as_secs_f64();
+                if let Some(due) = wall_of(anchor_wall, anchor_sim, t) {
+                    // negative while ahead of real time by up to the lead
+                    let now = Instant::now();
+                    st.lag_s = if now >= due {
+                        (now - due).as_secs_f64()
+                    } else {
+                        -(due - now).as_secs_f64()
+                    };
                 }
             }
+            let at = wall_of(anchor_wall, anchor_sim, t);
             for o in std::mem::take(&mut batcher.out) {
-                if !self.send(o) {
+                if !self.send_at(at, o) {
                     break 'outer;
                 }
             }
@@ -535,7 +649,7 @@ mod tests {
         mode: TimeMode,
     ) -> (
         mpsc::Sender<Command>,
-        mpsc::Receiver<Output>,
+        mpsc::Receiver<Release>,
         Arc<Mutex<Stats>>,
         std::thread::JoinHandle<()>,
     ) {
@@ -544,6 +658,7 @@ mod tests {
         let sim = Simulation::new(model.clone());
         let settings = NodeSettings {
             time_mode: mode,
+            lead_s: 0.05,
             ..NodeSettings::default()
         };
         let (ctx, crx) = mpsc::channel();
@@ -574,6 +689,7 @@ mod tests {
         while vib_batches < 10 && Instant::now() < deadline {
             match orx
                 .recv_timeout(Duration::from_secs(30))
+                .map(|r| r.output)
                 .expect("output within 30 s")
             {
                 Output::Vibration(v) => {
@@ -616,12 +732,51 @@ mod tests {
         assert!(stats.lock().unwrap().samples_total > 0);
     }
 
+    /// Realtime mode with a lead (`realtime.lead_s` = 0.05 s): batches reach the publishing
+    /// side before they have happened, each with the release instant of its data's end, and
+    /// those instants advance exactly as the stamps do (wall clock = simulated time).
+    #[test]
+    fn realtime_lead_computes_ahead_and_releases_at_the_data_time() {
+        let (ctx, orx, _stats, h) = start(TimeMode::Realtime);
+        let mut batches: Vec<(Instant, Instant, i64, u32)> = Vec::new();
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while batches.len() < 10 && Instant::now() < deadline {
+            let r = orx.recv_timeout(Duration::from_secs(30)).expect("output");
+            if let Output::Vibration(v) = r.output {
+                let at = r.at.expect("realtime data carries a release instant");
+                let stamp = v.header.stamp.to_nanos();
+                batches.push((Instant::now(), at, stamp, v.samples_per_channel));
+            }
+        }
+        ctx.send(Command::Shutdown).unwrap();
+        h.join().unwrap();
+        assert_eq!(batches.len(), 10);
+        // computed ahead: received before the release instant (all but a stalled one or two)
+        let ahead = batches.iter().filter(|b| b.0 < b.1).count();
+        assert!(
+            ahead >= 8,
+            "only {ahead} of 10 batches arrived before their release"
+        );
+        let (_, at0, stamp0, _) = batches[0];
+        for &(_, at, stamp, n) in &batches[1..] {
+            let wall = (at - at0).as_secs_f64();
+            let sim = (stamp - stamp0) as f64 * 1e-9;
+            // release is the end of the chunk that completed the batch: within one chunk
+            // (5 ms) of the batch's own end
+            assert!(
+                (wall - sim).abs() <= 0.0051,
+                "release advanced {wall} s while stamps advanced {sim} s ({n} samples)"
+            );
+        }
+    }
+
     #[test]
     fn external_mode_waits_for_the_clock() {
         let (ctx, orx, _stats, h) = start(TimeMode::External);
         std::thread::sleep(Duration::from_millis(300));
         assert!(
-            orx.try_iter().all(|o| !matches!(o, Output::Vibration(_))),
+            orx.try_iter()
+                .all(|r| !matches!(r.output, Output::Vibration(_))),
             "no data without a clock"
         );
         ctx.send(Command::Clock(1_000_000_000)).unwrap();
@@ -632,7 +787,10 @@ mod tests {
         while Instant::now() < deadline
             && settle.is_none_or(|t| t.elapsed() < Duration::from_millis(500))
         {
-            if let Ok(Output::Vibration(v)) = orx.recv_timeout(Duration::from_millis(100)) {
+            if let Ok(Output::Vibration(v)) = orx
+                .recv_timeout(Duration::from_millis(100))
+                .map(|r| r.output)
+            {
                 assert!(v.header.stamp.to_nanos() >= 1_000_000_000);
                 got += v.samples_per_channel as f64 / v.sample_rate_hz;
             }
@@ -659,7 +817,11 @@ mod tests {
         let mut reconfigured = false;
         let deadline = Instant::now() + Duration::from_secs(120);
         while (states.len() < 3 || features.is_none()) && Instant::now() < deadline {
-            match orx.recv_timeout(Duration::from_secs(60)).expect("output") {
+            match orx
+                .recv_timeout(Duration::from_secs(60))
+                .expect("output")
+                .output
+            {
                 Output::FaultState(f) => states.push(f),
                 Output::Features(w) => {
                     features = Some(w.message().expect("finite features"));
