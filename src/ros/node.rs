@@ -34,6 +34,7 @@ use crate::messages::sensor_msgs::JointState;
 use crate::messages::std_msgs::{Float64, Header};
 use crate::messages::std_srvs::{SetBoolRequest, SetBoolResponse, TriggerRequest, TriggerResponse};
 use crate::model::Model;
+use crate::recording::ground_truth::FeatureWindow;
 use crate::simulation::Simulation;
 
 use super::args::{LogLevel, NameResolver, RosArgs};
@@ -631,6 +632,32 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     .spawn()
     .context("starting the physics thread")?;
 
+    // Condition features: indicators over a 1 s window cost milliseconds per channel, so they
+    // are computed on their own thread at a lower priority (nice +10), where they never delay
+    // the physics thread or the timely release of the data batches.
+    let (feat_tx, feat_rx) = mpsc::sync_channel::<Box<FeatureWindow>>(4);
+    let features = {
+        let log = log.clone();
+        let stats = stats.clone();
+        std::thread::Builder::new()
+            .name("gearbox_feat".into())
+            .spawn(move || {
+                lower_own_priority(10, &log);
+                for w in feat_rx {
+                    match w.message() {
+                        Some(m) => {
+                            if let Err(e) = p_feat.publish(m) {
+                                stats.lock().expect("stats lock").dropped_batches += 1;
+                                log.warn(&format!("features publish failed: {e:?}"));
+                            }
+                        }
+                        None => stats.lock().expect("stats lock").nonfinite_batches += 1,
+                    }
+                }
+            })
+            .context("starting the features thread")?
+    };
+
     // Publisher thread.
     let publisher = {
         let log = log.clone();
@@ -658,13 +685,9 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
                         Output::LoadSharing(m) => p_ls.publish(m).map_err(|e| format!("{e:?}")),
                         Output::Energies(m) => p_en.publish(m).map_err(|e| format!("{e:?}")),
                         Output::FaultState(m) => p_fs.publish(m).map_err(|e| format!("{e:?}")),
-                        Output::Features(w) => match w.message() {
-                            Some(m) => p_feat.publish(m).map_err(|e| format!("{e:?}")),
-                            None => {
-                                stats.lock().expect("stats lock").nonfinite_batches += 1;
-                                Ok(())
-                            }
-                        },
+                        Output::Features(w) => feat_tx
+                            .try_send(w)
+                            .map_err(|_| "features thread busy or gone".to_string()),
                         Output::JointState(m) => p_js.publish(m).map_err(|e| format!("{e:?}")),
                         Output::Clock(m) => match &p_clock {
                             Some(p) => p.publish(m).map(|_| ()).or(Ok(())),
@@ -880,11 +903,30 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     publisher
         .join()
         .map_err(|_| anyhow!("publisher thread panicked"))?;
+    features
+        .join()
+        .map_err(|_| anyhow!("features thread panicked"))?;
     *log.rosout.lock().expect("logger lock") = None;
     node.stop_spinner();
     drop(node);
     drop(context);
     Ok(())
+}
+
+/// Raise the calling thread's nice value by `by` (a lower priority; needs no privilege).
+fn lower_own_priority(by: i32, log: &Logger) {
+    // SAFETY: plain syscalls on the calling thread (gettid; setpriority on that thread id).
+    let rc = unsafe {
+        let tid = libc::gettid();
+        let now = libc::getpriority(libc::PRIO_PROCESS, tid as libc::id_t);
+        libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, (now + by).min(19))
+    };
+    if rc != 0 {
+        log.warn(&format!(
+            "cannot lower the features thread's priority ({}); it runs at normal priority",
+            std::io::Error::last_os_error()
+        ));
+    }
 }
 
 /// Put every thread of this process except the physics thread under SCHED_FIFO `priority`.
@@ -904,7 +946,8 @@ fn fifo_other_threads(priority: i64, log: &Logger) {
         };
         let comm = std::fs::read_to_string(t.path().join("comm")).unwrap_or_default();
         let comm = comm.trim();
-        if comm == "gearbox_physics" {
+        if comm == "gearbox_physics" || comm == "gearbox_feat" {
+            // the physics has its own priority; the features stay in the background
             continue;
         }
         let param = libc::sched_param {
