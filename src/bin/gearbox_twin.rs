@@ -8,6 +8,7 @@ use std::fs;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -670,7 +671,7 @@ fn run_scenario(
     };
     let batcher = recorder
         .as_ref()
-        .map(|_| Batcher::new(&model, fs_hz, &bag_settings, 0));
+        .map(|_| Batcher::new(&Arc::new(model.clone()), fs_hz, &bag_settings, 0));
     let mut sim = Simulation::new(model);
     let mut sink = RunSink {
         summary: SummarySink::new(sim.model()),

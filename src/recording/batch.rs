@@ -6,6 +6,8 @@
 //! Pure: no I/O, no clock. Stamps are `epoch_ns` + simulated time; the node passes its clock's
 //! epoch, the offline recorder 0 (stamps are simulated time).
 
+use std::sync::Arc;
+
 use crate::messages::builtin_interfaces::Time;
 use crate::messages::gearbox_twin_msgs::{Energies, LoadSharing, MeshForceBatch, VibrationBatch};
 use crate::messages::sensor_msgs::JointState;
@@ -108,7 +110,8 @@ pub struct Batcher<O> {
 
 impl<O: From<BatchMessage>> Batcher<O> {
     /// A batcher for `model` sampled at `fs` [Hz], stamping with `epoch_ns` + simulated time.
-    pub fn new(model: &Model, fs: f64, s: &BatchSettings, epoch_ns: i64) -> Batcher<O> {
+    /// The model is shared (not copied) with the feature windows it emits.
+    pub fn new(model: &Arc<Model>, fs: f64, s: &BatchSettings, epoch_ns: i64) -> Batcher<O> {
         let mesh_dec = ((fs / s.mesh_force_rate_hz).round() as u64).max(1);
         let mesh_rate = fs / mesh_dec as f64;
         Batcher {

@@ -47,7 +47,7 @@ pub(crate) struct FeatureAccumulator {
 }
 
 impl FeatureAccumulator {
-    pub(crate) fn new(model: &Model, fs: f64, window_s: f64) -> FeatureAccumulator {
+    pub(crate) fn new(model: &Arc<Model>, fs: f64, window_s: f64) -> FeatureAccumulator {
         let channels: Vec<(usize, String)> = SensorBank::new(model)
             .map(|b| {
                 b.channels()
@@ -59,7 +59,7 @@ impl FeatureAccumulator {
             })
             .unwrap_or_default();
         FeatureAccumulator {
-            model: Arc::new(model.clone()),
+            model: Arc::clone(model),
             target: ((window_s * fs).round() as usize).max(2),
             start_ns: None,
             data: vec![Vec::new(); channels.len()],

@@ -621,7 +621,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     let sim = Simulation::new(model.clone());
     let physics = PhysicsThread {
         sim,
-        model: model.clone(),
+        model: Arc::new(model.clone()),
         settings: settings.clone(),
         targets: targets.clone(),
         commands: cmd_rx,

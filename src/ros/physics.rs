@@ -241,7 +241,7 @@ type Batcher = crate::recording::batch::Batcher<Output>;
 /// Everything the physics thread needs.
 pub struct PhysicsThread {
     pub sim: Simulation,
-    pub model: Model,
+    pub model: Arc<Model>,
     pub settings: NodeSettings,
     pub targets: Arc<Targets>,
     pub commands: Receiver<Command>,
@@ -494,7 +494,7 @@ impl PhysicsThread {
                             match self.sim.reconfigure(&cfg).and_then(|_| Model::new(&cfg)) {
                                 Ok(model) => {
                                     batcher.flush();
-                                    self.model = model;
+                                    self.model = Arc::new(model);
                                     let new_fs = self.sim.sample_rate_hz();
                                     if new_fs != fs {
                                         // Keep the wall anchor consistent with the simulated time.
@@ -666,7 +666,7 @@ mod tests {
         let stats = Arc::new(Mutex::new(Stats::default()));
         let p = PhysicsThread {
             sim,
-            model,
+            model: Arc::new(model),
             settings,
             targets: Arc::new(Targets::new(942.5, 9840.0)),
             commands: crx,
