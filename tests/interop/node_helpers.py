@@ -236,3 +236,47 @@ def mesh_frequency_hz(vibration_msgs, channel=0, band=None):
         spec[(freqs < band[0]) | (freqs > band[1])] = 0.0
     k = int(np.argmax(spec))
     return float(freqs[k]), fs / len(x), len(x)
+
+
+class Rig:
+    """A node under test and one rclpy probe node in a context of its own."""
+
+    gb: NodeProcess
+
+    def input_publishers(self, depth=10, timeout=15.0):
+        """`speed` and `torque` publishers on the node's inputs, matched before returning."""
+        from std_msgs.msg import Float64
+
+        self.speed = self.node.create_publisher(Float64, self.gb.topic("input_speed"), reliable_qos(depth))
+        self.torque = self.node.create_publisher(Float64, self.gb.topic("load_torque"), reliable_qos(depth))
+        matched = spin_until(
+            self.node,
+            lambda: self.speed.get_subscription_count() > 0 and self.torque.get_subscription_count() > 0,
+            timeout,
+        )
+        assert matched, "the node's input subscriptions were not matched"
+
+
+def node_rig(prefix, probe_name, extra_args=()):
+    """Generator behind the module fixtures `rig`: starts a node in a fresh namespace
+    `/<prefix>_<id>` and an rclpy probe node, waits (bounded) until the probe sees the node,
+    yields the `Rig` once, then tears both down and asserts that the node exited cleanly.
+    A fixture adds its own endpoints to the rig and yields it:
+    `for r in node_rig("phys", "physics_probe"): r.input_publishers(); yield r`."""
+    import rclpy
+
+    ns = unique_ns(prefix)
+    gb = NodeProcess(ns, extra_args=extra_args)
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node(probe_name, context=ctx)
+    r = Rig()
+    r.gb, r.node, r.ns = gb, node, ns
+    try:
+        assert wait_for_node(node, ns), gb.log_text()[-2000:]
+        yield r
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        rc = gb.stop()
+    assert rc == 0, gb.log_text()[-3000:]

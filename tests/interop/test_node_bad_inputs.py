@@ -2,8 +2,6 @@
 flood of input messages and a malformed parameter file each give a warning (rosout) and a
 diagnostic, the node keeps its last good state, and no output carries NaN."""
 
-import math
-import os
 import time
 
 import numpy as np
@@ -21,37 +19,23 @@ from node_helpers import (
     spin_for,
     spin_until,
     unique_ns,
-    wait_for_node,
+    node_rig,
 )
 
 
 @pytest.fixture(scope="module")
 def rig(ros_venv, private_netns):
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from gearbox_twin_msgs.msg import MeshForceBatch, VibrationBatch
     from rcl_interfaces.msg import Log
-    from std_msgs.msg import Float64
 
-    ns = unique_ns("bad")
-    gb = NodeProcess(ns)
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("bad_input_probe", context=ctx)
-    r = type("Rig", (), {})()
-    r.gb, r.node = gb, node
-    r.speed = node.create_publisher(Float64, gb.topic("input_speed"), reliable_qos(10))
-    r.torque = node.create_publisher(Float64, gb.topic("load_torque"), reliable_qos(10))
-    r.vib = Collector(node, VibrationBatch, gb.topic("vibration"), keep=300)
-    r.mesh = Collector(node, MeshForceBatch, gb.topic("mesh_forces"), keep=300)
-    r.rosout = Collector(node, Log, "/rosout", qos=reliable_qos(200))
-    r.diag = Collector(node, DiagnosticArray, "/diagnostics", keep=30)
-    assert wait_for_node(node, ns), gb.log_text()[-2000:]
-    assert spin_until(node, lambda: r.speed.get_subscription_count() > 0 and r.torque.get_subscription_count() > 0, 15.0)
-    yield r
-    node.destroy_node()
-    rclpy.shutdown(context=ctx)
-    assert gb.stop() == 0, gb.log_text()[-3000:]
+    for r in node_rig("bad", "bad_input_probe"):
+        r.vib = Collector(r.node, VibrationBatch, r.gb.topic("vibration"), keep=300)
+        r.mesh = Collector(r.node, MeshForceBatch, r.gb.topic("mesh_forces"), keep=300)
+        r.rosout = Collector(r.node, Log, "/rosout", qos=reliable_qos(200))
+        r.diag = Collector(r.node, DiagnosticArray, "/diagnostics", keep=30)
+        r.input_publishers()
+        yield r
 
 
 def latest_inputs(r):

@@ -7,7 +7,11 @@ import math
 
 import pytest
 
-from node_helpers import NodeProcess, spin_for, spin_until, unique_ns, wait_for_node
+from node_helpers import (
+    spin_for,
+    spin_until,
+    node_rig,
+)
 
 CRACK = "[{kind: tooth_crack, member: sun, tooth: 3, severity: 0.9}]"
 
@@ -25,23 +29,12 @@ def latched_qos():
 
 @pytest.fixture(scope="module")
 def rig(ros_venv, private_netns):
-    import rclpy
     from rcl_interfaces.srv import SetParameters
 
-    ns = unique_ns("faults")
-    gb = NodeProcess(ns)
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("faults_probe", context=ctx)
-    r = type("Rig", (), {})()
-    r.gb, r.node = gb, node
-    r.set = node.create_client(SetParameters, f"{gb.fq_name}/set_parameters")
-    assert wait_for_node(node, ns), gb.log_text()[-2000:]
-    assert spin_until(node, r.set.service_is_ready, 15.0), "set_parameters not ready"
-    yield r
-    node.destroy_node()
-    rclpy.shutdown(context=ctx)
-    assert gb.stop() == 0, gb.log_text()[-3000:]
+    for r in node_rig("faults", "faults_probe"):
+        r.set = r.node.create_client(SetParameters, f"{r.gb.fq_name}/set_parameters")
+        assert spin_until(r.node, r.set.service_is_ready, 15.0), "set_parameters not ready"
+        yield r
 
 
 def subscribe(r, msg_type, topic, qos):

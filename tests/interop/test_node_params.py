@@ -5,35 +5,31 @@ logged to /rosout and counted in /diagnostics."""
 
 import pytest
 
-from node_helpers import level_of, Collector, NodeProcess, diag_values, reliable_qos, spin_until, unique_ns, wait_for_node
+from node_helpers import (
+    level_of,
+    Collector,
+    diag_values,
+    reliable_qos,
+    spin_until,
+    node_rig,
+)
 
 
 @pytest.fixture(scope="module")
 def rig(ros_venv, private_netns):
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rcl_interfaces.msg import Log
     from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 
-    ns = unique_ns("param")
-    gb = NodeProcess(ns)
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("param_probe", context=ctx)
-    r = type("Rig", (), {})()
-    r.gb, r.node = gb, node
-    r.set = node.create_client(SetParameters, f"{gb.fq_name}/set_parameters")
-    r.get = node.create_client(GetParameters, f"{gb.fq_name}/get_parameters")
-    r.list = node.create_client(ListParameters, f"{gb.fq_name}/list_parameters")
-    r.rosout = Collector(node, Log, "/rosout", qos=reliable_qos(100))
-    r.diag = Collector(node, DiagnosticArray, "/diagnostics", keep=20)
-    assert wait_for_node(node, ns), gb.log_text()[-2000:]
-    for c in (r.set, r.get, r.list):
-        assert spin_until(node, c.service_is_ready, 15.0), f"{c.srv_name} not ready"
-    yield r
-    node.destroy_node()
-    rclpy.shutdown(context=ctx)
-    assert gb.stop() == 0, gb.log_text()[-3000:]
+    for r in node_rig("param", "param_probe"):
+        r.set = r.node.create_client(SetParameters, f"{r.gb.fq_name}/set_parameters")
+        r.get = r.node.create_client(GetParameters, f"{r.gb.fq_name}/get_parameters")
+        r.list = r.node.create_client(ListParameters, f"{r.gb.fq_name}/list_parameters")
+        r.rosout = Collector(r.node, Log, "/rosout", qos=reliable_qos(100))
+        r.diag = Collector(r.node, DiagnosticArray, "/diagnostics", keep=20)
+        for c in (r.set, r.get, r.list):
+            assert spin_until(r.node, c.service_is_ready, 15.0), f"{c.srv_name} not ready"
+        yield r
 
 
 def call(r, client, request, timeout=10.0):

@@ -24,16 +24,13 @@ from node_helpers import (
     SPEED_9000_RPM,
     Z_SUN,
     Collector,
-    NodeProcess,
     diag_values,
     float64,
     mesh_frequency_hz,
     spectrum,
-    reliable_qos,
     spin_for,
     spin_until,
-    unique_ns,
-    wait_for_node,
+    node_rig,
 )
 
 
@@ -43,30 +40,16 @@ def mesh_force_expected(torque):
 
 @pytest.fixture(scope="module")
 def rig(ros_venv, private_netns):
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from gearbox_twin_msgs.msg import LoadSharing, MeshForceBatch, VibrationBatch
-    from std_msgs.msg import Float64
 
-    ns = unique_ns("phys")
-    gb = NodeProcess(ns)
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("physics_probe", context=ctx)
-    r = type("Rig", (), {})()
-    r.gb, r.node = gb, node
-    r.speed = node.create_publisher(Float64, gb.topic("input_speed"), reliable_qos(10))
-    r.torque = node.create_publisher(Float64, gb.topic("load_torque"), reliable_qos(10))
-    r.vib = Collector(node, VibrationBatch, gb.topic("vibration"), keep=400)
-    r.mesh = Collector(node, MeshForceBatch, gb.topic("mesh_forces"), keep=400)
-    r.ls = Collector(node, LoadSharing, gb.topic("load_sharing"), keep=100)
-    r.diag = Collector(node, DiagnosticArray, "/diagnostics", keep=50)
-    assert wait_for_node(node, ns), gb.log_text()[-2000:]
-    assert spin_until(node, lambda: r.speed.get_subscription_count() > 0 and r.torque.get_subscription_count() > 0, 15.0)
-    yield r
-    node.destroy_node()
-    rclpy.shutdown(context=ctx)
-    assert gb.stop() == 0, gb.log_text()[-3000:]
+    for r in node_rig("phys", "physics_probe"):
+        r.vib = Collector(r.node, VibrationBatch, r.gb.topic("vibration"), keep=400)
+        r.mesh = Collector(r.node, MeshForceBatch, r.gb.topic("mesh_forces"), keep=400)
+        r.ls = Collector(r.node, LoadSharing, r.gb.topic("load_sharing"), keep=100)
+        r.diag = Collector(r.node, DiagnosticArray, "/diagnostics", keep=50)
+        r.input_publishers()
+        yield r
 
 
 def inputs_in_force(r):
