@@ -4,8 +4,6 @@ message with the types registered from the .msg files in msg/."""
 
 import os
 
-import pytest
-
 from node_helpers import REPO, NodeProcess, reliable_qos, spin_until, unique_ns, wait_for_node
 
 TOPICS = {

@@ -7,9 +7,7 @@ a temporary `/**: ros__parameters:` file, -r __node / __ns)."""
 import ast
 import os
 
-import pytest
-
-from node_helpers import REPO, NodeProcess, spin_until, unique_ns, wait_for_node
+from node_helpers import REPO, NodeProcess, unique_ns, wait_for_node
 
 
 def test_manifests_are_valid_format_3(ros_venv):

@@ -4,8 +4,6 @@ runs ahead of the wall clock; time_mode external follows a /clock that rclpy pub
 
 import time
 
-import pytest
-
 from node_helpers import Collector, NodeProcess, reliable_qos, spin_for, spin_until, unique_ns, wait_for_node
 
 
