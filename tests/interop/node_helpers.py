@@ -149,13 +149,17 @@ class Collector:
 
     def __init__(self, node, msg_type, topic, qos=None, raw=False, keep=None):
         self.items = []
+        # system-clock arrival time of each item (realtime stamps are system-clock time)
+        self.wall_times = []
         self.keep = keep
         self.sub = node.create_subscription(msg_type, topic, self._cb, qos or reliable_qos(), raw=raw)
 
     def _cb(self, msg):
         self.items.append((time.monotonic(), msg))
+        self.wall_times.append(time.time())
         if self.keep and len(self.items) > self.keep:
             del self.items[: len(self.items) - self.keep]
+            del self.wall_times[: len(self.wall_times) - self.keep]
 
     @property
     def msgs(self):
@@ -163,6 +167,7 @@ class Collector:
 
     def clear(self):
         self.items.clear()
+        self.wall_times.clear()
 
 
 def wait_for_node(node, ns, name="gearbox_twin", timeout=20.0):
@@ -243,12 +248,16 @@ class Rig:
 
     gb: NodeProcess
 
-    def input_publishers(self, depth=10, timeout=15.0):
-        """`speed` and `torque` publishers on the node's inputs, matched before returning."""
+    def input_publishers(self, depth=10):
+        """`speed` and `torque` publishers on the node's inputs (create them before the node
+        is awaited, so that discovery has matched both sides by the first publication)."""
         from std_msgs.msg import Float64
 
         self.speed = self.node.create_publisher(Float64, self.gb.topic("input_speed"), reliable_qos(depth))
         self.torque = self.node.create_publisher(Float64, self.gb.topic("load_torque"), reliable_qos(depth))
+
+    def wait_inputs_matched(self, timeout=15.0):
+        """Wait (bounded) until the node's input subscriptions match the input publishers."""
         matched = spin_until(
             self.node,
             lambda: self.speed.get_subscription_count() > 0 and self.torque.get_subscription_count() > 0,
@@ -257,12 +266,13 @@ class Rig:
         assert matched, "the node's input subscriptions were not matched"
 
 
-def node_rig(prefix, probe_name, extra_args=()):
+def node_rig(prefix, probe_name, endpoints=None, extra_args=()):
     """Generator behind the module fixtures `rig`: starts a node in a fresh namespace
     `/<prefix>_<id>` and an rclpy probe node, waits (bounded) until the probe sees the node,
     yields the `Rig` once, then tears both down and asserts that the node exited cleanly.
-    A fixture adds its own endpoints to the rig and yields it:
-    `for r in node_rig("phys", "physics_probe"): r.input_publishers(); yield r`."""
+    `endpoints(rig)`, if given, creates the fixture's publishers, subscriptions and clients
+    before the wait, so that discovery matches them meanwhile. A fixture yields the rig:
+    `for r in node_rig("phys", "physics_probe", endpoints): r.wait_inputs_matched(); yield r`."""
     import rclpy
 
     ns = unique_ns(prefix)
@@ -273,6 +283,8 @@ def node_rig(prefix, probe_name, extra_args=()):
     r = Rig()
     r.gb, r.node, r.ns = gb, node, ns
     try:
+        if endpoints:
+            endpoints(r)
         assert wait_for_node(node, ns), gb.log_text()[-2000:]
         yield r
     finally:

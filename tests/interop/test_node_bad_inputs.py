@@ -29,12 +29,15 @@ def rig(ros_venv, private_netns):
     from gearbox_twin_msgs.msg import MeshForceBatch, VibrationBatch
     from rcl_interfaces.msg import Log
 
-    for r in node_rig("bad", "bad_input_probe"):
+    def endpoints(r):
+        r.input_publishers()
         r.vib = Collector(r.node, VibrationBatch, r.gb.topic("vibration"), keep=300)
         r.mesh = Collector(r.node, MeshForceBatch, r.gb.topic("mesh_forces"), keep=300)
         r.rosout = Collector(r.node, Log, "/rosout", qos=reliable_qos(200))
         r.diag = Collector(r.node, DiagnosticArray, "/diagnostics", keep=30)
-        r.input_publishers()
+
+    for r in node_rig("bad", "bad_input_probe", endpoints):
+        r.wait_inputs_matched()
         yield r
 
 

@@ -31,8 +31,10 @@ def latched_qos():
 def rig(ros_venv, private_netns):
     from rcl_interfaces.srv import SetParameters
 
-    for r in node_rig("faults", "faults_probe"):
+    def endpoints(r):
         r.set = r.node.create_client(SetParameters, f"{r.gb.fq_name}/set_parameters")
+
+    for r in node_rig("faults", "faults_probe", endpoints):
         assert spin_until(r.node, r.set.service_is_ready, 15.0), "set_parameters not ready"
         yield r
 

@@ -21,12 +21,14 @@ def rig(ros_venv, private_netns):
     from rcl_interfaces.msg import Log
     from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 
-    for r in node_rig("param", "param_probe"):
+    def endpoints(r):
         r.set = r.node.create_client(SetParameters, f"{r.gb.fq_name}/set_parameters")
         r.get = r.node.create_client(GetParameters, f"{r.gb.fq_name}/get_parameters")
         r.list = r.node.create_client(ListParameters, f"{r.gb.fq_name}/list_parameters")
         r.rosout = Collector(r.node, Log, "/rosout", qos=reliable_qos(100))
         r.diag = Collector(r.node, DiagnosticArray, "/diagnostics", keep=20)
+
+    for r in node_rig("param", "param_probe", endpoints):
         for c in (r.set, r.get, r.list):
             assert spin_until(r.node, c.service_is_ready, 15.0), f"{c.srv_name} not ready"
         yield r

@@ -43,12 +43,15 @@ def rig(ros_venv, private_netns):
     from diagnostic_msgs.msg import DiagnosticArray
     from gearbox_twin_msgs.msg import LoadSharing, MeshForceBatch, VibrationBatch
 
-    for r in node_rig("phys", "physics_probe"):
+    def endpoints(r):
+        r.input_publishers()
         r.vib = Collector(r.node, VibrationBatch, r.gb.topic("vibration"), keep=400)
         r.mesh = Collector(r.node, MeshForceBatch, r.gb.topic("mesh_forces"), keep=400)
         r.ls = Collector(r.node, LoadSharing, r.gb.topic("load_sharing"), keep=100)
         r.diag = Collector(r.node, DiagnosticArray, "/diagnostics", keep=50)
-        r.input_publishers()
+
+    for r in node_rig("phys", "physics_probe", endpoints):
+        r.wait_inputs_matched()
         yield r
 
 
@@ -186,3 +189,21 @@ def test_load_step_shows_in_mesh_forces_within_50_ms(rig):
         latencies.append((t_seen - t0) * 1000.0)
     print("load-step latencies [ms]:", [round(x, 1) for x in latencies], "median", round(statistics.median(latencies), 1))
     assert statistics.median(latencies) <= 50.0
+
+
+def test_data_is_published_only_after_it_has_happened(rig):
+    """The physics computes realtime.lead_s (15 ms) ahead of the wall clock, and the publisher
+    holds every batch until the wall clock has passed the end of its data (docs/ros_node.md,
+    "Time and the real-time policy"): no subscriber ever receives data from the future.
+    Realtime stamps are system-clock time, as is time.time() here."""
+    drive(rig, SPEED_9000_RPM, RATED_TORQUE_N_M)
+    rig.vib.clear()
+    spin_for(rig.node, 2.0)
+    early = []
+    for wall, m in zip(rig.vib.wall_times, rig.vib.msgs):
+        end = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 + m.samples_per_channel / m.sample_rate_hz
+        early.append(end - wall)
+    assert len(early) >= 50, len(early)
+    # without the hold a batch would arrive up to the lead (15 ms) before its data's end
+    assert max(early) <= 0.001, f"a batch arrived {max(early) * 1e3:.1f} ms before its data's end"
+    print("vibration arrival after the end of its data [ms]: min", round(-max(early) * 1e3, 2), "median", round(-statistics.median(early) * 1e3, 2))
