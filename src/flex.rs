@@ -31,6 +31,7 @@
 
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
+use wide::f64x2;
 
 use crate::config::{ConfigError, Dof, DofSet, GearboxConfig};
 use crate::geometry::Arrangement;
@@ -333,6 +334,14 @@ pub struct FlexBlock {
     l_dinv: Vec<f64>,
     /// State indices (other than the gear's `rz`) that see the nominal spin acceleration.
     spin_idx: Vec<u32>,
+    /// Block damping `C` (Rayleigh).
+    damping: DMatrix<f64>,
+    /// Block gyroscopic matrix `G` (per unit spin speed, skew-symmetric).
+    gyroscopic: DMatrix<f64>,
+    /// Stiffness of the support rows folded into the block ([`FlexBlocks::fold_supports`]).
+    support_stiffness: DMatrix<f64>,
+    /// Damping of the support rows folded into the block.
+    support_damping: DMatrix<f64>,
 }
 
 /// A state coordinate added by a flexible shaft.
@@ -368,15 +377,26 @@ pub struct FlexBlocks {
     pub extra: Vec<ExtraDof>,
     /// Supports that replace the rigid supports of the flexible bodies.
     pub supports: Vec<FlexSupport>,
+    /// Support rows evaluated inside the blocks ([`FlexBlocks::fold_supports`]).
+    folded: Vec<SupportRow>,
     /// Fidelity the blocks were built for.
     pub fidelity: Fidelity,
+    /// The blocks as SIMD lane groups (see [`LaneGroup`]); blocks in no group (larger than
+    /// [`LANE_CAP`]) are evaluated one by one.
+    groups: Vec<LaneGroup>,
+    /// Blocks evaluated one by one (not in a lane group).
+    single: Vec<usize>,
 }
 
 const LABELS: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 
-/// Blocks up to this size are gathered into stack buffers (contiguous, vectorisable loops);
-/// larger ones (the unreduced reference) are worked on in place through their indices.
-const FAST_BLOCK: usize = 64;
+/// Blocks up to this size are evaluated in lane groups on stack buffers (a power of two);
+/// larger ones are worked on in place through their indices.
+const LANE_CAP: usize = 64;
+
+/// Most `f64x2` vectors per coordinate in a lane group (6 lanes: the five planets in one
+/// pass).
+const MAX_WIDTH: usize = 3;
 
 /// Compressed sparse rows of a block matrix (entries below `1e-13 · max|x|` dropped: the
 /// shaft's plane, axial and torsion groups do not couple except through `G`).
@@ -408,6 +428,11 @@ impl<const W: usize> Csr<W> {
             c.ptr.push(c.col.len() as u32);
         }
         c
+    }
+
+    /// Row starts and columns.
+    fn pattern(&self) -> (&[u32], &[u32]) {
+        (&self.ptr, &self.col)
     }
 
     #[inline(always)]
@@ -460,6 +485,251 @@ impl FlexBlock {
     }
 }
 
+impl FlexBlock {
+    /// Rows of `(K + K_s, C + C_s)` (block and folded supports) and of `G`.
+    fn lane_rows(&self) -> (Csr<2>, Csr<1>) {
+        let k = &self.stiffness + &self.support_stiffness;
+        let c = &self.damping + &self.support_damping;
+        (
+            Csr::new([&k, &c], |_, _| true),
+            Csr::new([&self.gyroscopic], |_, _| true),
+        )
+    }
+}
+
+/// Up to `2 MAX_WIDTH` blocks evaluated together, one block per `f64` lane of `width`
+/// [`f64x2`] vectors per coordinate, so every matrix entry and index is read once per group
+/// (the five identical planet shafts in one pass).
+///
+/// * Patterns: the union of the members' sparsity patterns with each lane's own values (zero
+///   where a member has no entry). The `(K, C)` and `G` entries are kept apart (they never
+///   share an entry in the shaft blocks: `G` couples the two bending planes, `K` and `C` do
+///   not), so a row is `Σ (k q + c v) + Ω Σ g v`: the gyroscopic sum is scaled once per row.
+/// * Padding: lanes beyond the members repeat the first member and are not written back;
+///   coordinates beyond a member's size read its first coordinate and have a zero inverse
+///   pivot, so they end at zero and add nothing to the member's rows.
+/// * Each lane computes the terms of [`FlexBlock::solve_with`]; only the grouping of the
+///   row sums differs (round-off; the test `lane_groups_equal_the_blockwise_evaluation`).
+#[derive(Debug, Clone)]
+struct LaneGroup {
+    /// `f64x2` vectors per coordinate (1 to `MAX_WIDTH`).
+    width: usize,
+    /// Rows: the largest member's size.
+    n: usize,
+    /// Speed ratio of each lane.
+    ratio: Vec<f64x2>,
+    /// State index of coordinate `j`, lane `p`, at `2 width j + p`.
+    gather: Vec<u32>,
+    /// State indices written back, per coordinate and vector (`width` pairs per coordinate;
+    /// `u32::MAX`: not written).
+    scatter: Vec<[u32; 2]>,
+    /// `(K, C)` rows: per entry `2 width` vectors (`K` lanes, then `C` lanes).
+    kc: LaneCsr,
+    /// `G` rows: per entry `width` vectors.
+    g: LaneCsr,
+    /// Strictly lower part of the Cholesky factors: per entry `width` vectors.
+    l: LaneCsr,
+    /// Strictly upper part of `Lᵀ`.
+    lt: LaneCsr,
+    /// `1 / L_ii` per row, `width` vectors (0 on padding).
+    dinv: Vec<f64x2>,
+}
+
+/// Rows of a lane group's matrix: row lengths, columns, and a fixed number of vectors per
+/// entry.
+#[derive(Debug, Clone, Default)]
+struct LaneCsr {
+    len: Vec<u32>,
+    col: Vec<u32>,
+    val: Vec<f64x2>,
+}
+
+impl LaneCsr {
+    /// The union over the lanes' matrices `csr[p]` (of `sizes[p]` rows) of `n` rows, with
+    /// each lane's own values (zero where it has no entry).
+    fn union<const W: usize>(csr: &[&Csr<W>], sizes: &[usize], n: usize) -> LaneCsr {
+        let width = csr.len() / 2;
+        let mut out = LaneCsr::default();
+        for i in 0..n {
+            let mut cols: Vec<u32> = Vec::new();
+            for (c, &np) in csr.iter().zip(sizes) {
+                if i < np {
+                    cols.extend_from_slice(c.row(i).0);
+                }
+            }
+            cols.sort_unstable();
+            cols.dedup();
+            for &j in &cols {
+                let lane = |p: usize| -> [f64; W] {
+                    if i >= sizes[p] {
+                        return [0.0; W];
+                    }
+                    let (cs, vs) = csr[p].row(i);
+                    cs.iter().position(|&x| x == j).map_or([0.0; W], |e| vs[e])
+                };
+                out.col.push(j);
+                for w in 0..W {
+                    for k in 0..width {
+                        out.val
+                            .push(f64x2::new([lane(2 * k)[w], lane(2 * k + 1)[w]]));
+                    }
+                }
+            }
+            out.len.push(cols.len() as u32);
+        }
+        out
+    }
+}
+
+/// `s ← s − Σ_j x_j y_j` over the next `len` entries of `it` (`V` vectors per entry).
+#[inline(always)]
+fn dot_sub<'a, const V: usize, const CAP: usize>(
+    it: &mut impl Iterator<Item = (&'a u32, &'a [f64x2])>,
+    len: u32,
+    y: &[[f64x2; V]; CAP],
+    s: &mut [f64x2; V],
+) {
+    for (&j, x) in it.take(len as usize) {
+        let yj = &y[j as usize & (CAP - 1)]; // j < n ≤ CAP: no bounds check
+        for k in 0..V {
+            s[k] -= x[k] * yj[k];
+        }
+    }
+}
+
+impl LaneGroup {
+    /// The group of `members` (block indices, 1 to `2 MAX_WIDTH`); `rows[b]`: block `b`'s
+    /// `(K, C)` and `G` rows.
+    fn new(blocks: &[FlexBlock], rows: &[(Csr<2>, Csr<1>)], members: &[usize]) -> LaneGroup {
+        let width = members.len().div_ceil(2);
+        let lanes = 2 * width;
+        let lane_member: Vec<usize> = (0..lanes)
+            .map(|p| members[if p < members.len() { p } else { 0 }])
+            .collect();
+        let lane_block: Vec<&FlexBlock> = lane_member.iter().map(|&b| &blocks[b]).collect();
+        let sizes: Vec<usize> = lane_block.iter().map(|b| b.n).collect();
+        let n = sizes.iter().copied().max().unwrap_or(0);
+        let pack = |f: &dyn Fn(&FlexBlock) -> f64| -> Vec<f64x2> {
+            (0..width)
+                .map(|k| f64x2::new([f(lane_block[2 * k]), f(lane_block[2 * k + 1])]))
+                .collect()
+        };
+        let mut gather = Vec::with_capacity(n * lanes);
+        let mut dinv = Vec::with_capacity(n * width);
+        let mut scatter = Vec::with_capacity(n * width);
+        for j in 0..n {
+            for b in &lane_block {
+                gather.push(b.idx[if j < b.n { j } else { 0 }]);
+            }
+            dinv.extend(pack(&|b| if j < b.n { b.l_dinv[j] } else { 0.0 }));
+            for k in 0..width {
+                scatter.push(std::array::from_fn(|h| match members.get(2 * k + h) {
+                    Some(&bi) if j < blocks[bi].n => blocks[bi].idx[j],
+                    _ => u32::MAX,
+                }));
+            }
+        }
+        let kc: Vec<&Csr<2>> = lane_member.iter().map(|&b| &rows[b].0).collect();
+        let g: Vec<&Csr<1>> = lane_member.iter().map(|&b| &rows[b].1).collect();
+        let l: Vec<&Csr<1>> = lane_block.iter().map(|b| &b.l).collect();
+        let lt: Vec<&Csr<1>> = lane_block.iter().map(|b| &b.lt).collect();
+        LaneGroup {
+            width,
+            n,
+            ratio: pack(&|b| b.speed_ratio),
+            gather,
+            scatter,
+            kc: LaneCsr::union(&kc, &sizes, n),
+            g: LaneCsr::union(&g, &sizes, n),
+            l: LaneCsr::union(&l, &sizes, n),
+            lt: LaneCsr::union(&lt, &sizes, n),
+            dinv,
+        }
+    }
+
+    /// [`FlexBlock::solve_with`] for every member on the state (`q`, `v`, `acc`).
+    #[inline]
+    fn apply(&self, w: f64, q: &[f64], v: &[f64], acc: &mut [f64]) {
+        match (self.width, self.n <= LANE_CAP / 2) {
+            (1, true) => self.run::<1, { LANE_CAP / 2 }>(w, q, v, acc),
+            (2, true) => self.run::<2, { LANE_CAP / 2 }>(w, q, v, acc),
+            (3, true) => self.run::<3, { LANE_CAP / 2 }>(w, q, v, acc),
+            (1, false) => self.run::<1, LANE_CAP>(w, q, v, acc),
+            (2, false) => self.run::<2, LANE_CAP>(w, q, v, acc),
+            _ => self.run::<3, LANE_CAP>(w, q, v, acc),
+        }
+    }
+
+    /// The kernel: `V` vectors per coordinate, `CAP ≥ n` (a power of two) buffer rows.
+    #[inline(always)]
+    fn run<const V: usize, const CAP: usize>(&self, w: f64, q: &[f64], v: &[f64], acc: &mut [f64]) {
+        let n = self.n;
+        let m = CAP - 1; // i & m == i for i < n ≤ CAP (no bounds check)
+        let mut qb = [[f64x2::ZERO; V]; CAP];
+        let mut vb = [[f64x2::ZERO; V]; CAP];
+        let mut ab = [[f64x2::ZERO; V]; CAP];
+        // (one bounds check per index serves the three vectors)
+        let (v, acc_in) = (&v[..q.len()], &acc[..q.len()]);
+        for (j, ix) in self.gather.chunks_exact(2 * V).enumerate().take(n) {
+            let j = j & m;
+            for k in 0..V {
+                let (a, b) = (ix[2 * k] as usize, ix[2 * k + 1] as usize);
+                qb[j][k] = f64x2::new([q[a], q[b]]);
+                vb[j][k] = f64x2::new([v[a], v[b]]);
+                ab[j][k] = f64x2::new([acc_in[a], acc_in[b]]);
+            }
+        }
+        let ws = f64x2::splat(w);
+        let om: [f64x2; V] = std::array::from_fn(|k| self.ratio[k] * ws);
+        // a ← a − Σ (k q + c v) − Ω Σ g v
+        let mut kc = self.kc.col.iter().zip(self.kc.val.chunks_exact(2 * V));
+        let mut g = self.g.col.iter().zip(self.g.val.chunks_exact(V));
+        for (i, (&nkc, &ng)) in self.kc.len.iter().zip(&self.g.len).enumerate() {
+            let mut s = [f64x2::ZERO; V];
+            for (&j, x) in kc.by_ref().take(nkc as usize) {
+                let j = j as usize & m;
+                for k in 0..V {
+                    s[k] += x[k] * qb[j][k] + x[V + k] * vb[j][k];
+                }
+            }
+            let mut sg = [f64x2::ZERO; V];
+            dot_sub(&mut g, ng, &vb, &mut sg);
+            let a = &mut ab[i & m];
+            for k in 0..V {
+                a[k] = a[k] - s[k] + om[k] * sg[k];
+            }
+        }
+        // forward L y = f, backward Lᵀ a = y (diagonal stored inverted)
+        let mut l = self.l.col.iter().zip(self.l.val.chunks_exact(V));
+        for (i, &len) in self.l.len.iter().enumerate() {
+            let mut s = ab[i & m];
+            dot_sub(&mut l, len, &ab, &mut s);
+            for k in 0..V {
+                ab[i & m][k] = s[k] * self.dinv[V * i + k];
+            }
+        }
+        let mut lt = self.lt.col.iter().zip(self.lt.val.chunks_exact(V)).rev();
+        for (i, &len) in self.lt.len.iter().enumerate().rev() {
+            let mut s = ab[i & m];
+            dot_sub(&mut lt, len, &ab, &mut s);
+            for k in 0..V {
+                ab[i & m][k] = s[k] * self.dinv[V * i + k];
+            }
+        }
+        for (j, ix) in self.scatter.chunks_exact(V).enumerate().take(n) {
+            for k in 0..V {
+                let [lo, hi] = ab[j & m][k].to_array();
+                if ix[k][0] != u32::MAX {
+                    acc[ix[k][0] as usize] = lo;
+                }
+                if ix[k][1] != u32::MAX {
+                    acc[ix[k][1] as usize] = hi;
+                }
+            }
+        }
+    }
+}
+
 impl FlexBlocks {
     /// Builds the blocks for `bodies` (with their DOF map; extra coordinates start at state
     /// index `first_extra`). `None` for the rigid fidelity.
@@ -482,6 +752,9 @@ impl FlexBlocks {
             extra: Vec::new(),
             supports: Vec::new(),
             fidelity,
+            groups: Vec::new(),
+            single: Vec::new(),
+            folded: Vec::new(),
         };
         for (bi, b) in bodies.iter().enumerate() {
             let (sh, path) = match b.kind {
@@ -500,6 +773,7 @@ impl FlexBlocks {
             };
             out.add_shaft(cfg, bi, b, sh, path, frame, first_extra)?;
         }
+        out.group_blocks();
         Ok(Some(out))
     }
 
@@ -691,6 +965,10 @@ impl FlexBlocks {
             idx,
             mass: r.mass.clone(),
             stiffness: r.stiffness.clone(),
+            damping: r.damping.clone(),
+            gyroscopic: r.gyroscopic.clone(),
+            support_stiffness: DMatrix::zeros(n, n),
+            support_damping: DMatrix::zeros(n, n),
             torsion,
             modal_frequencies_hz: modal_hz,
             transform: red.transform.clone(),
@@ -708,13 +986,49 @@ impl FlexBlocks {
     /// block's `−(K q + (C + Ω G) q̇)` at sun speed `w`, solves `M a = f` in place, and
     /// subtracts the nominal spin acceleration (sun acceleration `al`) from the block's
     /// torsional coordinates other than the gear's. No allocation.
+    ///
+    /// The blocks are evaluated in SIMD lane groups (one block per `f64` lane, see
+    /// [`LaneGroup`]): each lane does exactly the arithmetic of
+    /// [`FlexBlocks::apply_blockwise`], in the same order, so the results are the same.
     #[inline]
     pub fn apply(&self, w: f64, al: f64, q: &[f64], v: &[f64], acc: &mut [f64]) {
+        for g in &self.groups {
+            g.apply(w, q, v, acc);
+        }
+        for &bi in &self.single {
+            let b = &self.blocks[bi];
+            let ix = |j: usize| b.idx[j] as usize;
+            b.solve_with(w, |j| q[ix(j)], |j| v[ix(j)], acc, ix);
+        }
+        if al != 0.0 {
+            for b in &self.blocks {
+                for &ix in &b.spin_idx {
+                    acc[ix as usize] -= b.speed_ratio * al;
+                }
+            }
+        }
+    }
+
+    /// [`FlexBlocks::apply`] block by block, one scalar sparse pass per block (the
+    /// formulation before the lane groups; the reference of the equivalence test).
+    pub fn apply_blockwise(&self, w: f64, al: f64, q: &[f64], v: &[f64], acc: &mut [f64]) {
+        for s in &self.folded {
+            let r = &s.row;
+            let (mut dq, mut dv) = (0.0, 0.0);
+            for a in 0..r.len {
+                dq += r.coef[a] * q[r.idx[a] as usize];
+                dv += r.coef[a] * v[r.idx[a] as usize];
+            }
+            let f = s.stiffness * dq + s.damping * dv;
+            for a in 0..r.len {
+                acc[r.idx[a] as usize] -= r.coef[a] * f;
+            }
+        }
         for b in &self.blocks {
-            if b.n <= FAST_BLOCK {
-                let mut qb = [0.0; FAST_BLOCK];
-                let mut vb = [0.0; FAST_BLOCK];
-                let mut ab = [0.0; FAST_BLOCK];
+            if b.n <= LANE_CAP {
+                let mut qb = [0.0; LANE_CAP];
+                let mut vb = [0.0; LANE_CAP];
+                let mut ab = [0.0; LANE_CAP];
                 for (i, &ix) in b.idx.iter().enumerate() {
                     qb[i] = q[ix as usize];
                     vb[i] = v[ix as usize];
@@ -735,6 +1049,81 @@ impl FlexBlocks {
             }
         }
     }
+
+    /// Puts the blocks into lane groups: blocks with the same sparsity pattern (the identical
+    /// planet shafts) share a group of up to `2 MAX_WIDTH` lanes, the remaining ones are
+    /// paired; blocks larger than [`LANE_CAP`] are evaluated one by one.
+    fn group_blocks(&mut self) {
+        self.groups.clear();
+        self.single.clear();
+        let rows: Vec<(Csr<2>, Csr<1>)> = self.blocks.iter().map(|b| b.lane_rows()).collect();
+        let same = |a: usize, b: usize| {
+            let (x, y) = (&self.blocks[a], &self.blocks[b]);
+            x.n == y.n
+                && rows[a].0.pattern() == rows[b].0.pattern()
+                && rows[a].1.pattern() == rows[b].1.pattern()
+                && x.l.pattern() == y.l.pattern()
+        };
+        let mut left: Vec<usize> = Vec::new();
+        for (i, b) in self.blocks.iter().enumerate() {
+            if b.n <= LANE_CAP {
+                left.push(i);
+            } else {
+                self.single.push(i);
+            }
+        }
+        let mut lone = Vec::new();
+        let mut sets = Vec::new();
+        while let Some(&first) = left.first() {
+            let set: Vec<usize> = left.iter().copied().filter(|&i| same(i, first)).collect();
+            left.retain(|i| !set.contains(i));
+            for c in set.chunks(2 * MAX_WIDTH) {
+                if c.len() == 1 {
+                    lone.push(c[0]);
+                } else {
+                    sets.push(c.to_vec());
+                }
+            }
+        }
+        sets.extend(lone.chunks(2).map(|c| c.to_vec()));
+        for members in sets {
+            let group = LaneGroup::new(&self.blocks, &rows, &members);
+            self.groups.push(group);
+        }
+    }
+
+    /// Moves the support rows that act on the coordinates of one block only (the shaft
+    /// bearings) into that block: [`FlexBlocks::apply`] then adds their `−(k r rᵀ q + c r rᵀ q̇)`
+    /// with the block's own forces. Returns the rows left for the engine's support matrix.
+    /// The supports' names, rows and energies are unchanged ([`crate::model::Model::supports`]).
+    pub fn fold_supports(&mut self, rows: &[SupportRow]) -> Vec<SupportRow> {
+        let mut rest = Vec::new();
+        for r in rows {
+            let ix = &r.row.idx[..r.row.len];
+            let home = self
+                .blocks
+                .iter()
+                .position(|b| b.n <= LANE_CAP && ix.iter().all(|i| b.idx.contains(i)));
+            let Some(bi) = home.filter(|_| r.row.len > 0) else {
+                rest.push(*r);
+                continue;
+            };
+            let b = &mut self.blocks[bi];
+            let at = |i: u32| b.idx.iter().position(|&x| x == i).expect("in the block");
+            for a in 0..r.row.len {
+                for c in 0..r.row.len {
+                    let (i, j) = (at(r.row.idx[a]), at(r.row.idx[c]));
+                    let cc = r.row.coef[a] * r.row.coef[c];
+                    b.support_stiffness[(i, j)] += r.stiffness * cc;
+                    b.support_damping[(i, j)] += r.damping * cc;
+                }
+            }
+            self.folded.push(*r);
+        }
+        self.group_blocks();
+        rest
+    }
+
     /// Adds the block stiffness matrices into the system stiffness `k` (state order).
     pub fn add_stiffness(&self, k: &mut DMatrix<f64>) {
         for b in &self.blocks {
@@ -836,5 +1225,174 @@ impl FlexBlocks {
                 inv_mass[i as usize] = 1.0;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Model;
+    use crate::model::MeshOutputs;
+    use nalgebra::DVector;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn model(fidelity: &str) -> Model {
+        let mut c = GearboxConfig::embedded_default();
+        c.set_path("model.fidelity", fidelity).unwrap();
+        Model::new(&c).unwrap()
+    }
+
+    /// A random state of physical size: displacements ~1e-5 m, velocities ~1e-2 m/s, forces
+    /// ~1e3 N (rotations, rates and moments alike).
+    fn random_state(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut r =
+            |s: f64| -> Vec<f64> { (0..n).map(|_| s * rng.random_range(-1.0..1.0)).collect() };
+        (r(1e-5), r(1e-2), r(1e3))
+    }
+
+    /// Largest `|a − b|` relative to the largest `|b|` over each block's coordinates of one
+    /// DOF type (translations and rotations apart).
+    fn block_error(f: &FlexBlocks, a: &[f64], b: &[f64]) -> f64 {
+        let mut worst: f64 = 0.0;
+        for blk in &f.blocks {
+            let ix: Vec<usize> = blk.idx.iter().map(|&i| i as usize).collect();
+            let scale = ix.iter().map(|&i| b[i].abs()).fold(0.0, f64::max);
+            for &i in &ix {
+                worst = worst.max((a[i] - b[i]).abs() / scale);
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn lane_groups_equal_the_blockwise_evaluation() {
+        // the SIMD lane groups against the scalar block-by-block formulation (sparse rows,
+        // triangular solves, the folded bearings as separate support rows): the same
+        // arithmetic up to the grouping of the sums, so round-off only
+        for fid in ["flexible_reduced", "flexible_full"] {
+            let m = model(fid);
+            let f = m.flex().unwrap();
+            assert!(!f.folded.is_empty(), "{fid}: the bearings are folded");
+            for seed in 0..3 {
+                let (q, v, acc) = random_state(m.dof_count(), seed);
+                let (mut a1, mut a2) = (acc.clone(), acc.clone());
+                f.apply(942.48, 12.5, &q, &v, &mut a1);
+                f.apply_blockwise(942.48, 12.5, &q, &v, &mut a2);
+                let e = block_error(f, &a1, &a2);
+                eprintln!("{fid} seed {seed}: lane groups vs blockwise {e:e}");
+                assert!(e < 1e-12, "{fid} seed {seed}: {e:e}");
+                // coordinates outside the blocks are untouched
+                let inside: Vec<bool> = (0..q.len())
+                    .map(|i| f.blocks.iter().any(|b| b.idx.contains(&(i as u32))))
+                    .collect();
+                for i in 0..q.len() {
+                    if !inside[i] {
+                        assert_eq!(a1[i], acc[i]);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn block_evaluation_equals_the_dense_element_form() {
+        // each block: a = M⁻¹ (f − (K + K_b) q − (C + C_b + Ω G) q̇) − θ̈_nominal on the
+        // shaft's torsion coordinates, with dense matrices and an LU solve (nalgebra)
+        for fid in ["flexible_reduced", "flexible_full"] {
+            let m = model(fid);
+            let f = m.flex().unwrap();
+            let (w, al) = (942.48, 12.5);
+            let (q, v, acc) = random_state(m.dof_count(), 11);
+            let mut a = acc.clone();
+            f.apply(w, al, &q, &v, &mut a);
+            let mut reference = acc.clone();
+            for b in &f.blocks {
+                let pick =
+                    |x: &[f64]| DVector::from_iterator(b.n, b.idx.iter().map(|&i| x[i as usize]));
+                let (qb, vb, fb) = (pick(&q), pick(&v), pick(&acc));
+                let k = &b.stiffness + &b.support_stiffness;
+                let d = &b.damping + &b.support_damping + &b.gyroscopic * (b.speed_ratio * w);
+                let rhs = fb - k * qb - d * vb;
+                let ab = b.mass.clone().lu().solve(&rhs).unwrap();
+                for (c, &i) in b.idx.iter().enumerate() {
+                    reference[i as usize] = ab[c];
+                }
+                for &i in &b.spin_idx {
+                    reference[i as usize] -= b.speed_ratio * al;
+                }
+            }
+            let e = block_error(f, &a, &reference);
+            eprintln!("{fid}: lane groups vs dense element form {e:e}");
+            assert!(e < 1e-10, "{fid}: {e:e}");
+        }
+    }
+
+    #[test]
+    fn model_accelerations_equal_the_assembled_equations_of_motion() {
+        // the engine's right-hand side with the bearings folded into the blocks against
+        // M q̈ = f_ext + f_mesh − Σ_supports (k r rᵀ q + c r rᵀ q̇) − Σ_blocks (K q + (C + Ω G) q̇)
+        // assembled densely (full mass matrix, LU solve): no support counted twice or lost
+        let m = model("flexible_reduced");
+        let f = m.flex().unwrap();
+        let n = m.dof_count();
+        let w = 942.48;
+        let mut exc = m.new_excitation();
+        m.excitation_into(
+            &mut exc,
+            0.0,
+            w,
+            0.0,
+            9840.0,
+            0.3,
+            &vec![0.0; m.bodies().len()],
+        );
+        // the static equilibrium at rated load (meshes in contact) plus a random disturbance
+        let q0 = m.static_equilibrium(9840.0, w).unwrap();
+        let (mut q, mut v, _) = random_state(n, 5);
+        for (x, x0) in q.iter_mut().zip(q0.iter()) {
+            *x = x0 + 1e-3 * *x;
+        }
+        for x in v.iter_mut() {
+            *x *= 1e-2;
+        }
+        let mut out = MeshOutputs::new(m.meshes().len());
+        let mut acc = vec![0.0; n];
+        m.accelerations(&exc, &q, &v, &mut acc, &mut out);
+        let mut fv = DVector::from_column_slice(&exc.dof_force);
+        let mut mesh = vec![0.0; n];
+        let mut out2 = MeshOutputs::new(m.meshes().len());
+        m.add_mesh_forces(&exc, &q, &v, &mut mesh, &mut out2);
+        fv += DVector::from_column_slice(&mesh);
+        for s in m.support_rows() {
+            let r = &s.row;
+            let (mut dq, mut dv) = (0.0, 0.0);
+            for a in 0..r.len {
+                dq += r.coef[a] * q[r.idx[a] as usize];
+                dv += r.coef[a] * v[r.idx[a] as usize];
+            }
+            for a in 0..r.len {
+                fv[r.idx[a] as usize] -= r.coef[a] * (s.stiffness * dq + s.damping * dv);
+            }
+        }
+        for b in &f.blocks {
+            let d = &b.damping + &b.gyroscopic * (b.speed_ratio * w);
+            for (i, &a) in b.idx.iter().enumerate() {
+                for (j, &c) in b.idx.iter().enumerate() {
+                    fv[a as usize] -=
+                        b.stiffness[(i, j)] * q[c as usize] + d[(i, j)] * v[c as usize];
+                }
+            }
+        }
+        let reference = m.mass_matrix().lu().solve(&fv).unwrap();
+        let e = block_error(f, &acc, reference.as_slice());
+        eprintln!("engine vs assembled equations of motion: {e:e}");
+        assert!(e < 1e-10, "{e:e}");
+        assert!(
+            (0..n).all(|i| f.blocks.iter().any(|b| b.idx.contains(&(i as u32)))),
+            "every DOF is in a block (star arrangement, all members flexible)"
+        );
+        assert!(out.force_n.iter().any(|&x| x > 0.0), "meshes in contact");
     }
 }

@@ -231,6 +231,8 @@ pub struct SupportMatrix {
     pub stiffness: Vec<f64>,
     /// Damping entries.
     pub damping: Vec<f64>,
+    /// Rows that have entries (the others are skipped).
+    pub rows: Vec<usize>,
 }
 
 impl SupportMatrix {
@@ -261,6 +263,9 @@ impl SupportMatrix {
                 }
             }
             m.row_start.push(m.col.len());
+            if m.row_start[i + 1] > m.row_start[i] {
+                m.rows.push(i);
+            }
         }
         m
     }
@@ -268,7 +273,8 @@ impl SupportMatrix {
     /// `f −= K q + C v`.
     #[inline]
     fn apply_negative(&self, q: &[f64], v: &[f64], f: &mut [f64]) {
-        for (i, fi) in f.iter_mut().enumerate() {
+        for &i in &self.rows {
+            let fi = &mut f[i];
             let (a, b) = (self.row_start[i], self.row_start[i + 1]);
             let mut s = 0.0;
             for ((&j, &k), &c) in self.col[a..b]
@@ -683,7 +689,7 @@ impl Model {
             });
         }
         // flexible shafts (crate::flex): extra coordinates after all bodies' DOFs
-        let flex = crate::flex::FlexBlocks::build(config, &bodies, mass.len())?;
+        let mut flex = crate::flex::FlexBlocks::build(config, &bodies, mass.len())?;
         if let Some(f) = &flex {
             for e in &f.extra {
                 dof_labels.push(e.label.clone());
@@ -992,6 +998,11 @@ impl Model {
         if let Some(f) = &flex {
             f.replace_supports(&bodies, &mut supports, &mut support_rows, &mut gyro);
         }
+        // the shaft bearings are evaluated inside the flexible blocks
+        let matrix_rows = match flex.as_mut() {
+            Some(f) => f.fold_supports(&support_rows),
+            None => support_rows.clone(),
+        };
         let n_state = mass.len();
         let mut inv_mass: Vec<f64> = mass.iter().map(|m| 1.0 / m).collect();
         if let Some(f) = &flex {
@@ -1022,8 +1033,8 @@ impl Model {
             meshes,
             mesh_names,
             mesh_segments,
-            // all state DOFs: flexible shafts' bearings act on the extra coordinates
-            support_matrix: SupportMatrix::new(&support_rows, n_state),
+            // all state DOFs (the rows not folded into flexible blocks)
+            support_matrix: SupportMatrix::new(&matrix_rows, n_state),
             support_rows,
             supports,
             support_names,
