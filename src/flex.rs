@@ -486,13 +486,14 @@ impl FlexBlock {
 }
 
 impl FlexBlock {
-    /// Rows of `(K + K_s, C + C_s)` (block and folded supports) and of `G`.
+    /// Rows of `(K + K_s, C + C_s)` (block and folded supports) and the strictly upper part
+    /// of the skew-symmetric `G` (the lower part is `−Gᵀ`).
     fn lane_rows(&self) -> (Csr<2>, Csr<1>) {
         let k = &self.stiffness + &self.support_stiffness;
         let c = &self.damping + &self.support_damping;
         (
             Csr::new([&k, &c], |_, _| true),
-            Csr::new([&self.gyroscopic], |_, _| true),
+            Csr::new([&self.gyroscopic], |i, j| j > i),
         )
     }
 }
@@ -504,7 +505,9 @@ impl FlexBlock {
 /// * Patterns: the union of the members' sparsity patterns with each lane's own values (zero
 ///   where a member has no entry). The `(K, C)` and `G` entries are kept apart (they never
 ///   share an entry in the shaft blocks: `G` couples the two bending planes, `K` and `C` do
-///   not), so a row is `Σ (k q + c v) + Ω Σ g v`: the gyroscopic sum is scaled once per row.
+///   not), so a row is `Σ (k q + c v) + Ω Σ g v`: the gyroscopic sum is scaled once per row,
+///   and `G` is skew-symmetric, so only its upper part is stored and each entry serves two
+///   rows.
 /// * Padding: lanes beyond the members repeat the first member and are not written back;
 ///   coordinates beyond a member's size read its first coordinate and have a zero inverse
 ///   pivot, so they end at zero and add nothing to the member's rows.
@@ -525,7 +528,7 @@ struct LaneGroup {
     scatter: Vec<[u32; 2]>,
     /// `(K, C)` rows: per entry `2 width` vectors (`K` lanes, then `C` lanes).
     kc: LaneCsr,
-    /// `G` rows: per entry `width` vectors.
+    /// Strictly upper `G` rows: per entry `width` vectors.
     g: LaneCsr,
     /// Strictly lower part of the Cholesky factors: per entry `width` vectors.
     l: LaneCsr,
@@ -683,8 +686,11 @@ impl LaneGroup {
         let om: [f64x2; V] = std::array::from_fn(|k| self.ratio[k] * ws);
         // a ← a − Σ (k q + c v) − Ω Σ g v
         let mut kc = self.kc.col.iter().zip(self.kc.val.chunks_exact(2 * V));
+        // G from its upper part: row i adds g_ij v_j and hands −g_ij v_i to row j > i
         let mut g = self.g.col.iter().zip(self.g.val.chunks_exact(V));
+        let mut g_lower = [[f64x2::ZERO; V]; CAP];
         for (i, (&nkc, &ng)) in self.kc.len.iter().zip(&self.g.len).enumerate() {
+            let i = i & m;
             let mut s = [f64x2::ZERO; V];
             for (&j, x) in kc.by_ref().take(nkc as usize) {
                 let j = j as usize & m;
@@ -692,11 +698,18 @@ impl LaneGroup {
                     s[k] += x[k] * qb[j][k] + x[V + k] * vb[j][k];
                 }
             }
-            let mut sg = [f64x2::ZERO; V];
-            dot_sub(&mut g, ng, &vb, &mut sg);
-            let a = &mut ab[i & m];
+            let vi = vb[i];
+            let mut sg = g_lower[i];
+            for (&j, x) in g.by_ref().take(ng as usize) {
+                let j = j as usize & m;
+                for k in 0..V {
+                    sg[k] += x[k] * vb[j][k];
+                    g_lower[j][k] -= x[k] * vi[k];
+                }
+            }
+            let a = &mut ab[i];
             for k in 0..V {
-                a[k] = a[k] - s[k] + om[k] * sg[k];
+                a[k] = a[k] - s[k] - om[k] * sg[k];
             }
         }
         // forward L y = f, backward Lᵀ a = y (diagonal stored inverted)
