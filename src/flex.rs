@@ -672,7 +672,8 @@ impl LaneGroup {
         let mut vb = [[f64x2::ZERO; V]; CAP];
         let mut ab = [[f64x2::ZERO; V]; CAP];
         // (one bounds check per index serves the three vectors)
-        let (v, acc_in) = (&v[..q.len()], &acc[..q.len()]);
+        let len = q.len().min(v.len()).min(acc.len());
+        let (q, v, acc_in) = (&q[..len], &v[..len], &acc[..len]);
         for (j, ix) in self.gather.chunks_exact(2 * V).enumerate().take(n) {
             let j = j & m;
             for k in 0..V {
@@ -1346,8 +1347,24 @@ mod tests {
     fn model_accelerations_equal_the_assembled_equations_of_motion() {
         // the engine's right-hand side with the bearings folded into the blocks against
         // M q̈ = f_ext + f_mesh − Σ_supports (k r rᵀ q + c r rᵀ q̇) − Σ_blocks (K q + (C + Ω G) q̇)
-        // assembled densely (full mass matrix, LU solve): no support counted twice or lost
-        let m = model("flexible_reduced");
+        // assembled densely (full mass matrix, LU solve): no support counted twice or lost.
+        // Also an unreduced ring of 12 elements (78 coordinates > LANE_CAP): that block is
+        // evaluated on its own and its bearings stay in the support matrix.
+        let reduced = model("flexible_reduced");
+        let mut c = GearboxConfig::embedded_default();
+        c.set_path("model.fidelity", "flexible_full").unwrap();
+        c.set_path("model.shafts.ring.segments.0.subdivisions", "12")
+            .unwrap();
+        let fine = Model::new(&c).unwrap();
+        let fb = fine.flex().unwrap();
+        assert_eq!(fb.single.len(), 1, "the fine ring is evaluated on its own");
+        assert!(fb.blocks[fb.single[0]].n > LANE_CAP);
+        for m in [reduced, fine] {
+            check_against_assembled(&m);
+        }
+    }
+
+    fn check_against_assembled(m: &Model) {
         let f = m.flex().unwrap();
         let n = m.dof_count();
         let w = 942.48;
