@@ -20,7 +20,10 @@
 //! * The shaft's mass (elements and the gear disk), stiffness, Rayleigh damping and gyroscopic
 //!   matrix form one dense *flexible block* over its state indices. [`FlexBlocks::apply`] adds
 //!   `−(K q + (C + Ω G) q̇)` and then solves `M a = f` on the block in place with the Cholesky
-//!   factor computed at build time (no allocation). The body's own gyroscopic entry is
+//!   factor computed at build time (no allocation), in SIMD lane groups (the five planets in
+//!   one pass, see `LaneGroup`). For the time integration the bearings' support rows are
+//!   folded into the block `K`, `C` ([`FlexBlocks::fold_supports`]); everything else (names,
+//!   energies, the housing path, the stiffness matrix) still sees them as support rows. The body's own gyroscopic entry is
 //!   dropped: the disk's `±I_p` is in `G`.
 //! * Nominal spin: every torsional coordinate of the block turns rigidly with the body, so,
 //!   like the body's `rz`, it sees `−θ̈_nominal` (in the reduced model the rigid rotation is
@@ -997,7 +1000,8 @@ impl FlexBlocks {
 
     /// The engine hook, called after the diagonal inverse mass has been applied (the block
     /// coordinates carry a unit entry there, so `acc` holds forces on them): adds each
-    /// block's `−(K q + (C + Ω G) q̇)` at sun speed `w`, solves `M a = f` in place, and
+    /// block's `−(K q + (C + Ω G) q̇)` (with the folded bearings' `−(k r rᵀ q + c r rᵀ q̇)`,
+    /// [`FlexBlocks::fold_supports`]) at sun speed `w`, solves `M a = f` in place, and
     /// subtracts the nominal spin acceleration (sun acceleration `al`) from the block's
     /// torsional coordinates other than the gear's. No allocation.
     ///
