@@ -1005,9 +1005,10 @@ impl FlexBlocks {
     /// subtracts the nominal spin acceleration (sun acceleration `al`) from the block's
     /// torsional coordinates other than the gear's. No allocation.
     ///
-    /// The blocks are evaluated in SIMD lane groups (one block per `f64` lane, see
-    /// [`LaneGroup`]): each lane does exactly the arithmetic of
-    /// [`FlexBlocks::apply_blockwise`], in the same order, so the results are the same.
+    /// The blocks are evaluated in SIMD lane groups (one block per `f64` lane, the identical
+    /// planet shafts together): each lane computes the terms of
+    /// [`FlexBlocks::apply_blockwise`]; only the grouping of the row sums differs, so the
+    /// results agree to round-off (tested to 1e-12 relative).
     #[inline]
     pub fn apply(&self, w: f64, al: f64, q: &[f64], v: &[f64], acc: &mut [f64]) {
         for g in &self.groups {
