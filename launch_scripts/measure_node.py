@@ -27,6 +27,13 @@ def cpu_s(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def steal_s():
+    """Time the hypervisor ran something else while this VM's CPUs wanted to run [s], all CPUs."""
+    with open("/proc/stat") as f:
+        fields = f.readline().split()
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK") if len(fields) > 8 else 0.0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--ns", action="append", required=True)
@@ -66,6 +73,7 @@ def main():
     while time.monotonic() < end_warm:
         rclpy.spin_once(node, timeout_sec=0.05)
     t0 = time.monotonic()
+    steal0 = steal_s()
     c0 = {ns: cpu_s(pid) for ns, pid in zip(a.ns, a.pid)}
     base = {ns: (st[ns]["diag"][-1][1] if st[ns]["diag"] else None) for ns in a.ns}
     s0 = {ns: st[ns]["samples"] for ns in a.ns}
@@ -97,6 +105,8 @@ def main():
             "max_delivery_delay_s": round(max((x for t, x in d["delays"] if t >= t0), default=float("nan")), 4),
             "delivery_delays_over_20ms": sum(1 for t, x in d["delays"] if t >= t0 and x > 0.02),
             # the diagnostics seconds with the largest lag, with what the physics thread saw
+            "machine_steal_s_in_window": round(steal_s() - steal0, 2),
+            "load_average": os.getloadavg(),
             "worst_seconds": [
                 {k: v.get(k) for k in keys}
                 for v in sorted(window, key=lambda v: -float(v.get("max_lag_s", 0)))[:3]
