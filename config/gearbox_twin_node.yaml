@@ -26,7 +26,7 @@ gearbox_twin:
       # [s] compute this far ahead of the wall clock; data is still published only when it has
       # happened, so physics stalls shorter than this (preemption, a stolen vCPU) delay nothing.
       # Costs the same in input-to-output latency. 0: compute at the deadline.
-      lead_s: 0.015
+      lead_s: 0.02
       # 0: normal scheduling. 1-99: the physics thread runs under SCHED_FIFO at this priority
       # (needs root or CAP_SYS_NICE, else a warning and normal scheduling). It keeps real time
       # on a busy machine (measured: 44 -> 3 overruns in 5 min beside other load; four

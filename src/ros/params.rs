@@ -74,7 +74,7 @@ pub struct NodeSettings {
     /// [`realtime.lead_s`] in realtime mode, how far ahead of the wall clock the physics
     /// computes [s]. Its data is still published only when it has happened, so a stall of the
     /// physics thread shorter than the lead (a preempted or stolen CPU) delays nothing; the
-    /// price is that an input change takes effect up to the lead later. Default 0.015.
+    /// price is that an input change takes effect up to the lead later. Default 0.02.
     pub lead_s: f64,
     /// [`realtime.sched_fifo_priority`] 0: normal scheduling (default); 1-99: run the physics
     /// thread under SCHED_FIFO at this priority (needs root or CAP_SYS_NICE; refused with a
@@ -98,7 +98,7 @@ impl Default for NodeSettings {
             features_window_s: 1.0,
             chunk_s: 0.005,
             max_lag_s: 0.25,
-            lead_s: 0.015,
+            lead_s: 0.02,
             sched_fifo_priority: 0,
             max_input_rate_hz: 200.0,
         }

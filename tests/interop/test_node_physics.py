@@ -192,7 +192,7 @@ def test_load_step_shows_in_mesh_forces_within_50_ms(rig):
 
 
 def test_data_is_published_only_after_it_has_happened(rig):
-    """The physics computes realtime.lead_s (15 ms) ahead of the wall clock, and the publisher
+    """The physics computes realtime.lead_s (20 ms) ahead of the wall clock, and the publisher
     holds every batch until the wall clock has passed the end of its data (docs/ros_node.md,
     "Time and the real-time policy"): no subscriber ever receives data from the future.
     Realtime stamps are system-clock time, as is time.time() here."""
@@ -204,6 +204,6 @@ def test_data_is_published_only_after_it_has_happened(rig):
         end = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 + m.samples_per_channel / m.sample_rate_hz
         early.append(end - wall)
     assert len(early) >= 50, len(early)
-    # without the hold a batch would arrive up to the lead (15 ms) before its data's end
+    # without the hold a batch would arrive up to the lead (20 ms) before its data's end
     assert max(early) <= 0.001, f"a batch arrived {max(early) * 1e3:.1f} ms before its data's end"
     print("vibration arrival after the end of its data [ms]: min", round(-max(early) * 1e3, 2), "median", round(-statistics.median(early) * 1e3, 2))
