@@ -101,11 +101,12 @@ operating:
 solver:
   sample_rate_hz: 51200.0      # vibration sample rate
   method: rk4
-  substeps: 2                  # RK4 steps per sample: meets issue 3's accuracy criteria except the
-                               # impacting peak force (docs/solver.md, convergence study)
+  substeps: 2                  # RK4 steps per sample (docs/solver.md, convergence study)
   reference_tolerance: 1.0e-9
   runaway_displacement_m: 0.01
   start_from_static_equilibrium: true
+  locate_contact_events: true  # RK4: split steps at contact onset/loss (docs/solver.md)
+  contact_substeps: 4          # RK4 steps per sample while the teeth rattle (after contact events)
 
 outputs:
   load_sharing_window_s: 0.1

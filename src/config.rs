@@ -369,6 +369,23 @@ pub struct SolverConfig {
     pub runaway_displacement_m: f64,
     /// Start from the static equilibrium at the initial operating point.
     pub start_from_static_equilibrium: bool,
+    /// RK4: locate the mesh contact-branch changes (contact onset, force clip) within the
+    /// step and split the step there (docs/solver.md). Steps without a change are unaffected.
+    #[serde(default = "default_true")]
+    pub locate_contact_events: bool,
+    /// RK4 steps per output sample while the meshes rattle: used for the samples that follow
+    /// a sample with located contact events (docs/solver.md; `substeps` when smaller; no
+    /// effect without `locate_contact_events`).
+    #[serde(default = "default_contact_substeps")]
+    pub contact_substeps: u32,
+}
+
+fn default_contact_substeps() -> u32 {
+    4
+}
+
+fn default_true() -> bool {
+    true
 }
 
 /// Output processing.
@@ -733,6 +750,13 @@ impl GearboxConfig {
         positive("operating.torque_slew_n_m_s", o.torque_slew_n_m_s)?;
         let sv = &self.solver;
         range("solver.sample_rate_hz", sv.sample_rate_hz, 100.0, 1e6)?;
+        if !(1..=1000).contains(&sv.contact_substeps) {
+            return Err(ConfigError::invalid(
+                "solver.contact_substeps",
+                sv.contact_substeps,
+                "must be in 1..=1000",
+            ));
+        }
         if !(1..=1000).contains(&sv.substeps) {
             return Err(ConfigError::invalid(
                 "solver.substeps",

@@ -266,7 +266,7 @@ impl SupportMatrix {
     }
 
     /// `f −= K q + C v`.
-    #[inline]
+    #[inline(always)]
     fn apply_negative(&self, q: &[f64], v: &[f64], f: &mut [f64]) {
         for (i, fi) in f.iter_mut().enumerate() {
             let (a, b) = (self.row_start[i], self.row_start[i + 1]);
@@ -492,6 +492,21 @@ pub struct Excitation {
     /// Time-only generalized force per DOF: load torque, unbalance and fault forces
     /// [N, N m] (derived).
     pub dof_force: Vec<f64>,
+}
+
+/// Mesh contact branch: no force (teeth apart, or in flank contact with the force clipped
+/// at zero).
+pub const MESH_BRANCH_OFF: u8 = 0;
+/// Mesh contact branch: compressive force on the drive flank.
+pub const MESH_BRANCH_DRIVE: u8 = 1;
+/// Mesh contact branch: compressive force on the back flank.
+pub const MESH_BRANCH_BACK: u8 = 2;
+
+/// The contact branch of a mesh from its (natural) force: [`MESH_BRANCH_DRIVE`] when
+/// positive, [`MESH_BRANCH_BACK`] when negative, [`MESH_BRANCH_OFF`] when zero.
+#[inline(always)]
+pub fn mesh_branch(force_n: f64) -> u8 {
+    (force_n > 0.0) as u8 | (((force_n < 0.0) as u8) << 1)
 }
 
 /// Per-evaluation mesh quantities written by [`Model::accelerations`].
@@ -1313,9 +1328,42 @@ impl Model {
         acc: &mut [f64],
         mesh_out: &mut MeshOutputs,
     ) {
+        self.accelerations_padded::<false>(exc, q, v, acc, mesh_out, &[]);
+    }
+
+    /// [`Model::accelerations`] with every mesh held on the contact branch `frozen[i]`
+    /// ([`MESH_BRANCH_OFF`], [`MESH_BRANCH_DRIVE`], [`MESH_BRANCH_BACK`]) whatever its
+    /// deflection: the smooth extension of that branch past its switching surface (no force;
+    /// or `k (δ ∓ b) + c δ̇` without the dead zone and the no-tension clip), as event location
+    /// needs it (docs/solver.md). `mesh_out` still receives the natural quantities (the force
+    /// with the dead zone and the clip), so [`mesh_branch`] of its forces is the natural
+    /// branch.
+    pub fn accelerations_frozen(
+        &self,
+        exc: &Excitation,
+        q: &[f64],
+        v: &[f64],
+        acc: &mut [f64],
+        mesh_out: &mut MeshOutputs,
+        frozen: &[u8],
+    ) {
+        assert_eq!(frozen.len(), self.meshes.len(), "one branch per mesh");
+        self.accelerations_padded::<true>(exc, q, v, acc, mesh_out, frozen);
+    }
+
+    #[inline(always)]
+    fn accelerations_padded<const FROZEN: bool>(
+        &self,
+        exc: &Excitation,
+        q: &[f64],
+        v: &[f64],
+        acc: &mut [f64],
+        mesh_out: &mut MeshOutputs,
+        frozen: &[u8],
+    ) {
         let n = self.dof_count();
         if n >= SEGMENT_WIDTH {
-            self.accelerations_of(exc, q, v, acc, mesh_out);
+            self.accelerations_of::<FROZEN>(exc, q, v, acc, mesh_out, frozen);
         } else {
             // the mesh windows are SEGMENT_WIDTH wide: pad a shorter state (on the stack)
             let (mut qp, mut vp, mut ap) = (
@@ -1325,7 +1373,7 @@ impl Model {
             );
             qp[..n].copy_from_slice(&q[..n]);
             vp[..n].copy_from_slice(&v[..n]);
-            self.accelerations_of(exc, &qp, &vp, &mut ap, mesh_out);
+            self.accelerations_of::<FROZEN>(exc, &qp, &vp, &mut ap, mesh_out, frozen);
             acc[..n].copy_from_slice(&ap[..n]);
         }
     }
@@ -1333,20 +1381,21 @@ impl Model {
     /// [`Model::accelerations`] on a state of at least `SEGMENT_WIDTH` entries (the first
     /// `dof_count()` are the DOFs, the rest zero).
     #[inline]
-    fn accelerations_of(
+    fn accelerations_of<const FROZEN: bool>(
         &self,
         exc: &Excitation,
         q: &[f64],
         v: &[f64],
         acc: &mut [f64],
         mesh_out: &mut MeshOutputs,
+        frozen: &[u8],
     ) {
         let n = self.dof_count();
         // time-only forces (load, unbalance, faults), then the linear supports
         acc[..n].copy_from_slice(&exc.dof_force);
         acc[n..].fill(0.0);
         self.support_matrix.apply_negative(q, v, &mut acc[..n]);
-        self.add_mesh_forces(exc, q, v, acc, mesh_out);
+        self.add_mesh_forces_of::<FROZEN>(exc, q, v, acc, mesh_out, frozen);
         let w = exc.sun_speed_rad_s;
         let al = exc.sun_accel_rad_s2;
         // carrier-frame terms (planetary): Coriolis and centripetal, and the centrifugal
@@ -1403,6 +1452,20 @@ impl Model {
         f: &mut [f64],
         mesh_out: &mut MeshOutputs,
     ) {
+        self.add_mesh_forces_of::<false>(exc, q, v, f, mesh_out, &[]);
+    }
+
+    /// [`Model::add_mesh_forces`], the branches natural or (`FROZEN`) held at `frozen`.
+    #[inline(always)]
+    fn add_mesh_forces_of<const FROZEN: bool>(
+        &self,
+        exc: &Excitation,
+        q: &[f64],
+        v: &[f64],
+        f: &mut [f64],
+        mesh_out: &mut MeshOutputs,
+        frozen: &[u8],
+    ) {
         // the two helix halves of a herringbone mesh share their windows: one pass over the
         // state for both
         let segs = &self.mesh_segments;
@@ -1410,15 +1473,15 @@ impl Model {
         while i < segs.len() {
             if i + 1 < segs.len() && segs[i].start == segs[i + 1].start {
                 let [(dq1, dv1), (dq2, dv2)] = segs[i].dot2_pair(&segs[i + 1], q, v);
-                let f1 = self.mesh_force(i, exc, dq1, dv1, mesh_out);
-                let f2 = self.mesh_force(i + 1, exc, dq2, dv2, mesh_out);
+                let f1 = self.force_of::<FROZEN>(i, exc, dq1, dv1, mesh_out, frozen);
+                let f2 = self.force_of::<FROZEN>(i + 1, exc, dq2, dv2, mesh_out, frozen);
                 if f1 != 0.0 || f2 != 0.0 {
                     segs[i].scatter_pair(-f1, &segs[i + 1], -f2, f);
                 }
                 i += 2;
             } else {
                 let (dq, dv) = segs[i].dot2(q, v);
-                let force = self.mesh_force(i, exc, dq, dv, mesh_out);
+                let force = self.force_of::<FROZEN>(i, exc, dq, dv, mesh_out, frozen);
                 if force != 0.0 {
                     segs[i].scatter(-force, f);
                 }
@@ -1452,6 +1515,90 @@ impl Model {
         mesh_out.stiffness_n_m[i] = k;
         mesh_out.contact[i] = state;
         force
+    }
+
+    /// The force of mesh `i`: natural, or (`FROZEN`) on the branch `frozen[i]`.
+    #[inline(always)]
+    fn force_of<const FROZEN: bool>(
+        &self,
+        i: usize,
+        exc: &Excitation,
+        dq: f64,
+        dv: f64,
+        mesh_out: &mut MeshOutputs,
+        frozen: &[u8],
+    ) -> f64 {
+        if FROZEN {
+            self.mesh_force_frozen(i, exc, dq, dv, mesh_out, frozen[i])
+        } else {
+            self.mesh_force(i, exc, dq, dv, mesh_out)
+        }
+    }
+
+    /// [`Model::mesh_force`] with the mesh held on `branch`: writes the natural quantities
+    /// into `mesh_out` and returns the force of the held branch, `0` or `k (δ ∓ b) + c δ̇`
+    /// (the same expression as the natural one, so equal to it when the branches agree).
+    #[inline(always)]
+    fn mesh_force_frozen(
+        &self,
+        i: usize,
+        exc: &Excitation,
+        dq: f64,
+        dv: f64,
+        mesh_out: &mut MeshOutputs,
+        branch: u8,
+    ) -> f64 {
+        self.mesh_force(i, exc, dq, dv, mesh_out);
+        let k = exc.mesh_stiffness_n_m[i];
+        let delta = dq + exc.mesh_transmission_error_m[i];
+        let b = exc.mesh_backlash_m[i];
+        let c = self.meshes[i].damping_n_s_m;
+        match branch {
+            MESH_BRANCH_DRIVE => k * (delta - b) + c * dv,
+            MESH_BRANCH_BACK => k * (delta + b) + c * dv,
+            _ => 0.0,
+        }
+    }
+
+    /// Switching function of mesh `i` out of `branch` at the state `(q, v)` under `exc`
+    /// (positive while the mesh stays on `branch`), and the natural branch there. With
+    /// `δ` the deflection, `b` the backlash, `k`, `c` stiffness and damping and `k̄` the mean
+    /// stiffness, the drive branch holds while `g_D = min(δ − b, (k (δ − b) + c r·q̇) / k̄) > 0`
+    /// (flank contact and a compressive force), the back branch while
+    /// `g_B = min(−δ − b, −(k (δ + b) + c r·q̇) / k̄) > 0`, the force-free branch while
+    /// `−max(g_D, g_B) ≥ 0`. Both parts are continuous in time along a trajectory: the first
+    /// is the contact onset (where the force jumps by `c r·q̇`), the second the no-tension
+    /// clip (a kink). Units: metres.
+    pub fn mesh_switching(
+        &self,
+        i: usize,
+        exc: &Excitation,
+        q: &[f64],
+        v: &[f64],
+        branch: u8,
+    ) -> (f64, u8) {
+        let m = &self.meshes[i];
+        let (dq, dv) = (m.row.dot(q), m.row.dot(v));
+        let k = exc.mesh_stiffness_n_m[i];
+        let delta = dq + exc.mesh_transmission_error_m[i];
+        let b = exc.mesh_backlash_m[i];
+        let c = m.damping_n_s_m;
+        let inv_k = 1.0 / m.mean_stiffness_n_m;
+        let gd = (delta - b).min((k * (delta - b) + c * dv) * inv_k);
+        let gb = (-delta - b).min(-(k * (delta + b) + c * dv) * inv_k);
+        let natural = if gd > 0.0 {
+            MESH_BRANCH_DRIVE
+        } else if gb > 0.0 {
+            MESH_BRANCH_BACK
+        } else {
+            MESH_BRANCH_OFF
+        };
+        let g = match branch {
+            MESH_BRANCH_DRIVE => gd,
+            MESH_BRANCH_BACK => gb,
+            _ => -gd.max(gb),
+        };
+        (g, natural)
     }
 
     /// Mean-stiffness matrix (all meshes in drive contact, mean stiffness, supports).
@@ -1564,6 +1711,29 @@ mod tests {
             let mut out = MeshOutputs::new(model.meshes().len());
             model.accelerations(&exc, &q, &v, &mut acc, &mut out);
             let want = element_form(&model, &exc, &q, &v);
+            // held on their natural branches, the meshes give the natural equations bit for
+            // bit; every branch held on "no force" gives the equations without meshes, and
+            // the switching functions agree in sign with the natural branch
+            let natural: Vec<u8> = out.force_n.iter().map(|f| mesh_branch(*f)).collect();
+            let mut held = vec![0.0; n];
+            let mut out2 = MeshOutputs::new(model.meshes().len());
+            model.accelerations_frozen(&exc, &q, &v, &mut held, &mut out2, &natural);
+            assert_eq!(acc, held);
+            assert_eq!(out.force_n, out2.force_n);
+            for (i, &b) in natural.iter().enumerate() {
+                let (g, nat) = model.mesh_switching(i, &exc, &q, &v, b);
+                assert!(
+                    g >= 0.0 && nat == b,
+                    "mesh {i}: branch {b}, g {g}, natural {nat}"
+                );
+            }
+            let off = vec![MESH_BRANCH_OFF; model.meshes().len()];
+            model.accelerations_frozen(&exc, &q, &v, &mut held, &mut out2, &off);
+            let mut free = exc.clone();
+            free.mesh_backlash_m.fill(1.0);
+            let mut without = vec![0.0; n];
+            model.accelerations(&free, &q, &v, &mut without, &mut out2);
+            assert_eq!(without, held);
             let scale_a = want.iter().fold(0.0f64, |m, a| m.max(a.abs()));
             for i in 0..n {
                 assert!(

@@ -12,10 +12,10 @@ use std::f64::consts::TAU;
 use crate::config::{ConfigError, GearboxConfig, SolverMethod};
 use crate::faults::FaultState;
 use crate::mesh::ContactState;
-use crate::model::{Excitation, MeshOutputs, Model};
+use crate::model::{Excitation, MeshOutputs, Model, mesh_branch};
 use crate::outputs::Energies;
 use crate::sensors::{SensorBank, SensorChannel};
-use crate::solver::{Dopri5, Rk4};
+use crate::solver::{Dopri5, EventRk4, EventStats, Mode, SwitchedSystem};
 
 /// Operating inputs.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -158,7 +158,14 @@ pub struct Simulation {
     exc: Excitation,
     mesh_out: MeshOutputs,
     scratch_mesh: MeshOutputs,
-    rk4: Rk4,
+    /// RK4 with contact-event location.
+    stepper: EventRk4,
+    /// Contact branch of every mesh at the current state (that of `a`).
+    modes: Vec<Mode>,
+    /// Scratch: body angles at the interval end.
+    end_angle: Vec<f64>,
+    /// Samples up to this index use `solver.contact_substeps` (the meshes rattle).
+    refine_until: u64,
     dopri: Option<Dopri5>,
     vibration: Vec<f64>,
     spin_angle: Vec<f64>,
@@ -214,6 +221,104 @@ fn excitation_at(
     );
 }
 
+/// Samples after one with located contact events that use `solver.contact_substeps`
+/// (about two mesh periods at the default speed and rate).
+pub const CONTACT_HOLD_SAMPLES: u64 = 16;
+
+/// The output-style end evaluation of a sample interval with unsteady inputs: the
+/// excitation at the interval end's nominal state with the inputs held.
+struct EndPoint<'a> {
+    iv: Interval,
+    time_s: f64,
+    mesh_angle: f64,
+    angles: &'a [f64],
+}
+
+/// The gearbox over one sample interval as a [`SwitchedSystem`] (the meshes are the
+/// switching elements, their contact branches the modes). The time-only terms are computed
+/// once per distinct stage time (RK4's two midpoint stages share theirs).
+struct SampleRhs<'a> {
+    model: &'a Model,
+    exc: &'a mut Excitation,
+    angles: &'a mut [f64],
+    iv: Interval,
+    t0: f64,
+    mesh0: f64,
+    angles0: &'a [f64],
+    last_tau: f64,
+    out: &'a mut MeshOutputs,
+    end: Option<EndPoint<'a>>,
+}
+
+impl SampleRhs<'_> {
+    #[inline]
+    fn excitation(&mut self, tau: f64) {
+        if tau != self.last_tau {
+            excitation_at(
+                self.model,
+                self.exc,
+                self.angles,
+                &self.iv,
+                self.t0,
+                self.mesh0,
+                self.angles0,
+                tau,
+            );
+            self.last_tau = tau;
+        }
+    }
+}
+
+impl SwitchedSystem for SampleRhs<'_> {
+    #[inline]
+    fn rhs(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
+        self.excitation(tau);
+        self.model.accelerations(self.exc, q, v, a, self.out);
+    }
+
+    fn rhs_end(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
+        match &self.end {
+            Some(e) => {
+                excitation_at(
+                    self.model,
+                    self.exc,
+                    self.angles,
+                    &e.iv,
+                    e.time_s,
+                    e.mesh_angle,
+                    e.angles,
+                    0.0,
+                );
+                self.last_tau = f64::NAN;
+                self.model.accelerations(self.exc, q, v, a, self.out);
+            }
+            None => self.rhs(tau, q, v, a),
+        }
+    }
+
+    fn end_is_stage(&self) -> bool {
+        self.end.is_none()
+    }
+
+    fn rhs_frozen(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64], frozen: &[Mode]) {
+        self.excitation(tau);
+        self.model
+            .accelerations_frozen(self.exc, q, v, a, self.out, frozen);
+    }
+
+    #[inline]
+    fn modes(&self, out: &mut [Mode]) {
+        for (m, f) in out.iter_mut().zip(&self.out.force_n) {
+            *m = mesh_branch(*f);
+        }
+    }
+
+    fn switching(&mut self, i: usize, mode: Mode, tau: f64, q: &[f64], v: &[f64]) -> (f64, Mode) {
+        self.excitation(tau);
+        self.model.mesh_switching(i, self.exc, q, v, mode)
+    }
+}
+
 impl Simulation {
     /// A simulation at the config's initial operating point, starting from static
     /// equilibrium when the config asks for it.
@@ -244,7 +349,10 @@ impl Simulation {
             exc,
             mesh_out: MeshOutputs::new(nm),
             scratch_mesh: MeshOutputs::new(nm),
-            rk4: Rk4::new(n),
+            stepper: EventRk4::new(n, nm),
+            modes: vec![0; nm],
+            end_angle: vec![0.0; nb],
+            refine_until: 0,
             dopri: None,
             vibration: vec![0.0; vib_dofs.len()],
             spin_angle: vec![0.0; nb],
@@ -273,6 +381,7 @@ impl Simulation {
         };
         self.time_s = 0.0;
         self.index = 0;
+        self.refine_until = 0;
         self.mesh_angle = 0.0;
         self.carrier_angle = 0.0;
         self.body_angle.fill(0.0);
@@ -284,6 +393,7 @@ impl Simulation {
         {
             self.q.copy_from_slice(q0.as_slice());
         }
+        self.stepper.locate = self.model.config().solver.locate_contact_events;
         self.dopri = match self.model.config().solver.method {
             SolverMethod::Rk4 => None,
             SolverMethod::Reference => Some(Dopri5::new(
@@ -318,6 +428,11 @@ impl Simulation {
     /// Index of the last produced sample.
     pub fn sample_index(&self) -> u64 {
         self.index
+    }
+
+    /// Counters of the contact-event location (docs/solver.md) since construction.
+    pub fn event_stats(&self) -> EventStats {
+        self.stepper.stats
     }
 
     /// Inputs in force now (after slew limiting).
@@ -388,6 +503,7 @@ impl Simulation {
             _ => self.sensors = SensorBank::new(&model).map(Box::new),
         }
         self.model = model;
+        self.stepper.locate = self.model.config().solver.locate_contact_events;
         if method_changed {
             self.dopri = None;
         }
@@ -422,6 +538,9 @@ impl Simulation {
     fn evaluate_end(&mut self) {
         self.model
             .accelerations(&self.exc, &self.q, &self.v, &mut self.a, &mut self.mesh_out);
+        for (m, f) in self.modes.iter_mut().zip(&self.mesh_out.force_n) {
+            *m = mesh_branch(*f);
+        }
         self.fill_views();
     }
 
@@ -445,7 +564,9 @@ impl Simulation {
     pub fn advance(&mut self, n: usize, sink: &mut impl OutputSink) -> Result<(), SimError> {
         let dt = 1.0 / self.sample_rate_hz();
         let op = self.model.config().operating.clone();
-        let substeps = self.model.config().solver.substeps as usize;
+        let base_substeps = self.model.config().solver.substeps as usize;
+        let contact_substeps =
+            (self.model.config().solver.contact_substeps as usize).max(base_substeps);
         let runaway = self.model.config().solver.runaway_displacement_m;
         for _ in 0..n {
             // inputs ramp linearly over the interval within the slew limits
@@ -461,19 +582,36 @@ impl Simulation {
             };
             self.q_prev.copy_from_slice(&self.q);
             self.v_prev.copy_from_slice(&self.v);
-            let (model, exc, scratch) = (&self.model, &mut self.exc, &mut self.scratch_mesh);
-            let angles = &mut self.stage_angle;
-            let (t0, mesh0, angles0) = (self.time_s, self.mesh_angle, &self.body_angle);
-            // RK4's two midpoint stages share their time: compute the excitation once
-            let mut last_tau = f64::NAN;
-            let mut f = |tau: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
-                if tau != last_tau {
-                    excitation_at(model, exc, angles, &iv, t0, mesh0, angles0, tau);
-                    last_tau = tau;
-                }
-                model.accelerations(exc, q, v, a, scratch);
-            };
+            // nominal angles and inputs at the interval end
+            let dphi = iv.dphi(dt);
+            let mesh_end = (self.mesh_angle + self.model.mesh_angle_ratio() * dphi).rem_euclid(TAU);
+            for ((e, ang), b) in self
+                .end_angle
+                .iter_mut()
+                .zip(&self.body_angle)
+                .zip(self.model.bodies())
+            {
+                *e = (*ang + b.frame_speed_ratio * dphi).rem_euclid(TAU);
+            }
+            let carrier_end =
+                (self.carrier_angle + self.model.ratios().carrier * dphi).rem_euclid(TAU);
+            let (speed_end, torque_end) = (self.speed + dw, self.torque + dtq);
+            let time_end = (self.index + 1) as f64 * dt;
+            let steady = iv.alpha == 0.0 && iv.tdot == 0.0;
+            let (t0, mesh0) = (self.time_s, self.mesh_angle);
             if let Some(d) = self.dopri.as_mut() {
+                let (model, exc, scratch) = (&self.model, &mut self.exc, &mut self.scratch_mesh);
+                let angles = &mut self.stage_angle;
+                let angles0 = &self.body_angle;
+                // RK45's stages do not share times; the cache still saves the FSAL repeat
+                let mut last_tau = f64::NAN;
+                let mut f = |tau: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
+                    if tau != last_tau {
+                        excitation_at(model, exc, angles, &iv, t0, mesh0, angles0, tau);
+                        last_tau = tau;
+                    }
+                    model.accelerations(exc, q, v, a, scratch);
+                };
                 if let Err(e) = d.integrate(&mut f, 0.0, dt, &mut self.q, &mut self.v) {
                     self.rollback();
                     return Err(SimError::Reference {
@@ -482,29 +620,74 @@ impl Simulation {
                     });
                 }
             } else {
+                let mut sys = SampleRhs {
+                    model: &self.model,
+                    exc: &mut self.exc,
+                    angles: &mut self.stage_angle,
+                    iv,
+                    t0,
+                    mesh0,
+                    angles0: &self.body_angle,
+                    last_tau: f64::NAN,
+                    out: &mut self.mesh_out,
+                    end: None,
+                };
+                // while the meshes rattle (contact events in the last CONTACT_HOLD_SAMPLES
+                // samples) the step is refined: the short contact pulses need it
+                let substeps = if self.index < self.refine_until {
+                    contact_substeps
+                } else {
+                    base_substeps
+                };
+                let events_before = self.stepper.stats.steps_with_events;
                 let h = dt / substeps as f64;
+                // the stored end-point acceleration is the first stage unless the speed ramp
+                // (nominal inertial load) changed at the interval start
+                if iv.alpha != 0.0 {
+                    sys.rhs(0.0, &self.q, &self.v, &mut self.a);
+                    sys.modes(&mut self.modes);
+                }
                 for s in 0..substeps {
-                    // the stored end-point acceleration is the first stage unless the speed
-                    // ramp (nominal inertial load) changed at the interval start
-                    if s > 0 || iv.alpha != 0.0 {
-                        f(s as f64 * h, &self.q, &self.v, &mut self.a);
+                    let tau = s as f64 * h;
+                    let last = s + 1 == substeps;
+                    let tau_end = if last { tau + h } else { (s + 1) as f64 * h };
+                    if last && !steady {
+                        // the sample's output evaluation is at the interval end's nominal
+                        // state with steady inputs (as `evaluate_end_at`)
+                        sys.end = Some(EndPoint {
+                            iv: Interval {
+                                w0: speed_end,
+                                alpha: 0.0,
+                                t0: torque_end,
+                                tdot: 0.0,
+                            },
+                            time_s: time_end,
+                            mesh_angle: mesh_end,
+                            angles: &self.end_angle,
+                        });
                     }
-                    self.rk4
-                        .step(&mut f, s as f64 * h, h, &mut self.q, &mut self.v, &self.a);
+                    self.stepper.step(
+                        &mut sys,
+                        tau,
+                        h,
+                        tau_end,
+                        &mut self.q,
+                        &mut self.v,
+                        &mut self.a,
+                        &mut self.modes,
+                    );
+                }
+                if self.stepper.stats.steps_with_events != events_before {
+                    self.refine_until = self.index + 1 + CONTACT_HOLD_SAMPLES;
                 }
             }
             // advance nominal angles and inputs to the interval end
-            let dphi = iv.dphi(dt);
-            self.mesh_angle =
-                (self.mesh_angle + self.model.mesh_angle_ratio() * dphi).rem_euclid(TAU);
-            for (ang, b) in self.body_angle.iter_mut().zip(self.model.bodies()) {
-                *ang = (*ang + b.frame_speed_ratio * dphi).rem_euclid(TAU);
-            }
-            self.carrier_angle =
-                (self.carrier_angle + self.model.ratios().carrier * dphi).rem_euclid(TAU);
-            self.speed += dw;
-            self.torque += dtq;
-            self.time_s = (self.index + 1) as f64 * dt;
+            self.mesh_angle = mesh_end;
+            std::mem::swap(&mut self.body_angle, &mut self.end_angle);
+            self.carrier_angle = carrier_end;
+            self.speed = speed_end;
+            self.torque = torque_end;
+            self.time_s = time_end;
             // health check before anything leaves
             if let Some((i, x)) = self
                 .q
@@ -530,10 +713,11 @@ impl Simulation {
                 return Err(SimError::Runaway { time_s, dof, value });
             }
             self.index += 1;
-            if self.dopri.is_none() && iv.alpha == 0.0 && iv.tdot == 0.0 {
-                // steady inputs: the last RK4 stage's excitation is the one at the interval
-                // end (to round-off in the unwrapped angles), so it is not computed again
-                self.evaluate_end();
+            if self.dopri.is_none() {
+                // the RK4 step's end evaluation is the output evaluation: at steady inputs the
+                // last stage's excitation (the one at the interval end, to round-off in the
+                // unwrapped angles), else the one at the end's nominal state
+                self.fill_views();
             } else {
                 let t = self.time_s;
                 self.evaluate_end_at(t);

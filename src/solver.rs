@@ -4,6 +4,9 @@
 //! - [`Rk4`]: classic fourth-order Runge–Kutta at a fixed step. Fixed cost per step (three new
 //!   right-hand-side evaluations per step plus the one at the step end, which the caller needs
 //!   anyway for its outputs and which is the next step's first stage). The production method.
+//! - [`EventRk4`]: the same steps with the branch changes of a [`SwitchedSystem`] (contact
+//!   onset and loss of the gear meshes) located within the step; a step without a branch
+//!   change is the plain [`Rk4`] step, bit for bit.
 //! - [`Dopri5`]: Dormand–Prince 5(4) with embedded error control and PI-free standard step
 //!   size adaptation. The reference method, to check the production step.
 //!
@@ -69,6 +72,52 @@ impl Rk4 {
             // k4v = vt
             q[i] += h6 * (v[i] + 2.0 * self.k2v[i] + 2.0 * self.k3v[i] + self.vt[i]);
             v[i] += h6 * (a0[i] + 2.0 * self.k2a[i] + 2.0 * self.k3a[i] + self.k4a[i]);
+        }
+    }
+    /// One step exactly like [`Rk4::step`] from `start = (q0, v0, a0)` (with `a0` the
+    /// right-hand side there) into `q`, `v`, with explicit stage times: `t_mid` for stages 2
+    /// and 3, `t_end` for stage 4.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_into<F>(
+        &mut self,
+        f: &mut F,
+        t_mid: f64,
+        t_end: f64,
+        h: f64,
+        start: (&[f64], &[f64], &[f64]),
+        q: &mut [f64],
+        v: &mut [f64],
+    ) where
+        F: FnMut(f64, &[f64], &[f64], &mut [f64]),
+    {
+        let (q0, v0, a0) = start;
+        let n = q0.len();
+        let hh = 0.5 * h;
+        // stage 2
+        for i in 0..n {
+            self.qt[i] = q0[i] + hh * v0[i];
+            self.vt[i] = v0[i] + hh * a0[i];
+        }
+        self.k2v.copy_from_slice(&self.vt);
+        f(t_mid, &self.qt, &self.vt, &mut self.k2a);
+        // stage 3
+        for i in 0..n {
+            self.qt[i] = q0[i] + hh * self.k2v[i];
+            self.vt[i] = v0[i] + hh * self.k2a[i];
+        }
+        self.k3v.copy_from_slice(&self.vt);
+        f(t_mid, &self.qt, &self.vt, &mut self.k3a);
+        // stage 4
+        for i in 0..n {
+            self.qt[i] = q0[i] + h * self.k3v[i];
+            self.vt[i] = v0[i] + h * self.k3a[i];
+        }
+        f(t_end, &self.qt, &self.vt, &mut self.k4a);
+        let h6 = h / 6.0;
+        for i in 0..n {
+            // k4v = vt
+            q[i] = q0[i] + h6 * (v0[i] + 2.0 * self.k2v[i] + 2.0 * self.k3v[i] + self.vt[i]);
+            v[i] = v0[i] + h6 * (a0[i] + 2.0 * self.k2a[i] + 2.0 * self.k3a[i] + self.k4a[i]);
         }
     }
 }
@@ -266,6 +315,442 @@ impl Dopri5 {
     }
 }
 
+/// Branch (mode) of one switching element of a [`SwitchedSystem`], e.g. a mesh's contact
+/// branch (0 = no force, 1 = drive flank, 2 = back flank).
+pub type Mode = u8;
+
+/// A second-order system whose right-hand side is smooth except where one of its *elements*
+/// (gear meshes) switches between branches, each branch being a smooth formula that extends
+/// beyond its switching surface (the dead zone, the contact onset with its damping jump, the
+/// no-tension clip). [`EventRk4`] integrates it with the switching times located within the
+/// step.
+pub trait SwitchedSystem {
+    /// The natural right-hand side at a stage: every element on the branch its state is in.
+    fn rhs(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64]);
+    /// The natural right-hand side at the end of a step (by default [`SwitchedSystem::rhs`]);
+    /// it is the next step's first stage and the step's output evaluation.
+    fn rhs_end(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
+        self.rhs(tau, q, v, a)
+    }
+    /// Whether [`SwitchedSystem::rhs_end`] is [`SwitchedSystem::rhs`] (so that a stage-type
+    /// evaluation at the step end on the natural branches can stand for it).
+    fn end_is_stage(&self) -> bool {
+        true
+    }
+    /// The right-hand side with every element held on the branch `frozen[i]` whatever its
+    /// state (the smooth extension of that branch).
+    fn rhs_frozen(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64], frozen: &[Mode]);
+    /// The natural branch of every element at the last [`SwitchedSystem::rhs_end`] or
+    /// [`SwitchedSystem::rhs_frozen`] evaluation.
+    fn modes(&self, out: &mut [Mode]);
+    /// Switching function of `element` out of branch `mode` at `(tau, q, v)`: positive while
+    /// the element stays on `mode`, continuous in the state; and the natural branch there.
+    fn switching(
+        &mut self,
+        element: usize,
+        mode: Mode,
+        tau: f64,
+        q: &[f64],
+        v: &[f64],
+    ) -> (f64, Mode);
+}
+
+/// Largest number of located events (splits) in one RK4 step; past it the rest of the step
+/// is integrated as without event location.
+pub const MAX_SPLITS_PER_STEP: usize = 8;
+/// Switching times are located to this fraction of the (sub)step.
+pub const EVENT_TIME_TOLERANCE: f64 = 1e-5;
+/// Elements switching within this fraction of the (sub)step after the earliest switch
+/// (the two helix halves of a planet, say) switch together with it.
+pub const SIMULTANEOUS_EVENT_FRACTION: f64 = 1e-4;
+
+/// Counters of [`EventRk4`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EventStats {
+    /// RK4 steps taken.
+    pub steps: u64,
+    /// Steps in which a branch change was detected (and located).
+    pub steps_with_events: u64,
+    /// Located switching times (a simultaneous switch of several elements counts once).
+    pub splits: u64,
+    /// Element switches applied at located times.
+    pub switches: u64,
+    /// Steps that hit [`MAX_SPLITS_PER_STEP`].
+    pub exhausted: u64,
+    /// Right-hand-side evaluations spent on event handling (beyond the plain step's 4).
+    pub extra_rhs: u64,
+}
+
+/// Fixed-step classic RK4 with location of branch changes of a [`SwitchedSystem`].
+///
+/// Each step is first taken exactly as [`Rk4::step`] does, followed by the natural end
+/// evaluation (which the caller needs anyway). When no element's branch differs between the
+/// step's start and end, that is the result: the trajectory is the plain RK4 one, bit for
+/// bit. Otherwise the step is rolled back and redone with the branches frozen at the start
+/// (every stage on the pre-event branch), the earliest switching time is located on the
+/// cubic Hermite interpolant of that frozen step (regula falsi with the Illinois
+/// modification on the switching functions), the step is integrated to the event on the
+/// pre-event branches, the switching elements are put on their new branches, and the
+/// remainder is integrated in the same way (further events located again), up to
+/// [`MAX_SPLITS_PER_STEP`] splits. No allocation after construction.
+#[derive(Debug, Clone)]
+pub struct EventRk4 {
+    stages: Rk4,
+    q0: Vec<f64>,
+    v0: Vec<f64>,
+    a0: Vec<f64>,
+    qi: Vec<f64>,
+    vi: Vec<f64>,
+    end_modes: Vec<Mode>,
+    frozen: Vec<Mode>,
+    next: Vec<Mode>,
+    g_lo: Vec<f64>,
+    g_hi: Vec<f64>,
+    root: Vec<f64>,
+    target: Vec<Mode>,
+    event_times: [f64; MAX_SPLITS_PER_STEP],
+    event_count: usize,
+    /// Whether branch changes are located (false: plain RK4).
+    pub locate: bool,
+    /// Counters.
+    pub stats: EventStats,
+}
+
+impl EventRk4 {
+    /// Buffers for `n` DOFs and `elements` switching elements.
+    pub fn new(n: usize, elements: usize) -> Self {
+        let z = vec![0.0; n];
+        EventRk4 {
+            stages: Rk4::new(n),
+            q0: z.clone(),
+            v0: z.clone(),
+            a0: z.clone(),
+            qi: z.clone(),
+            vi: z,
+            end_modes: vec![0; elements],
+            frozen: vec![0; elements],
+            next: vec![0; elements],
+            g_lo: vec![0.0; elements],
+            g_hi: vec![0.0; elements],
+            root: vec![0.0; elements],
+            target: vec![0; elements],
+            event_times: [0.0; MAX_SPLITS_PER_STEP],
+            event_count: 0,
+            locate: true,
+            stats: EventStats::default(),
+        }
+    }
+
+    /// The switching times located in the last step.
+    pub fn last_event_times(&self) -> &[f64] {
+        &self.event_times[..self.event_count]
+    }
+
+    /// One step of size `h` from `tau`. On entry `a` holds `a(tau, q, v)` (natural) and
+    /// `modes` the natural branches there; on return `q`, `v` are at the step end, `a` holds
+    /// [`SwitchedSystem::rhs_end`] at `tau_end` and `modes` the natural branches there.
+    /// `tau_end` is the step end (`tau + h` to round-off; the caller's time grid). The
+    /// vectors are swapped with internal buffers, not copied.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        tau: f64,
+        h: f64,
+        tau_end: f64,
+        q: &mut Vec<f64>,
+        v: &mut Vec<f64>,
+        a: &mut Vec<f64>,
+        modes: &mut [Mode],
+    ) {
+        self.stats.steps += 1;
+        self.event_count = 0;
+        std::mem::swap(q, &mut self.q0);
+        std::mem::swap(v, &mut self.v0);
+        std::mem::swap(a, &mut self.a0);
+        self.stages.step_into(
+            &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| sys.rhs(s, x, y, z),
+            tau + 0.5 * h,
+            tau + h,
+            h,
+            (&self.q0, &self.v0, &self.a0),
+            q,
+            v,
+        );
+        sys.rhs_end(tau_end, q, v, a);
+        sys.modes(&mut self.end_modes);
+        if !self.locate || self.end_modes[..] == modes[..] {
+            modes.copy_from_slice(&self.end_modes);
+            return;
+        }
+        self.stats.steps_with_events += 1;
+        let natural_end = self.resolve(sys, tau, tau_end, q, v, a, modes);
+        if !(natural_end && sys.end_is_stage()) {
+            sys.rhs_end(tau_end, q, v, a);
+            self.stats.extra_rhs += 1;
+        }
+        sys.modes(modes);
+    }
+
+    /// Redoes the step from the start state in `q0, v0, a0` (branches `modes`) to `tb` with
+    /// the events located; leaves the end state in `q, v`. True when the last part ended on
+    /// the branches it was integrated with, so that its end evaluation (in `a`) is the natural
+    /// one.
+    #[allow(clippy::too_many_arguments)]
+    fn resolve<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        tb: f64,
+        q: &mut Vec<f64>,
+        v: &mut Vec<f64>,
+        a: &mut [f64],
+        modes: &[Mode],
+    ) -> bool {
+        let mut t = ta;
+        self.frozen.copy_from_slice(modes);
+        let mut splits = 0;
+        loop {
+            let h = tb - t;
+            if splits == MAX_SPLITS_PER_STEP {
+                // bounded work: the rest of the step as without location
+                self.stats.exhausted += 1;
+                self.stages.step_into(
+                    &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| sys.rhs(s, x, y, z),
+                    t + 0.5 * h,
+                    tb,
+                    h,
+                    (&self.q0, &self.v0, &self.a0),
+                    q,
+                    v,
+                );
+                self.stats.extra_rhs += 3;
+                return false;
+            }
+            // the rest of the step with every element on its current branch
+            let frozen = &self.frozen;
+            self.stages.step_into(
+                &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| {
+                    sys.rhs_frozen(s, x, y, z, frozen)
+                },
+                t + 0.5 * h,
+                tb,
+                h,
+                (&self.q0, &self.v0, &self.a0),
+                q,
+                v,
+            );
+            sys.rhs_frozen(tb, q, v, a, frozen);
+            sys.modes(&mut self.end_modes);
+            self.stats.extra_rhs += 4;
+            if self.end_modes == self.frozen {
+                return true;
+            }
+            let Some(ts) = self.locate_earliest(sys, t, tb, q, v, a) else {
+                return false;
+            };
+            // integrate to the event on the pre-event branches; that is the new start
+            let hs = ts - t;
+            let frozen = &self.frozen;
+            if hs > 0.0 {
+                self.stages.step_into(
+                    &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| {
+                        sys.rhs_frozen(s, x, y, z, frozen)
+                    },
+                    t + 0.5 * hs,
+                    ts,
+                    hs,
+                    (&self.q0, &self.v0, &self.a0),
+                    q,
+                    v,
+                );
+                std::mem::swap(q, &mut self.q0);
+                std::mem::swap(v, &mut self.v0);
+                self.stats.extra_rhs += 3;
+            }
+            self.frozen.copy_from_slice(&self.next);
+            sys.rhs_frozen(ts, &self.q0, &self.v0, &mut self.a0, &self.frozen);
+            self.stats.extra_rhs += 1;
+            self.stats.splits += 1;
+            self.event_times[self.event_count] = ts;
+            self.event_count += 1;
+            splits += 1;
+            t = ts;
+        }
+    }
+
+    /// Interpolates the frozen step `[ta, tb]` (start in `q0, v0, a0`, end in `q1, v1, a1`)
+    /// at `t` into `qi, vi` (cubic Hermite of q with v, and of v with a).
+    #[allow(clippy::too_many_arguments)]
+    fn interpolate(
+        qi: &mut [f64],
+        vi: &mut [f64],
+        ta: f64,
+        tb: f64,
+        t: f64,
+        start: (&[f64], &[f64], &[f64]),
+        end: (&[f64], &[f64], &[f64]),
+    ) {
+        let hs = tb - ta;
+        let s = (t - ta) / hs;
+        let s1 = 1.0 - s;
+        let h00 = (1.0 + 2.0 * s) * s1 * s1;
+        let h10 = s * s1 * s1 * hs;
+        let h01 = s * s * (3.0 - 2.0 * s);
+        let h11 = -s * s * s1 * hs;
+        let (q0, v0, a0) = start;
+        let (q1, v1, a1) = end;
+        for i in 0..qi.len() {
+            qi[i] = h00 * q0[i] + h10 * v0[i] + h01 * q1[i] + h11 * v1[i];
+            vi[i] = h00 * v0[i] + h10 * a0[i] + h01 * v1[i] + h11 * a1[i];
+        }
+    }
+
+    /// The earliest switching time in `[ta, tb]` of the elements whose natural branch at
+    /// the frozen step's end (`end_modes`) differs from the frozen one, on the interpolant of
+    /// that step (end state `q1, v1, a1`); sets `next` to the branches after it. `None` when
+    /// no switching function changes sign on the interpolant.
+    #[allow(clippy::too_many_arguments)]
+    fn locate_earliest<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        tb: f64,
+        q1: &[f64],
+        v1: &[f64],
+        a1: &[f64],
+    ) -> Option<f64> {
+        let m = self.frozen.len();
+        let hs = tb - ta;
+        // switching functions at both ends (one time-only evaluation per end)
+        for i in 0..m {
+            self.root[i] = f64::NAN;
+            if self.end_modes[i] != self.frozen[i] {
+                let (g, mode) = sys.switching(i, self.frozen[i], tb, q1, v1);
+                self.g_hi[i] = g;
+                self.target[i] = mode;
+            }
+        }
+        for i in 0..m {
+            if self.end_modes[i] != self.frozen[i] {
+                let (g, mode) = sys.switching(i, self.frozen[i], ta, &self.q0, &self.v0);
+                self.g_lo[i] = g;
+                if g.is_nan() || g <= 0.0 {
+                    // already on (or past) its switching surface at the start of this part
+                    // (a neighbour's event moved it there, or round-off at the surface):
+                    // it switches now
+                    self.root[i] = ta;
+                    if mode != self.frozen[i] {
+                        self.target[i] = mode;
+                    }
+                }
+            }
+        }
+        let mut best = if self.root[..m].contains(&ta) {
+            ta
+        } else {
+            f64::INFINITY
+        };
+        // candidates by their linear root estimate, earliest first
+        loop {
+            let mut pick = None;
+            let mut est_min = f64::INFINITY;
+            for i in 0..m {
+                if self.end_modes[i] == self.frozen[i] || !self.root[i].is_nan() {
+                    continue;
+                }
+                if self.g_hi[i].is_nan() || self.g_hi[i] > 0.0 {
+                    // no sign change on the interpolant (a branch change by round-off at
+                    // the surface): not located
+                    self.root[i] = f64::INFINITY;
+                    continue;
+                }
+                let (gl, gh) = (self.g_lo[i], self.g_hi[i]);
+                let est = ta + hs * gl / (gl - gh);
+                if est < est_min {
+                    est_min = est;
+                    pick = Some(i);
+                }
+            }
+            let Some(i) = pick else { break };
+            let mode = self.frozen[i];
+            // bracket [ta, hi]: up to the earliest root so far (plus the simultaneity margin)
+            let (mut lo, mut glo) = (ta, self.g_lo[i]);
+            let (mut hi, mut ghi, mut thi) = (tb, self.g_hi[i], self.target[i]);
+            if best.is_finite() {
+                let t = (best + SIMULTANEOUS_EVENT_FRACTION * hs).min(tb);
+                Self::interpolate(
+                    &mut self.qi,
+                    &mut self.vi,
+                    ta,
+                    tb,
+                    t,
+                    (&self.q0, &self.v0, &self.a0),
+                    (q1, v1, a1),
+                );
+                let (g, md) = sys.switching(i, mode, t, &self.qi, &self.vi);
+                if g > 0.0 {
+                    self.root[i] = f64::INFINITY;
+                    continue;
+                }
+                (hi, ghi, thi) = (t, g, md);
+            }
+            // Illinois: regula falsi halving the retained end's value when one end repeats
+            let mut side = 0i8;
+            for _ in 0..60 {
+                if hi - lo <= EVENT_TIME_TOLERANCE * hs || ghi == 0.0 {
+                    break;
+                }
+                let mut t = hi - ghi * (hi - lo) / (ghi - glo);
+                if !(t > lo && t < hi) {
+                    t = 0.5 * (lo + hi);
+                }
+                Self::interpolate(
+                    &mut self.qi,
+                    &mut self.vi,
+                    ta,
+                    tb,
+                    t,
+                    (&self.q0, &self.v0, &self.a0),
+                    (q1, v1, a1),
+                );
+                let (g, md) = sys.switching(i, mode, t, &self.qi, &self.vi);
+                if g > 0.0 {
+                    (lo, glo) = (t, g);
+                    if side == -1 {
+                        ghi *= 0.5;
+                    }
+                    side = -1;
+                } else {
+                    (hi, ghi, thi) = (t, g, md);
+                    if side == 1 {
+                        glo *= 0.5;
+                    }
+                    side = 1;
+                }
+            }
+            self.root[i] = hi;
+            if thi != mode {
+                // else the switching function rounds to zero at hi: the branch at the end
+                self.target[i] = thi;
+            }
+            best = best.min(hi);
+        }
+        if !best.is_finite() {
+            return None;
+        }
+        let tol = SIMULTANEOUS_EVENT_FRACTION * hs;
+        self.next.copy_from_slice(&self.frozen);
+        for i in 0..m {
+            if self.root[i] <= best + tol {
+                self.next[i] = self.target[i];
+                self.stats.switches += 1;
+            }
+        }
+        Some(best)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -305,5 +790,146 @@ mod tests {
         let exact = (-z * w).exp() * ((wd).cos() + z * w / wd * (wd).sin());
         assert!((q[0] - exact).abs() < 1e-8, "{} vs {}", q[0], exact);
         assert!(d.stats.accepted > 10);
+    }
+}
+
+#[cfg(test)]
+mod event_tests {
+    use super::*;
+
+    /// A mass `m` on a one-sided spring-damper contact at q = 0 (force `−(k q + c v)` while
+    /// `q > 0` and compressive, else none): free flight, contact, rebound, free flight.
+    struct Bouncer {
+        k: f64,
+        c: f64,
+        m: f64,
+        last_force: f64,
+    }
+
+    impl Bouncer {
+        fn raw(&self, q: f64, v: f64) -> f64 {
+            self.k * q + self.c * v
+        }
+    }
+
+    impl SwitchedSystem for Bouncer {
+        fn rhs(&mut self, _t: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
+            let f = if q[0] > 0.0 {
+                self.raw(q[0], v[0]).max(0.0)
+            } else {
+                0.0
+            };
+            self.last_force = f;
+            a[0] = -f / self.m;
+        }
+        fn rhs_frozen(&mut self, t: f64, q: &[f64], v: &[f64], a: &mut [f64], frozen: &[Mode]) {
+            self.rhs(t, q, v, a);
+            a[0] = if frozen[0] == 1 {
+                -self.raw(q[0], v[0]) / self.m
+            } else {
+                0.0
+            };
+        }
+        fn modes(&self, out: &mut [Mode]) {
+            out[0] = (self.last_force > 0.0) as Mode;
+        }
+        fn switching(
+            &mut self,
+            _i: usize,
+            mode: Mode,
+            _t: f64,
+            q: &[f64],
+            v: &[f64],
+        ) -> (f64, Mode) {
+            let g = q[0].min(self.raw(q[0], v[0]) / self.k);
+            let natural = (g > 0.0) as Mode;
+            (if mode == 1 { g } else { -g }, natural)
+        }
+    }
+
+    /// Analytical solution: flight from q0 < 0 at speed v0 > 0 reaches q = 0 at
+    /// t_c = −q0 / v0; in contact q̈ + 2ζω q̇ + ω² q = 0 from (0, v0), so
+    /// q = (v0/ω_d) e^{−ζωs} sin ω_d s; the force k q + c q̇ vanishes (the teeth let go) at
+    /// tan(ω_d s) = −2ζ ω_d / (ω (1 − 2ζ²)), then free flight at the exit speed.
+    struct Exact {
+        t_contact: f64,
+        t_release: f64,
+        q_release: f64,
+        v_release: f64,
+    }
+
+    fn exact(b: &Bouncer, q0: f64, v0: f64) -> Exact {
+        let w = (b.k / b.m).sqrt();
+        let z = b.c / (2.0 * (b.k * b.m).sqrt());
+        let wd = w * (1.0 - z * z).sqrt();
+        let s = (std::f64::consts::PI - (2.0 * z * wd / (w * (1.0 - 2.0 * z * z))).atan()) / wd;
+        let e = (-z * w * s).exp();
+        Exact {
+            t_contact: -q0 / v0,
+            t_release: -q0 / v0 + s,
+            q_release: v0 / wd * e * (wd * s).sin(),
+            v_release: v0 * e * ((wd * s).cos() - z * w / wd * (wd * s).sin()),
+        }
+    }
+
+    /// Integrates to `t_end` with `steps` steps; returns (q, v, event times).
+    fn run(locate: bool, steps: usize, t_end: f64) -> (f64, f64, Vec<f64>) {
+        let mut b = Bouncer {
+            k: 1e6,
+            c: 40.0,
+            m: 1.0,
+            last_force: 0.0,
+        };
+        let h = t_end / steps as f64;
+        let mut rk = EventRk4::new(1, 1);
+        rk.locate = locate;
+        let (mut q, mut v, mut a) = (vec![-1.234e-4], vec![0.1], vec![0.0]);
+        let mut modes = [0];
+        b.rhs(0.0, &q, &v, &mut a);
+        b.modes(&mut modes);
+        let mut events = Vec::new();
+        for k in 0..steps {
+            let tau = k as f64 * h;
+            rk.step(&mut b, tau, h, tau + h, &mut q, &mut v, &mut a, &mut modes);
+            events.extend(rk.last_event_times());
+        }
+        (q[0], v[0], events)
+    }
+
+    #[test]
+    fn located_contact_events_match_the_analytical_impact_and_restore_fourth_order() {
+        let b = Bouncer {
+            k: 1e6,
+            c: 40.0,
+            m: 1.0,
+            last_force: 0.0,
+        };
+        let (q0, v0) = (-1.234e-4, 0.1);
+        let ex = exact(&b, q0, v0);
+        let t_end = 5e-3; // contact 1.234 ms .. about 4.4 ms, then flight
+        let q_exact = |t: f64| ex.q_release + ex.v_release * (t - ex.t_release);
+        let err = |locate: bool, steps: usize| {
+            let (q, v, ev) = run(locate, steps, t_end);
+            ((q - q_exact(t_end)).abs(), (v - ex.v_release).abs(), ev)
+        };
+        // the step is not a divisor of the contact times, so a fixed step straddles both
+        let (eq1, ev1, times) = err(true, 170);
+        assert_eq!(times.len(), 2, "{times:?}");
+        assert!((times[0] - ex.t_contact).abs() < 1e-9, "{times:?}");
+        assert!(
+            (times[1] - ex.t_release).abs() < 1e-8,
+            "{times:?} vs {}",
+            ex.t_release
+        );
+        let (eq2, ev2, _) = err(true, 340);
+        // fourth order with location (≈ 16 per halving)
+        let order_q = (eq1 / eq2).log2();
+        assert!(order_q > 3.5, "order {order_q}: {eq1:e} {eq2:e}");
+        assert!(ev1 / ev2 > 8.0, "{ev1:e} {ev2:e}");
+        // without location the impact costs the order (and a lot of accuracy)
+        let (pq1, _, _) = err(false, 170);
+        let (pq2, _, _) = err(false, 340);
+        assert!((pq1 / pq2).log2() < 2.5, "{pq1:e} {pq2:e}");
+        assert!(pq1 > 100.0 * eq1, "plain {pq1:e} located {eq1:e}");
     }
 }

@@ -2,8 +2,8 @@
 //! (Dormand–Prince 5(4), rtol 1e-9): issue 3's accuracy criteria, on a shortened window so
 //! the suite stays fast (`gearbox_twin convergence --duration 0.1` runs the full study).
 
-use gearbox_twin::GearboxConfig;
 use gearbox_twin::analysis::convergence::{compare, impacting_scenario};
+use gearbox_twin::{GearboxConfig, Inputs, Model, SampleView, Simulation};
 
 #[test]
 fn production_solver_converges_to_the_reference_mode() {
@@ -21,6 +21,9 @@ fn production_solver_converges_to_the_reference_mode() {
     assert!(r.impact_rms_error < 0.02, "{r:?}");
     assert!(r.impact_contact_loss_error < 0.02, "{r:?}");
     assert!(r.impact_harmonic_error < 0.02, "{r:?}");
+    // the peak force too, now that the contact events are located within the step and the
+    // step is refined while the teeth rattle (5.9 % before, docs/solver.md)
+    assert!(r.impact_peak_error < 0.02, "{r:?}");
     // the reference mode is converged on every statistic, the peak included: a 100× tighter
     // tolerance changes none of them by half the 2 % criterion (so the peak criterion is well
     // posed, and its miss at the default step, documented in docs/solver.md, is the production
@@ -46,4 +49,65 @@ fn halving_the_step_reduces_the_smooth_error_by_the_rk4_order() {
     let b = compare(&base, &imp, 2, 1e-10, 0.01, 0.01).unwrap();
     let ratio = a.smooth_mesh_force_error / b.smooth_mesh_force_error;
     assert!(ratio > 8.0, "error ratio {ratio}: {a:?} {b:?}");
+}
+
+#[test]
+fn located_contact_events_restore_the_peak_force_without_refinement() {
+    // event location alone (no rattle refinement) at S = 4: the peak force was 19 % off the
+    // reference before the contact events were located (docs/solver.md), about 0.1 % now;
+    // the reference (Dormand–Prince, rtol 1e-9) is the check
+    let mut base = GearboxConfig::embedded_default();
+    base.solver.contact_substeps = 1;
+    let imp = impacting_scenario(&base).unwrap();
+    let r = compare(&base, &imp, 4, 1e-9, 0.05, 0.1).unwrap();
+    assert!(r.impact_peak_error < 0.02, "{r:?}");
+    assert!(r.impact_p99_error < 0.02, "{r:?}");
+    assert!(r.impact_harmonic_error < 0.02, "{r:?}");
+}
+
+/// Runs `samples` samples of `cfg` (a torque ramp half-way when `ramp`) and returns every
+/// sample's displacements, velocities, accelerations and mesh forces, and the number of
+/// steps with contact events.
+fn trajectory(cfg: &GearboxConfig, samples: usize, ramp: bool) -> (Vec<f64>, u64) {
+    let mut sim = Simulation::new(Model::new(cfg).unwrap());
+    let mut out = Vec::new();
+    let mut rec = |s: &SampleView<'_>| {
+        out.extend_from_slice(s.displacement);
+        out.extend_from_slice(s.velocity);
+        out.extend_from_slice(s.acceleration);
+        out.extend_from_slice(s.mesh_force_n);
+    };
+    sim.advance(samples / 2, &mut rec).unwrap();
+    if ramp {
+        let w = sim.inputs_in_force().input_speed_rad_s;
+        let t = sim.inputs_in_force().load_torque_n_m;
+        sim.set_inputs(Inputs {
+            input_speed_rad_s: 1.01 * w,
+            load_torque_n_m: 0.9 * t,
+        })
+        .unwrap();
+    }
+    sim.advance(samples - samples / 2, &mut rec).unwrap();
+    (out, sim.event_stats().steps_with_events)
+}
+
+#[test]
+fn without_contact_events_the_trajectory_is_the_plain_rk4_one_bit_for_bit() {
+    // rated load: the teeth never separate, so event location must change nothing at all
+    // (the plain RK4 path is the one with `locate_contact_events: false`)
+    for ramp in [false, true] {
+        let on = GearboxConfig::embedded_default();
+        let mut off = on.clone();
+        off.solver.locate_contact_events = false;
+        let (a, events) = trajectory(&on, 2000, ramp);
+        let (b, _) = trajectory(&off, 2000, ramp);
+        assert_eq!(events, 0, "rated load has no contact events");
+        assert_eq!(a.len(), b.len());
+        let differ = a
+            .iter()
+            .zip(&b)
+            .filter(|(x, y)| x.to_bits() != y.to_bits())
+            .count();
+        assert_eq!(differ, 0, "ramp {ramp}: {differ} values differ");
+    }
 }

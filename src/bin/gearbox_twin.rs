@@ -518,6 +518,7 @@ fn bench(cfg: &GearboxConfig, duration: f64, json: bool) -> Result<()> {
     sim.advance(n, &mut NullSink)?;
     let wall = t0.elapsed().as_secs_f64();
     let substeps = cfg.solver.substeps;
+    let ev = sim.event_stats();
     let v = json!({
         "real_time_factor": duration / wall,
         "dof": dof,
@@ -530,6 +531,15 @@ fn bench(cfg: &GearboxConfig, duration: f64, json: bool) -> Result<()> {
         "wall_s": wall,
         "rhs_evaluations_per_sample": 4 * substeps,
         "wall_per_step_ns": wall / (n as f64 * substeps as f64) * 1e9,
+        "locate_contact_events": cfg.solver.locate_contact_events,
+        "contact_events": {
+            "rk4_steps": ev.steps,
+            "steps_with_events": ev.steps_with_events,
+            "located_splits": ev.splits,
+            "mesh_switches": ev.switches,
+            "steps_at_split_limit": ev.exhausted,
+            "extra_rhs_evaluations": ev.extra_rhs,
+        },
     });
     if json {
         outln!("{}", serde_json::to_string_pretty(&v)?);
