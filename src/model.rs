@@ -1577,11 +1577,57 @@ impl Model {
         v: &[f64],
         branch: u8,
     ) -> (f64, u8) {
+        self.switching_of(
+            i,
+            exc.mesh_stiffness_n_m[i],
+            exc.mesh_transmission_error_m[i],
+            exc.mesh_backlash_m[i],
+            q,
+            v,
+            branch,
+        )
+    }
+
+    /// [`Model::mesh_switching`] at the mesh angle `mesh_angle` without building a whole
+    /// [`Excitation`]: only mesh `i`'s stiffness and transmission error are evaluated (the
+    /// same expressions as [`Model::fill_time_terms`], so the same values). `None` when the
+    /// model has faults (their modifiers need the whole excitation).
+    #[allow(clippy::too_many_arguments)]
+    pub fn mesh_switching_at_angle(
+        &self,
+        i: usize,
+        mesh_angle: f64,
+        basis: &mut HarmonicBasis,
+        q: &[f64],
+        v: &[f64],
+        branch: u8,
+    ) -> Option<(f64, u8)> {
+        if !self.faults.is_empty() {
+            return None;
+        }
+        let m = &self.meshes[i];
+        basis.set(mesh_angle, self.max_order);
+        let k = m.mean_stiffness_n_m * (1.0 + m.stiffness.eval(basis)) * 1.0;
+        let e = m.transmission_error.eval(basis) + 0.0;
+        let b = m.backlash_m + 0.0;
+        Some(self.switching_of(i, k, e, b, q, v, branch))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn switching_of(
+        &self,
+        i: usize,
+        k: f64,
+        e: f64,
+        b: f64,
+        q: &[f64],
+        v: &[f64],
+        branch: u8,
+    ) -> (f64, u8) {
         let m = &self.meshes[i];
         let (dq, dv) = (m.row.dot(q), m.row.dot(v));
-        let k = exc.mesh_stiffness_n_m[i];
-        let delta = dq + exc.mesh_transmission_error_m[i];
-        let b = exc.mesh_backlash_m[i];
+        let delta = dq + e;
         let c = m.damping_n_s_m;
         let inv_k = 1.0 / m.mean_stiffness_n_m;
         let gd = (delta - b).min((k * (delta - b) + c * dv) * inv_k);
@@ -1726,6 +1772,10 @@ mod tests {
                     g >= 0.0 && nat == b,
                     "mesh {i}: branch {b}, g {g}, natural {nat}"
                 );
+                // the one-mesh evaluation (exc was built at mesh angle 1.1) is the same
+                let mut basis = HarmonicBasis::new(0.0, 0);
+                let one = model.mesh_switching_at_angle(i, 1.1, &mut basis, &q, &v, b);
+                assert_eq!(one, Some((g, nat)), "mesh {i}");
             }
             let off = vec![MESH_BRANCH_OFF; model.meshes().len()];
             model.accelerations_frozen(&exc, &q, &v, &mut held, &mut out2, &off);

@@ -11,7 +11,7 @@ use std::f64::consts::TAU;
 
 use crate::config::{ConfigError, GearboxConfig, SolverMethod};
 use crate::faults::FaultState;
-use crate::mesh::ContactState;
+use crate::mesh::{ContactState, HarmonicBasis};
 use crate::model::{Excitation, MeshOutputs, Model, mesh_branch};
 use crate::outputs::Energies;
 use crate::sensors::{SensorBank, SensorChannel};
@@ -166,6 +166,8 @@ pub struct Simulation {
     end_angle: Vec<f64>,
     /// Samples up to this index use `solver.contact_substeps` (the meshes rattle).
     refine_until: u64,
+    /// Scratch mesh-angle basis of the contact switching functions.
+    switch_basis: HarmonicBasis,
     dopri: Option<Dopri5>,
     vibration: Vec<f64>,
     spin_angle: Vec<f64>,
@@ -248,6 +250,8 @@ struct SampleRhs<'a> {
     last_tau: f64,
     out: &'a mut MeshOutputs,
     end: Option<EndPoint<'a>>,
+    /// Scratch mesh-angle basis of the switching functions.
+    basis: &'a mut HarmonicBasis,
 }
 
 impl SampleRhs<'_> {
@@ -314,6 +318,16 @@ impl SwitchedSystem for SampleRhs<'_> {
     }
 
     fn switching(&mut self, i: usize, mode: Mode, tau: f64, q: &[f64], v: &[f64]) -> (f64, Mode) {
+        if tau != self.last_tau {
+            // one mesh's time-only terms, not the whole excitation (same values)
+            let phi = self.mesh0 + self.model.mesh_angle_ratio() * self.iv.dphi(tau);
+            if let Some(r) = self
+                .model
+                .mesh_switching_at_angle(i, phi, self.basis, q, v, mode)
+            {
+                return r;
+            }
+        }
         self.excitation(tau);
         self.model.mesh_switching(i, self.exc, q, v, mode)
     }
@@ -353,6 +367,7 @@ impl Simulation {
             modes: vec![0; nm],
             end_angle: vec![0.0; nb],
             refine_until: 0,
+            switch_basis: HarmonicBasis::new(0.0, 0),
             dopri: None,
             vibration: vec![0.0; vib_dofs.len()],
             spin_angle: vec![0.0; nb],
@@ -631,6 +646,7 @@ impl Simulation {
                     last_tau: f64::NAN,
                     out: &mut self.mesh_out,
                     end: None,
+                    basis: &mut self.switch_basis,
                 };
                 // while the meshes rattle (contact events in the last CONTACT_HOLD_SAMPLES
                 // samples) the step is refined: the short contact pulses need it
