@@ -41,6 +41,13 @@ gearbox_twin:
     # torque; input_speed / load_torque messages beyond operating.max_* are rejected, and so
     # are negative ones. The load-sharing window is gearbox.outputs.load_sharing_window_s.
     gearbox:
+      solver:
+        # The live node keeps a fixed cost per step so that it keeps pace at any load:
+        # contact-event location (the offline default) splits the steps where the teeth rattle
+        # and costs about 6x at 1 % load (docs/solver.md), which would put the node behind real
+        # time there. Settable at run time (ros2 param set) for accurate light-load impacts
+        # where the machine can afford it.
+        locate_contact_events: false
       operating:
         input_speed_rpm: 9000.0      # [rpm] at start (paper Table 4)
         load_torque_n_m: 9840.0      # [N·m] at start (paper Table 4, rated)
