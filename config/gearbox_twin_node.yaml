@@ -34,6 +34,11 @@ gearbox_twin:
       # under SCHED_FIFO their DDS threads starved an ordinary rclpy peer until it missed
       # discovery, and real-time priority should be the operator's choice.
       sched_fifo_priority: 0
+      # Lock the process's pages in RAM at start (mlockall MCL_CURRENT; needs CAP_IPC_LOCK or
+      # `ulimit -l`, else a warning), so that code the kernel pages out cannot stall the
+      # physics thread when it next runs. Opt-in: on this machine no stall was traced to paging
+      # (measured with and without, docs/ros_node.md).
+      lock_memory: false
     inputs:
       max_rate_hz: 200.0             # [1/s] input messages per topic beyond this: flood warning
     # Engine configuration (same tree as config/default_gearbox.yaml, whose values stand

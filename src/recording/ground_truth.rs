@@ -106,8 +106,10 @@ impl FeatureAccumulator {
         }
         let start = self.start_ns.take().unwrap_or(ns);
         let n = self.channels.len();
-        let data = std::mem::replace(&mut self.data, vec![Vec::new(); n]);
-        let angle = std::mem::take(&mut self.angle);
+        // the next window's buffers at full size now: no reallocation while it fills
+        let fresh = (0..n).map(|_| Vec::with_capacity(self.target)).collect();
+        let data = std::mem::replace(&mut self.data, fresh);
+        let angle = std::mem::replace(&mut self.angle, Vec::with_capacity(self.target));
         if std::mem::take(&mut self.bad) {
             return Some((start, Vec::new(), angle));
         }

@@ -715,6 +715,9 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
             .context("starting the publisher thread")?
     };
 
+    if settings.lock_memory {
+        lock_memory(&log);
+    }
     if settings.sched_fifo_priority > 1 {
         // The physics thread sets its own priority; the threads that carry its output (the
         // publisher, RustDDS's event loop and discovery, this runtime) go one below it, so that
@@ -911,6 +914,23 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     drop(node);
     drop(context);
     Ok(())
+}
+
+/// Lock the pages mapped now (the executable's code, the model, the threads' stacks) in RAM.
+/// Without it the kernel may page out code the physics thread runs only now and then (this
+/// VM's DAMON reclaim does), and the next run stalls on reading it back. MCL_CURRENT only:
+/// later allocations are not locked, so a small `ulimit -l` can never make them fail.
+fn lock_memory(log: &Logger) {
+    // SAFETY: plain syscall without pointers.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT) } == 0 {
+        log.info("memory locked (mlockall MCL_CURRENT)");
+    } else {
+        log.warn(&format!(
+            "cannot lock memory ({}; needs CAP_IPC_LOCK or a larger `ulimit -l`): pages may be \
+             paged out and stall the physics thread; set realtime.lock_memory: false to silence",
+            std::io::Error::last_os_error()
+        ));
+    }
 }
 
 /// Raise the calling thread's nice value by `by` (a lower priority; needs no privilege).

@@ -80,6 +80,11 @@ pub struct NodeSettings {
     /// thread under SCHED_FIFO at this priority (needs root or CAP_SYS_NICE; refused with a
     /// warning otherwise). Read at start.
     pub sched_fifo_priority: i64,
+    /// [`realtime.lock_memory`] lock the process's pages in RAM (`mlockall(MCL_CURRENT)`) at
+    /// start, so that the kernel cannot page out the code and data the physics thread touches
+    /// (needs CAP_IPC_LOCK or a large enough `ulimit -l`; otherwise a warning). Default false
+    /// (opt-in, like SCHED_FIFO). Read at start.
+    pub lock_memory: bool,
     /// [`inputs.max_rate_hz`] input message rate per topic beyond which a flood is reported
     /// [1/s] (only the latest value per physics chunk takes effect anyway). Default 200.
     pub max_input_rate_hz: f64,
@@ -100,6 +105,7 @@ impl Default for NodeSettings {
             max_lag_s: 0.25,
             lead_s: 0.02,
             sched_fifo_priority: 0,
+            lock_memory: false,
             max_input_rate_hz: 200.0,
         }
     }
@@ -158,6 +164,10 @@ impl NodeSettings {
                 "realtime.sched_fifo_priority".into(),
                 ParameterValue::Integer(self.sched_fifo_priority),
             ),
+            (
+                "realtime.lock_memory".into(),
+                ParameterValue::Boolean(self.lock_memory),
+            ),
             ("inputs.max_rate_hz".into(), Double(self.max_input_rate_hz)),
         ]
     }
@@ -199,6 +209,10 @@ impl NodeSettings {
             "realtime.chunk_s" => self.chunk_s = num(1e-4, 0.1)?,
             "realtime.max_lag_s" => self.max_lag_s = num(0.01, 60.0)?,
             "realtime.lead_s" => self.lead_s = num(0.0, 0.2)?,
+            "realtime.lock_memory" => match value {
+                ParameterValue::Boolean(b) => self.lock_memory = *b,
+                _ => return Err(format!("{name} must be a boolean, got {value:?}")),
+            },
             "realtime.sched_fifo_priority" => match value {
                 ParameterValue::Integer(p) if (0..=99).contains(p) => self.sched_fifo_priority = *p,
                 _ => {
@@ -354,10 +368,15 @@ impl NodeConfig {
             self.gearbox = trial;
             Ok(())
         } else if NodeSettings::is_setting(name) {
-            if running && name == "time_mode" {
-                return Err(
-                    "time_mode is read-only at run time; restart the node to change it".into(),
-                );
+            if running
+                && matches!(
+                    name,
+                    "time_mode" | "realtime.sched_fifo_priority" | "realtime.lock_memory"
+                )
+            {
+                return Err(format!(
+                    "{name} is read-only at run time (it is applied at start); restart the node to change it"
+                ));
             }
             let mut trial = self.settings.clone();
             trial.set(name, value)?;
