@@ -100,6 +100,12 @@ def test_valid_sets_apply(rig):
     assert r.successful, r.reason
     assert get_param(rig, "publish.energy_rate_hz").double_value == 20.0
     assert spin_until(rig.node, lambda: "parameter set: gearbox.meshes.sun_planet.backlash_m" in rig.gb.log_text(), 5.0)
+    # run-time settings of the real-time policy and the solver (docs/ros_node.md, docs/solver.md)
+    for name, value in (("realtime.lead_s", 0.01), ("gearbox.solver.locate_contact_events", True)):
+        r = set_param(rig, name, value)
+        assert r.successful, r.reason
+    assert get_param(rig, "realtime.lead_s").double_value == 0.01
+    assert get_param(rig, "gearbox.solver.locate_contact_events").bool_value is True
 
 
 @pytest.mark.parametrize(
@@ -112,6 +118,9 @@ def test_valid_sets_apply(rig):
         ("gearbox.gears.sun_teeth", 50, "structural"),
         ("gearbox.gears.planet_angles_deg.1", 91.0, "structural"),
         ("time_mode", "fast", "read-only"),
+        ("realtime.sched_fifo_priority", 10, "read-only"),
+        ("realtime.lock_memory", True, "read-only"),
+        ("realtime.lead_s", 0.5, "within"),
         ("no_such_parameter", 1.0, "undeclared"),
     ],
 )
