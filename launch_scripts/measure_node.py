@@ -40,6 +40,11 @@ def main():
     ap.add_argument("--pid", action="append", type=int, required=True)
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--warmup", type=float, default=10.0)
+    ap.add_argument(
+        "--diagnostics-only",
+        action="store_true",
+        help="subscribe to /diagnostics only (no vibration: the receiver's own load is then negligible; no gap or delivery figures)",
+    )
     a = ap.parse_args()
     if len(a.ns) != len(a.pid):
         ap.error("give one --pid per --ns")
@@ -68,7 +73,8 @@ def main():
 
     node.create_subscription(DiagnosticArray, "/diagnostics", diag_cb, 50)
     for ns in a.ns:
-        node.create_subscription(VibrationBatch, f"{ns}/vibration", vib_cb(ns), 50)
+        if not a.diagnostics_only:
+            node.create_subscription(VibrationBatch, f"{ns}/vibration", vib_cb(ns), 50)
     end_warm = time.monotonic() + a.warmup
     while time.monotonic() < end_warm:
         rclpy.spin_once(node, timeout_sec=0.05)
