@@ -9,18 +9,19 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
-use gearbox_twin::model::MeshOutputs;
+use gearbox_twin::model::{Excitation, MeshOutputs};
 use gearbox_twin::simulation::NullSink;
 use gearbox_twin::{GearboxConfig, Model, Simulation};
 
-fn benches(c: &mut Criterion) {
-    let cfg = GearboxConfig::embedded_default();
-    let model = Model::new(&cfg).expect("default model");
+/// The model of `cfg`, its simulation settled for 512 samples, that state `(q, v)` and the
+/// excitation the simulation builds at 9000 rpm and rated load (through the same public entry
+/// point).
+fn settled(cfg: &GearboxConfig) -> (Model, Simulation, Vec<f64>, Vec<f64>, Excitation) {
+    let model = Model::new(cfg).expect("model");
     let mut sim = Simulation::new(model.clone());
     sim.advance(512, &mut NullSink).expect("settles");
     let q = sim.view().displacement.to_vec();
     let v = sim.view().velocity.to_vec();
-    // the excitation the simulation builds, through the same public entry point
     let mut exc = model.new_excitation();
     model.excitation_into(
         &mut exc,
@@ -31,6 +32,12 @@ fn benches(c: &mut Criterion) {
         0.3,
         &vec![0.0; model.bodies().len()],
     );
+    (model, sim, q, v, exc)
+}
+
+fn benches(c: &mut Criterion) {
+    let cfg = GearboxConfig::embedded_default();
+    let (model, mut sim, q, v, exc) = settled(&cfg);
 
     let mut acc = vec![0.0; model.dof_count()];
     let mut out = MeshOutputs::new(model.meshes().len());
@@ -64,21 +71,7 @@ fn flexible(c: &mut Criterion) {
     let mut cfg = GearboxConfig::embedded_default();
     cfg.set_path("model.fidelity", "flexible_reduced")
         .expect("flexible_reduced");
-    let model = Model::new(&cfg).expect("flexible model");
-    let mut sim = Simulation::new(model.clone());
-    sim.advance(512, &mut NullSink).expect("settles");
-    let q = sim.view().displacement.to_vec();
-    let v = sim.view().velocity.to_vec();
-    let mut exc = model.new_excitation();
-    model.excitation_into(
-        &mut exc,
-        0.0,
-        942.48,
-        0.0,
-        9840.0,
-        0.3,
-        &vec![0.0; model.bodies().len()],
-    );
+    let (model, mut sim, q, v, exc) = settled(&cfg);
     let n = model.dof_count();
     let mut acc = vec![0.0; n];
     let mut out = MeshOutputs::new(model.meshes().len());

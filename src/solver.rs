@@ -606,6 +606,29 @@ impl EventRk4 {
         }
     }
 
+    /// Switching function of element `i` held on `mode` at time `t`, on the interpolant of the
+    /// step `[ta, tb]` from the stored start to `end` (state `q1, v1, a1`).
+    fn switching_on_interpolant<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        i: usize,
+        mode: Mode,
+        (ta, tb): (f64, f64),
+        t: f64,
+        end: (&[f64], &[f64], &[f64]),
+    ) -> (f64, Mode) {
+        Self::interpolate(
+            &mut self.qi,
+            &mut self.vi,
+            ta,
+            tb,
+            t,
+            (&self.q0, &self.v0, &self.a0),
+            end,
+        );
+        sys.switching(i, mode, t, &self.qi, &self.vi)
+    }
+
     /// The earliest switching time in `[ta, tb]` of the elements whose natural branch at
     /// the frozen step's end (`end_modes`) differs from the frozen one, on the interpolant of
     /// that step (end state `q1, v1, a1`); sets `next` to the branches after it. `None` when
@@ -679,16 +702,8 @@ impl EventRk4 {
             let (mut hi, mut ghi, mut thi) = (tb, self.g_hi[i], self.target[i]);
             if best.is_finite() {
                 let t = (best + SIMULTANEOUS_EVENT_FRACTION * hs).min(tb);
-                Self::interpolate(
-                    &mut self.qi,
-                    &mut self.vi,
-                    ta,
-                    tb,
-                    t,
-                    (&self.q0, &self.v0, &self.a0),
-                    (q1, v1, a1),
-                );
-                let (g, md) = sys.switching(i, mode, t, &self.qi, &self.vi);
+                let (g, md) =
+                    self.switching_on_interpolant(sys, i, mode, (ta, tb), t, (q1, v1, a1));
                 if g > 0.0 {
                     self.root[i] = f64::INFINITY;
                     continue;
@@ -705,16 +720,8 @@ impl EventRk4 {
                 if !(t > lo && t < hi) {
                     t = 0.5 * (lo + hi);
                 }
-                Self::interpolate(
-                    &mut self.qi,
-                    &mut self.vi,
-                    ta,
-                    tb,
-                    t,
-                    (&self.q0, &self.v0, &self.a0),
-                    (q1, v1, a1),
-                );
-                let (g, md) = sys.switching(i, mode, t, &self.qi, &self.vi);
+                let (g, md) =
+                    self.switching_on_interpolant(sys, i, mode, (ta, tb), t, (q1, v1, a1));
                 if g > 0.0 {
                     (lo, glo) = (t, g);
                     if side == -1 {
