@@ -100,13 +100,13 @@ operating:
 
 solver:
   sample_rate_hz: 51200.0      # vibration sample rate
-  method: rk4
-  substeps: 2                  # RK4 steps per sample (docs/solver.md, convergence study)
+  method: auto                 # Kutta–Merson at 1 step per sample (as accurate as RK4 at 2), or RK4 where stiffer models make that cheaper (docs/solver.md)
+  substeps: 1                  # steps per sample (raised for stability where a model needs it; docs/solver.md)
   reference_tolerance: 1.0e-9
   runaway_displacement_m: 0.01
   start_from_static_equilibrium: true
-  locate_contact_events: true  # RK4: split steps at contact onset/loss (docs/solver.md)
-  contact_substeps: 4          # RK4 steps per sample while the teeth rattle (after contact events)
+  locate_contact_events: true  # split steps at contact onset/loss (docs/solver.md)
+  contact_substeps: 4          # steps per sample while the teeth rattle (after contact events; RK4 under `auto`; docs/solver.md)
 
 outputs:
   load_sharing_window_s: 0.1

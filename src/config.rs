@@ -347,7 +347,13 @@ pub struct OperatingConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SolverMethod {
-    /// Classic 4th-order Runge–Kutta, fixed `substeps` per output sample (production).
+    /// Kutta–Merson at `substeps`, or RK4 at twice that where that is cheaper once both are
+    /// raised to their stable step (`simulation::plan_fixed_steps`; production default).
+    Auto,
+    /// Kutta–Merson, 5 stages, 4th order (a sixth of RK4's error on a linear mode), fixed `substeps` per
+    /// output sample (`crate::solver::MERSON`).
+    Merson,
+    /// Classic 4th-order Runge–Kutta, fixed `substeps` per output sample.
     Rk4,
     /// Dormand–Prince 5(4) with error control at `reference_tolerance` (reference).
     Reference,
@@ -361,7 +367,8 @@ pub struct SolverConfig {
     pub sample_rate_hz: f64,
     /// Integration method.
     pub method: SolverMethod,
-    /// RK4 steps per output sample (≥ 1).
+    /// Fixed-step method: steps per output sample (≥ 1; raised where the model's highest
+    /// mode needs it for stability, `Simulation::steps_per_sample`).
     pub substeps: u32,
     /// Relative tolerance of the reference method.
     pub reference_tolerance: f64,
@@ -369,11 +376,11 @@ pub struct SolverConfig {
     pub runaway_displacement_m: f64,
     /// Start from the static equilibrium at the initial operating point.
     pub start_from_static_equilibrium: bool,
-    /// RK4: locate the mesh contact-branch changes (contact onset, force clip) within the
+    /// Fixed-step methods: locate the mesh contact-branch changes (contact onset, force clip) within the
     /// step and split the step there (docs/solver.md). Steps without a change are unaffected.
     #[serde(default = "default_true")]
     pub locate_contact_events: bool,
-    /// RK4 steps per output sample while the meshes rattle: used for the samples that follow
+    /// Fixed-step methods: steps per output sample while the meshes rattle: used for the samples that follow
     /// a sample with located contact events (docs/solver.md; `substeps` when smaller; no
     /// effect without `locate_contact_events`).
     #[serde(default = "default_contact_substeps")]

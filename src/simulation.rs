@@ -15,7 +15,7 @@ use crate::mesh::{ContactState, HarmonicBasis};
 use crate::model::{Excitation, MeshOutputs, Model, mesh_branch};
 use crate::outputs::Energies;
 use crate::sensors::{SensorBank, SensorChannel};
-use crate::solver::{Dopri5, EventRk4, EventStats, Mode, SwitchedSystem};
+use crate::solver::{Dopri5, EventRk, EventStats, MERSON, Mode, RK4, SwitchedSystem, Tableau};
 
 /// Operating inputs.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -158,8 +158,16 @@ pub struct Simulation {
     exc: Excitation,
     mesh_out: MeshOutputs,
     scratch_mesh: MeshOutputs,
-    /// RK4 with contact-event location.
-    stepper: EventRk4,
+    /// The fixed-step method with contact-event location ([`plan_fixed_steps`]).
+    stepper: EventRk,
+    /// Its steps per output sample.
+    steps: usize,
+    /// The method of the samples in which the meshes rattle ([`plan_fixed_steps`]).
+    rattle_stepper: EventRk,
+    /// Its steps per output sample (`solver.contact_substeps`, at least `steps`).
+    rattle_steps: usize,
+    /// Highest undamped natural frequency of the model at mean mesh stiffness [rad/s].
+    highest_mode_rad_s: f64,
     /// Contact branch of every mesh at the current state (that of `a`).
     modes: Vec<Mode>,
     /// Scratch: body angles at the interval end.
@@ -221,6 +229,90 @@ fn excitation_at(
         mesh0 + model.mesh_angle_ratio() * dphi,
         angles,
     );
+}
+
+/// The fixed-step method and its steps per output sample for `solver.method` and
+/// `solver.substeps` on a model whose highest mode is `highest_mode_rad_s`:
+/// - `merson`, `rk4`: that method at [`steps_per_sample`];
+/// - `auto`: Kutta–Merson at `substeps`, or RK4 at twice that (as accurate on the smooth
+///   response, docs/solver.md), whichever costs fewer evaluations per sample once both are
+///   raised to their stable step (a stiff model, whose step stability sets, gets RK4);
+/// - `reference`: the adaptive method integrates; the fixed-step one is unused.
+///
+/// The samples in which the meshes rattle (after located contact events) use the method of
+/// [`plan_rattle_steps`].
+pub fn plan_fixed_steps(
+    method: SolverMethod,
+    substeps: u32,
+    sample_interval_s: f64,
+    highest_mode_rad_s: f64,
+) -> (Tableau, usize) {
+    let plan = |tab: Tableau, requested: u32| {
+        let n = steps_per_sample(&tab, requested, sample_interval_s, highest_mode_rad_s);
+        (tab, n)
+    };
+    match method {
+        SolverMethod::Merson => plan(MERSON, substeps),
+        SolverMethod::Rk4 | SolverMethod::Reference => plan(RK4, substeps),
+        SolverMethod::Auto => {
+            let m = plan(MERSON, substeps);
+            let r = plan(RK4, substeps.saturating_mul(2));
+            if r.0.evaluations_per_step() * r.1 < m.0.evaluations_per_step() * m.1 {
+                r
+            } else {
+                m
+            }
+        }
+    }
+}
+
+/// The method and steps per sample of the samples in which the meshes rattle, given the
+/// normal plan `normal = (tableau, steps)`: `solver.contact_substeps` steps (at least the
+/// normal ones) of RK4 under `auto` (the short contact pulses, a few steps long, set the step
+/// there, not the smooth response, and RK4 costs 4 evaluations per step against Merson's 5;
+/// docs/solver.md), of the configured method otherwise.
+pub fn plan_rattle_steps(
+    method: SolverMethod,
+    contact_substeps: u32,
+    sample_interval_s: f64,
+    highest_mode_rad_s: f64,
+    normal: (Tableau, usize),
+) -> (Tableau, usize) {
+    let tab = match method {
+        SolverMethod::Auto => RK4,
+        _ => normal.0,
+    };
+    let n = steps_per_sample(
+        &tab,
+        contact_substeps,
+        sample_interval_s,
+        highest_mode_rad_s,
+    );
+    (tab, n.max(normal.1))
+}
+
+/// Fraction of a method's imaginary-axis stability limit that the fixed step may use on the
+/// model's highest mode at mean mesh stiffness: the margin covers the stiffness fluctuation
+/// of the meshes (the instantaneous frequency is higher where `k(t) > k0`) and is what
+/// [`steps_per_sample`] keeps.
+pub const STABILITY_FRACTION: f64 = 0.8;
+
+/// Fixed steps per output sample: at least `requested`, and enough that `ω_max h` stays
+/// below [`STABILITY_FRACTION`] of the method's imaginary stability limit.
+pub fn steps_per_sample(
+    tableau: &Tableau,
+    requested: u32,
+    sample_interval_s: f64,
+    highest_mode_rad_s: f64,
+) -> usize {
+    let limit = STABILITY_FRACTION * tableau.imaginary_stability_limit;
+    let needed = (highest_mode_rad_s * sample_interval_s / limit).ceil();
+    let needed = if needed.is_finite() && needed >= 1.0 {
+        needed.min(1e6) as usize
+    } else {
+        1
+    };
+    needed.max(requested as usize)
 }
 
 /// Samples after one with located contact events that use `solver.contact_substeps`
@@ -363,7 +455,11 @@ impl Simulation {
             exc,
             mesh_out: MeshOutputs::new(nm),
             scratch_mesh: MeshOutputs::new(nm),
-            stepper: EventRk4::new(n, nm),
+            stepper: EventRk::new(n, nm, MERSON),
+            steps: 1,
+            rattle_stepper: EventRk::new(n, nm, RK4),
+            rattle_steps: 1,
+            highest_mode_rad_s: 0.0,
             modes: vec![0; nm],
             end_angle: vec![0.0; nb],
             refine_until: 0,
@@ -381,8 +477,44 @@ impl Simulation {
             sensors: SensorBank::new(&model).map(Box::new),
             model,
         };
+        sim.plan_steps();
         sim.reset();
         sim
+    }
+
+    /// Chooses the fixed-step method and its steps per sample for the current model
+    /// ([`plan_fixed_steps`]); a new method gets a new stepper (outside the step loop).
+    fn plan_steps(&mut self) {
+        self.highest_mode_rad_s =
+            crate::analysis::modal::highest_natural_frequency_rad_s(&self.model);
+        let sv = &self.model.config().solver;
+        let (tab, steps) = plan_fixed_steps(
+            sv.method,
+            sv.substeps,
+            1.0 / sv.sample_rate_hz,
+            self.highest_mode_rad_s,
+        );
+        let (rattle_tab, rattle_steps) = plan_rattle_steps(
+            sv.method,
+            sv.contact_substeps,
+            1.0 / sv.sample_rate_hz,
+            self.highest_mode_rad_s,
+            (tab, steps),
+        );
+        let (n, nm) = (self.model.dof_count(), self.model.meshes().len());
+        for (stepper, t) in [
+            (&mut self.stepper, tab),
+            (&mut self.rattle_stepper, rattle_tab),
+        ] {
+            if *stepper.tableau() != t {
+                let stats = stepper.stats;
+                *stepper = EventRk::new(n, nm, t);
+                stepper.stats = stats;
+            }
+            stepper.locate = sv.locate_contact_events;
+        }
+        self.steps = steps;
+        self.rattle_steps = rattle_steps;
     }
 
     /// Back to t = 0 at the config's initial operating point.
@@ -409,8 +541,9 @@ impl Simulation {
             self.q.copy_from_slice(q0.as_slice());
         }
         self.stepper.locate = self.model.config().solver.locate_contact_events;
+        self.rattle_stepper.locate = self.stepper.locate;
         self.dopri = match self.model.config().solver.method {
-            SolverMethod::Rk4 => None,
+            SolverMethod::Auto | SolverMethod::Merson | SolverMethod::Rk4 => None,
             SolverMethod::Reference => Some(Dopri5::new(
                 self.model.dof_count(),
                 self.model.config().solver.reference_tolerance,
@@ -423,6 +556,23 @@ impl Simulation {
         }
         self.q_prev.copy_from_slice(&self.q);
         self.v_prev.copy_from_slice(&self.v);
+    }
+
+    /// Fixed steps per output sample ([`plan_fixed_steps`]: `solver.substeps`, raised where
+    /// the model's highest mode needs it for stability). Unused by the reference mode.
+    pub fn steps_per_sample(&self) -> usize {
+        self.steps
+    }
+
+    /// Highest undamped natural frequency of the model at mean mesh stiffness [rad/s] (what
+    /// bounds the stable fixed step).
+    pub fn highest_mode_rad_s(&self) -> f64 {
+        self.highest_mode_rad_s
+    }
+
+    /// The fixed-step method in use ([`plan_fixed_steps`]).
+    pub fn tableau(&self) -> &Tableau {
+        self.stepper.tableau()
     }
 
     /// The model.
@@ -447,7 +597,7 @@ impl Simulation {
 
     /// Counters of the contact-event location (docs/solver.md) since construction.
     pub fn event_stats(&self) -> EventStats {
-        self.stepper.stats
+        self.stepper.stats.merged(&self.rattle_stepper.stats)
     }
 
     /// Inputs in force now (after slew limiting).
@@ -518,7 +668,7 @@ impl Simulation {
             _ => self.sensors = SensorBank::new(&model).map(Box::new),
         }
         self.model = model;
-        self.stepper.locate = self.model.config().solver.locate_contact_events;
+        self.plan_steps();
         if method_changed {
             self.dopri = None;
         }
@@ -579,9 +729,6 @@ impl Simulation {
     pub fn advance(&mut self, n: usize, sink: &mut impl OutputSink) -> Result<(), SimError> {
         let dt = 1.0 / self.sample_rate_hz();
         let op = self.model.config().operating.clone();
-        let base_substeps = self.model.config().solver.substeps as usize;
-        let contact_substeps =
-            (self.model.config().solver.contact_substeps as usize).max(base_substeps);
         let runaway = self.model.config().solver.runaway_displacement_m;
         for _ in 0..n {
             // inputs ramp linearly over the interval within the slew limits
@@ -650,12 +797,12 @@ impl Simulation {
                 };
                 // while the meshes rattle (contact events in the last CONTACT_HOLD_SAMPLES
                 // samples) the step is refined: the short contact pulses need it
-                let substeps = if self.index < self.refine_until {
-                    contact_substeps
+                let (stepper, substeps) = if self.index < self.refine_until {
+                    (&mut self.rattle_stepper, self.rattle_steps)
                 } else {
-                    base_substeps
+                    (&mut self.stepper, self.steps)
                 };
-                let events_before = self.stepper.stats.steps_with_events;
+                let events_before = stepper.stats.steps_with_events;
                 let h = dt / substeps as f64;
                 // the stored end-point acceleration is the first stage unless the speed ramp
                 // (nominal inertial load) changed at the interval start
@@ -682,7 +829,7 @@ impl Simulation {
                             angles: &self.end_angle,
                         });
                     }
-                    self.stepper.step(
+                    stepper.step(
                         &mut sys,
                         tau,
                         h,
@@ -693,7 +840,7 @@ impl Simulation {
                         &mut self.modes,
                     );
                 }
-                if self.stepper.stats.steps_with_events != events_before {
+                if stepper.stats.steps_with_events != events_before {
                     self.refine_until = self.index + 1 + CONTACT_HOLD_SAMPLES;
                 }
             }

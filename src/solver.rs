@@ -1,42 +1,118 @@
 //! Time integrators for second-order systems `q̈ = a(τ, q, q̇)`.
 //!
 //! *What* is integrated is a closure `f(τ, q, v, a_out)`; *how* is here:
-//! - [`Rk4`]: classic fourth-order Runge–Kutta at a fixed step. Fixed cost per step (three new
-//!   right-hand-side evaluations per step plus the one at the step end, which the caller needs
-//!   anyway for its outputs and which is the next step's first stage). The production method.
-//! - [`EventRk4`]: the same steps with the branch changes of a [`SwitchedSystem`] (contact
+//! - [`FixedRk`]: an explicit Runge–Kutta method ([`Tableau`]: [`MERSON`], the production
+//!   method, or the classic [`RK4`]) at a fixed step. Fixed cost per step: `s − 1` new
+//!   right-hand-side evaluations plus the one at the step end, which the caller needs anyway
+//!   for its outputs and which is the next step's first stage.
+//! - [`EventRk`]: the same steps with the branch changes of a [`SwitchedSystem`] (contact
 //!   onset and loss of the gear meshes) located within the step; a step without a branch
-//!   change is the plain [`Rk4`] step, bit for bit.
+//!   change is the plain [`FixedRk`] step, bit for bit.
 //! - [`Dopri5`]: Dormand–Prince 5(4) with embedded error control and PI-free standard step
 //!   size adaptation. The reference method, to check the production step.
 //!
 //! Neither allocates after construction.
 
-/// Scratch buffers of the fixed-step RK4.
-#[derive(Debug, Clone)]
-pub struct Rk4 {
-    qt: Vec<f64>,
-    vt: Vec<f64>,
-    k2a: Vec<f64>,
-    k3a: Vec<f64>,
-    k4a: Vec<f64>,
-    k2v: Vec<f64>,
-    k3v: Vec<f64>,
+/// Largest number of stages of a [`Tableau`].
+pub const MAX_STAGES: usize = 5;
+
+/// The Butcher tableau of an explicit Runge–Kutta method with the stage values of the
+/// first-order form `y = (q, q̇)`, `ẏ = (q̇, a)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tableau {
+    /// Method name as the config spells it.
+    pub name: &'static str,
+    /// Number of stages `s` (≤ [`MAX_STAGES`]).
+    pub stages: usize,
+    /// Nodes `c_i` (fractions of the step).
+    pub c: [f64; MAX_STAGES],
+    /// Coefficients `a_ij`, `j < i` (row `i`).
+    pub a: [[f64; MAX_STAGES]; MAX_STAGES],
+    /// Weights `b_i`.
+    pub b: [f64; MAX_STAGES],
+    /// Stability limit on the imaginary axis: `|R(iy)| ≤ 1` for `|y|` up to it, `R` being the
+    /// method's stability polynomial (an undamped mode of angular frequency ω is stable at
+    /// step `h` while `ωh` is below it).
+    pub imaginary_stability_limit: f64,
 }
 
-impl Rk4 {
+impl Tableau {
+    /// Right-hand-side evaluations per step: `s − 1` new stages (the first is the previous
+    /// step's end evaluation) and the end evaluation.
+    pub fn evaluations_per_step(&self) -> usize {
+        self.stages
+    }
+}
+
+/// Classic fourth-order Runge–Kutta (Kutta 1901): 4 stages, order 4. `|R(iy)| ≤ 1` up to
+/// `y = 2√2`.
+pub const RK4: Tableau = Tableau {
+    name: "rk4",
+    stages: 4,
+    c: [0.0, 0.5, 0.5, 1.0, 0.0],
+    a: [
+        [0.0; MAX_STAGES],
+        [0.5, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.5, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0, 0.0],
+        [0.0; MAX_STAGES],
+    ],
+    b: [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0, 0.0],
+    imaginary_stability_limit: 2.828,
+};
+
+/// Kutta–Merson (Merson 1957; Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.4): 5 stages,
+/// order 4. Its stability polynomial is `Σ_{k≤4} z^k/k! + z⁵/144`, so its error on a linear
+/// mode at `ωh` is about `(ωh)⁵/720` per step against RK4's `(ωh)⁵/120` (one sixth), and
+/// `|R(iy)| ≤ 1` up to `y ≈ 3.46` (RK4: 2.83). The production method: at one step per
+/// 51.2 kHz sample it meets the accuracy criteria that RK4 needs two steps for
+/// (docs/solver.md), for 5 evaluations instead of 8.
+pub const MERSON: Tableau = Tableau {
+    name: "merson",
+    stages: 5,
+    c: [0.0, 1.0 / 3.0, 1.0 / 3.0, 0.5, 1.0],
+    a: [
+        [0.0; MAX_STAGES],
+        [1.0 / 3.0, 0.0, 0.0, 0.0, 0.0],
+        [1.0 / 6.0, 1.0 / 6.0, 0.0, 0.0, 0.0],
+        [1.0 / 8.0, 0.0, 3.0 / 8.0, 0.0, 0.0],
+        [0.5, 0.0, -1.5, 2.0, 0.0],
+    ],
+    b: [1.0 / 6.0, 0.0, 0.0, 2.0 / 3.0, 1.0 / 6.0],
+    imaginary_stability_limit: 3.464,
+};
+
+/// Scratch buffers of a fixed-step explicit Runge–Kutta method ([`Tableau`]).
+#[derive(Debug, Clone)]
+pub struct FixedRk {
+    tableau: Tableau,
+    qt: Vec<f64>,
+    vt: Vec<f64>,
+    /// Stage velocities `V_i` (stage `i` at `i n`, from stage 2).
+    sv: Vec<f64>,
+    /// Stage accelerations `A_i`.
+    sa: Vec<f64>,
+}
+
+impl FixedRk {
     /// Buffers for `n` DOFs.
-    pub fn new(n: usize) -> Self {
-        let z = vec![0.0; n];
-        Rk4 {
-            qt: z.clone(),
-            vt: z.clone(),
-            k2a: z.clone(),
-            k3a: z.clone(),
-            k4a: z.clone(),
-            k2v: z.clone(),
-            k3v: z,
+    pub fn new(n: usize, tableau: Tableau) -> Self {
+        assert!(
+            (1..=MAX_STAGES).contains(&tableau.stages),
+            "1 to {MAX_STAGES} stages"
+        );
+        FixedRk {
+            tableau,
+            qt: vec![0.0; n],
+            vt: vec![0.0; n],
+            sv: vec![0.0; n * tableau.stages],
+            sa: vec![0.0; n * tableau.stages],
         }
+    }
+
+    /// The method.
+    pub fn tableau(&self) -> &Tableau {
+        &self.tableau
     }
 
     /// One step of size `h` from `tau`: `a0` must hold `a(tau, q, v)` on entry. On return
@@ -45,43 +121,18 @@ impl Rk4 {
     where
         F: FnMut(f64, &[f64], &[f64], &mut [f64]),
     {
-        let n = q.len();
-        let hh = 0.5 * h;
-        // stage 2
-        for i in 0..n {
-            self.qt[i] = q[i] + hh * v[i];
-            self.vt[i] = v[i] + hh * a0[i];
-        }
-        self.k2v.copy_from_slice(&self.vt);
-        f(tau + hh, &self.qt, &self.vt, &mut self.k2a);
-        // stage 3
-        for i in 0..n {
-            self.qt[i] = q[i] + hh * self.k2v[i];
-            self.vt[i] = v[i] + hh * self.k2a[i];
-        }
-        self.k3v.copy_from_slice(&self.vt);
-        f(tau + hh, &self.qt, &self.vt, &mut self.k3a);
-        // stage 4
-        for i in 0..n {
-            self.qt[i] = q[i] + h * self.k3v[i];
-            self.vt[i] = v[i] + h * self.k3a[i];
-        }
-        f(tau + h, &self.qt, &self.vt, &mut self.k4a);
-        let h6 = h / 6.0;
-        for i in 0..n {
-            // k4v = vt
-            q[i] += h6 * (v[i] + 2.0 * self.k2v[i] + 2.0 * self.k3v[i] + self.vt[i]);
-            v[i] += h6 * (a0[i] + 2.0 * self.k2a[i] + 2.0 * self.k3a[i] + self.k4a[i]);
-        }
+        let (q0, v0) = (q.to_vec(), v.to_vec());
+        self.step_into(f, tau, tau + h, h, (&q0, &v0, a0), q, v);
     }
-    /// One step exactly like [`Rk4::step`] from `start = (q0, v0, a0)` (with `a0` the
-    /// right-hand side there) into `q`, `v`, with explicit stage times: `t_mid` for stages 2
-    /// and 3, `t_end` for stage 4.
+
+    /// One step of size `h` from `start = (q0, v0, a0)` at `tau` (with `a0` the right-hand
+    /// side there) into `q`, `v`. Stage `i` is evaluated at `tau + c_i h`, or at `t_end` (the
+    /// caller's time grid) where `c_i = 1`. No allocation.
     #[allow(clippy::too_many_arguments)]
     pub fn step_into<F>(
         &mut self,
         f: &mut F,
-        t_mid: f64,
+        tau: f64,
         t_end: f64,
         h: f64,
         start: (&[f64], &[f64], &[f64]),
@@ -92,33 +143,55 @@ impl Rk4 {
     {
         let (q0, v0, a0) = start;
         let n = q0.len();
-        let hh = 0.5 * h;
-        // stage 2
-        for i in 0..n {
-            self.qt[i] = q0[i] + hh * v0[i];
-            self.vt[i] = v0[i] + hh * a0[i];
+        let tab = self.tableau;
+        for i in 1..tab.stages {
+            // Q_i = q0 + h Σ a_ij V_j, V_i = v0 + h Σ a_ij A_j (V_1 = v0, A_1 = a0)
+            self.qt.copy_from_slice(q0);
+            self.vt.copy_from_slice(v0);
+            for j in 0..i {
+                let w = h * tab.a[i][j];
+                if w == 0.0 {
+                    continue;
+                }
+                let (vj, aj) = if j == 0 {
+                    (v0, a0)
+                } else {
+                    (&self.sv[j * n..(j + 1) * n], &self.sa[j * n..(j + 1) * n])
+                };
+                axpy(w, vj, &mut self.qt);
+                axpy(w, aj, &mut self.vt);
+            }
+            self.sv[i * n..(i + 1) * n].copy_from_slice(&self.vt);
+            let t = if tab.c[i] == 1.0 {
+                t_end
+            } else {
+                tau + tab.c[i] * h
+            };
+            f(t, &self.qt, &self.vt, &mut self.sa[i * n..(i + 1) * n]);
         }
-        self.k2v.copy_from_slice(&self.vt);
-        f(t_mid, &self.qt, &self.vt, &mut self.k2a);
-        // stage 3
-        for i in 0..n {
-            self.qt[i] = q0[i] + hh * self.k2v[i];
-            self.vt[i] = v0[i] + hh * self.k2a[i];
+        q.copy_from_slice(q0);
+        v.copy_from_slice(v0);
+        for j in 0..tab.stages {
+            let w = h * tab.b[j];
+            if w == 0.0 {
+                continue;
+            }
+            let (vj, aj) = if j == 0 {
+                (v0, a0)
+            } else {
+                (&self.sv[j * n..(j + 1) * n], &self.sa[j * n..(j + 1) * n])
+            };
+            axpy(w, vj, q);
+            axpy(w, aj, v);
         }
-        self.k3v.copy_from_slice(&self.vt);
-        f(t_mid, &self.qt, &self.vt, &mut self.k3a);
-        // stage 4
-        for i in 0..n {
-            self.qt[i] = q0[i] + h * self.k3v[i];
-            self.vt[i] = v0[i] + h * self.k3a[i];
-        }
-        f(t_end, &self.qt, &self.vt, &mut self.k4a);
-        let h6 = h / 6.0;
-        for i in 0..n {
-            // k4v = vt
-            q[i] = q0[i] + h6 * (v0[i] + 2.0 * self.k2v[i] + 2.0 * self.k3v[i] + self.vt[i]);
-            v[i] = v0[i] + h6 * (a0[i] + 2.0 * self.k2a[i] + 2.0 * self.k3a[i] + self.k4a[i]);
-        }
+    }
+}
+
+/// `y += w x`.
+#[inline(always)]
+fn axpy(w: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += w * xi;
     }
 }
 
@@ -322,7 +395,7 @@ pub type Mode = u8;
 /// A second-order system whose right-hand side is smooth except where one of its *elements*
 /// (gear meshes) switches between branches, each branch being a smooth formula that extends
 /// beyond its switching surface (the dead zone, the contact onset with its damping jump, the
-/// no-tension clip). [`EventRk4`] integrates it with the switching times located within the
+/// no-tension clip). [`EventRk`] integrates it with the switching times located within the
 /// step.
 pub trait SwitchedSystem {
     /// The natural right-hand side at a stage: every element on the branch its state is in.
@@ -355,7 +428,7 @@ pub trait SwitchedSystem {
     ) -> (f64, Mode);
 }
 
-/// Largest number of located events (splits) in one RK4 step; past it the rest of the step
+/// Largest number of located events (splits) in one step; past it the rest of the step
 /// is integrated as without event location.
 pub const MAX_SPLITS_PER_STEP: usize = 8;
 /// Switching times are located to this fraction of the (sub)step.
@@ -364,10 +437,10 @@ pub const EVENT_TIME_TOLERANCE: f64 = 1e-5;
 /// (the two helix halves of a planet, say) switch together with it.
 pub const SIMULTANEOUS_EVENT_FRACTION: f64 = 1e-4;
 
-/// Counters of [`EventRk4`].
+/// Counters of [`EventRk`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct EventStats {
-    /// RK4 steps taken.
+    /// Steps taken.
     pub steps: u64,
     /// Steps in which a branch change was detected (and located).
     pub steps_with_events: u64,
@@ -377,15 +450,30 @@ pub struct EventStats {
     pub switches: u64,
     /// Steps that hit [`MAX_SPLITS_PER_STEP`].
     pub exhausted: u64,
-    /// Right-hand-side evaluations spent on event handling (beyond the plain step's 4).
+    /// Right-hand-side evaluations spent on event handling (beyond the plain step's).
     pub extra_rhs: u64,
 }
 
-/// Fixed-step classic RK4 with location of branch changes of a [`SwitchedSystem`].
+impl EventStats {
+    /// The counts of `self` and `other` added.
+    pub fn merged(&self, other: &EventStats) -> EventStats {
+        EventStats {
+            steps: self.steps + other.steps,
+            steps_with_events: self.steps_with_events + other.steps_with_events,
+            splits: self.splits + other.splits,
+            switches: self.switches + other.switches,
+            exhausted: self.exhausted + other.exhausted,
+            extra_rhs: self.extra_rhs + other.extra_rhs,
+        }
+    }
+}
+
+/// A fixed-step explicit Runge–Kutta method ([`FixedRk`]) with location of branch changes
+/// of a [`SwitchedSystem`].
 ///
-/// Each step is first taken exactly as [`Rk4::step`] does, followed by the natural end
+/// Each step is first taken exactly as [`FixedRk::step_into`] does, followed by the natural end
 /// evaluation (which the caller needs anyway). When no element's branch differs between the
-/// step's start and end, that is the result: the trajectory is the plain RK4 one, bit for
+/// step's start and end, that is the result: the trajectory is the plain fixed-step one, bit for
 /// bit. Otherwise the step is rolled back and redone with the branches frozen at the start
 /// (every stage on the pre-event branch), the earliest switching time is located on the
 /// cubic Hermite interpolant of that frozen step (regula falsi with the Illinois
@@ -394,8 +482,8 @@ pub struct EventStats {
 /// remainder is integrated in the same way (further events located again), up to
 /// [`MAX_SPLITS_PER_STEP`] splits. No allocation after construction.
 #[derive(Debug, Clone)]
-pub struct EventRk4 {
-    stages: Rk4,
+pub struct EventRk {
+    stages: FixedRk,
     q0: Vec<f64>,
     v0: Vec<f64>,
     a0: Vec<f64>,
@@ -410,18 +498,18 @@ pub struct EventRk4 {
     target: Vec<Mode>,
     event_times: [f64; MAX_SPLITS_PER_STEP],
     event_count: usize,
-    /// Whether branch changes are located (false: plain RK4).
+    /// Whether branch changes are located (false: the plain fixed step).
     pub locate: bool,
     /// Counters.
     pub stats: EventStats,
 }
 
-impl EventRk4 {
+impl EventRk {
     /// Buffers for `n` DOFs and `elements` switching elements.
-    pub fn new(n: usize, elements: usize) -> Self {
+    pub fn new(n: usize, elements: usize, tableau: Tableau) -> Self {
         let z = vec![0.0; n];
-        EventRk4 {
-            stages: Rk4::new(n),
+        EventRk {
+            stages: FixedRk::new(n, tableau),
             q0: z.clone(),
             v0: z.clone(),
             a0: z.clone(),
@@ -439,6 +527,11 @@ impl EventRk4 {
             locate: true,
             stats: EventStats::default(),
         }
+    }
+
+    /// The method.
+    pub fn tableau(&self) -> &Tableau {
+        self.stages.tableau()
     }
 
     /// The switching times located in the last step.
@@ -470,7 +563,7 @@ impl EventRk4 {
         std::mem::swap(a, &mut self.a0);
         self.stages.step_into(
             &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| sys.rhs(s, x, y, z),
-            tau + 0.5 * h,
+            tau,
             tau + h,
             h,
             (&self.q0, &self.v0, &self.a0),
@@ -517,14 +610,14 @@ impl EventRk4 {
                 self.stats.exhausted += 1;
                 self.stages.step_into(
                     &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| sys.rhs(s, x, y, z),
-                    t + 0.5 * h,
+                    t,
                     tb,
                     h,
                     (&self.q0, &self.v0, &self.a0),
                     q,
                     v,
                 );
-                self.stats.extra_rhs += 3;
+                self.stats.extra_rhs += self.stages.tableau().stages as u64 - 1;
                 return false;
             }
             // the rest of the step with every element on its current branch
@@ -533,7 +626,7 @@ impl EventRk4 {
                 &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| {
                     sys.rhs_frozen(s, x, y, z, frozen)
                 },
-                t + 0.5 * h,
+                t,
                 tb,
                 h,
                 (&self.q0, &self.v0, &self.a0),
@@ -542,7 +635,7 @@ impl EventRk4 {
             );
             sys.rhs_frozen(tb, q, v, a, frozen);
             sys.modes(&mut self.end_modes);
-            self.stats.extra_rhs += 4;
+            self.stats.extra_rhs += self.stages.tableau().stages as u64;
             if self.end_modes == self.frozen {
                 return true;
             }
@@ -557,7 +650,7 @@ impl EventRk4 {
                     &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| {
                         sys.rhs_frozen(s, x, y, z, frozen)
                     },
-                    t + 0.5 * hs,
+                    t,
                     ts,
                     hs,
                     (&self.q0, &self.v0, &self.a0),
@@ -566,7 +659,7 @@ impl EventRk4 {
                 );
                 std::mem::swap(q, &mut self.q0);
                 std::mem::swap(v, &mut self.v0);
-                self.stats.extra_rhs += 3;
+                self.stats.extra_rhs += self.stages.tableau().stages as u64 - 1;
             }
             self.frozen.copy_from_slice(&self.next);
             sys.rhs_frozen(ts, &self.q0, &self.v0, &mut self.a0, &self.frozen);
@@ -762,25 +855,116 @@ impl EventRk4 {
 mod tests {
     use super::*;
 
-    /// Harmonic oscillator q̈ = −ω² q: exact solution cos(ωt). RK4 global error is O(h⁴).
+    /// Harmonic oscillator q̈ = −ω² q: exact solution cos(ωt). The global error of both
+    /// fourth-order methods is O(h⁴).
     #[test]
-    fn rk4_is_fourth_order_on_the_harmonic_oscillator() {
+    fn fixed_step_methods_are_fourth_order_on_the_harmonic_oscillator() {
         let w = 2.0 * std::f64::consts::PI * 10.0;
         let mut f = |_t: f64, q: &[f64], _v: &[f64], a: &mut [f64]| a[0] = -w * w * q[0];
-        let mut err = |steps: usize| {
-            // end at 1.25 periods, where cos(ωt) = 0 and the phase error shows fully
-            let h = 0.125 / steps as f64;
-            let (mut q, mut v, mut a) = (vec![1.0], vec![0.0], vec![-w * w]);
-            let mut rk = Rk4::new(1);
+        let mut errors = Vec::new();
+        for tab in [RK4, MERSON] {
+            let mut err = |steps: usize| {
+                // end at 1.25 periods, where cos(ωt) = 0 and the phase error shows fully
+                let h = 0.125 / steps as f64;
+                let (mut q, mut v, mut a) = (vec![1.0], vec![0.0], vec![-w * w]);
+                let mut rk = FixedRk::new(1, tab);
+                for k in 0..steps {
+                    rk.step(&mut f, k as f64 * h, h, &mut q, &mut v, &a.clone());
+                    f(0.0, &q, &v, &mut a);
+                }
+                (q[0] - (w * 0.125).cos()).abs()
+            };
+            let (e1, e2) = (err(250), err(500));
+            let order = (e1 / e2).log2();
+            assert!(
+                (order - 4.0).abs() < 0.2,
+                "{}: observed order {order}",
+                tab.name
+            );
+            errors.push(e1);
+        }
+        // the leading error of a linear mode: (ωh)⁵ (1/120 − r₅) per step, r₅ the z⁵
+        // coefficient of the stability polynomial: 1/120 for RK4, 1/720 for Merson
+        let ratio = errors[0] / errors[1];
+        assert!((ratio - 6.0).abs() < 0.3, "RK4 / Merson error {ratio}");
+    }
+
+    /// Duffing oscillator q̈ = −q − q³ (nonlinear): Merson is fourth order there too.
+    /// Reference: the same system at 64 times the steps.
+    #[test]
+    fn merson_is_fourth_order_on_a_nonlinear_oscillator() {
+        let mut f = |_t: f64, q: &[f64], _v: &[f64], a: &mut [f64]| a[0] = -q[0] - q[0].powi(3);
+        let mut run = |steps: usize| {
+            let h = 2.0 / steps as f64;
+            let (mut q, mut v, mut a) = (vec![1.0], vec![0.0], vec![-2.0]);
+            let mut rk = FixedRk::new(1, MERSON);
             for k in 0..steps {
                 rk.step(&mut f, k as f64 * h, h, &mut q, &mut v, &a.clone());
                 f(0.0, &q, &v, &mut a);
             }
-            (q[0] - (w * 0.125).cos()).abs()
+            q[0]
         };
-        let (e1, e2) = (err(250), err(500));
+        let exact = run(3200);
+        let (e1, e2) = ((run(50) - exact).abs(), (run(100) - exact).abs());
         let order = (e1 / e2).log2();
-        assert!((order - 4.0).abs() < 0.2, "observed order {order}");
+        assert!((order - 4.0).abs() < 0.3, "observed order {order}");
+    }
+
+    /// The Butcher order conditions up to order 4 (Hairer, Nørsett & Wanner, Table II.2.2)
+    /// and the stability polynomial `R(z) = 1 + Σ z^(k+1) bᵀ A^k 1`: RK4's ends at z⁴/24,
+    /// Merson's has z⁵/144.
+    #[test]
+    fn tableaux_satisfy_the_fourth_order_conditions() {
+        for tab in [RK4, MERSON] {
+            let s = tab.stages;
+            let (a, b, c) = (tab.a, tab.b, tab.c);
+            let dot = |x: &[f64]| (0..s).map(|i| b[i] * x[i]).sum::<f64>();
+            let mul = |x: &[f64]| -> Vec<f64> {
+                (0..s)
+                    .map(|i| (0..i).map(|j| a[i][j] * x[j]).sum())
+                    .collect()
+            };
+            let one = vec![1.0; s];
+            let cc: Vec<f64> = c[..s].to_vec();
+            for (i, (row_sum, ci)) in mul(&one).iter().zip(&cc).enumerate() {
+                assert!((row_sum - ci).abs() < 1e-15, "{}: row sum {i}", tab.name);
+            }
+            let c2: Vec<f64> = cc.iter().map(|x| x * x).collect();
+            let c3: Vec<f64> = cc.iter().map(|x| x * x * x).collect();
+            let ac = mul(&cc);
+            let cac: Vec<f64> = cc.iter().zip(&ac).map(|(x, y)| x * y).collect();
+            let conditions = [
+                (dot(&one), 1.0),
+                (dot(&cc), 0.5),
+                (dot(&c2), 1.0 / 3.0),
+                (dot(&ac), 1.0 / 6.0),
+                (dot(&c3), 0.25),
+                (dot(&cac), 0.125),
+                (dot(&mul(&c2)), 1.0 / 12.0),
+                (dot(&mul(&ac)), 1.0 / 24.0),
+            ];
+            for (k, (got, want)) in conditions.iter().enumerate() {
+                assert!((got - want).abs() < 1e-15, "{}: condition {k}", tab.name);
+            }
+            let z5 = dot(&mul(&mul(&ac)));
+            let expected = if tab == MERSON { 1.0 / 144.0 } else { 0.0 };
+            assert!((z5 - expected).abs() < 1e-15, "{}: z⁵ {z5}", tab.name);
+            // the stated imaginary-axis stability limit: |R(iy)| ≤ 1 just inside, > 1 outside
+            let r = |y: f64| {
+                let (mut re, mut im) = (1.0, 0.0);
+                let coef = [1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0, z5];
+                let (mut pr, mut pi) = (1.0, 0.0);
+                for k in coef {
+                    (pr, pi) = (-pi * y, pr * y);
+                    re += k * pr;
+                    im += k * pi;
+                }
+                (re * re + im * im).sqrt()
+            };
+            let lim = tab.imaginary_stability_limit;
+            assert!(r(0.999 * lim) <= 1.0 + 1e-12, "{}", tab.name);
+            assert!(r(1.002 * lim) > 1.0, "{}", tab.name);
+        }
     }
 
     #[test]
@@ -880,7 +1064,7 @@ mod event_tests {
     }
 
     /// Integrates to `t_end` with `steps` steps; returns (q, v, event times).
-    fn run(locate: bool, steps: usize, t_end: f64) -> (f64, f64, Vec<f64>) {
+    fn run(tab: Tableau, locate: bool, steps: usize, t_end: f64) -> (f64, f64, Vec<f64>) {
         let mut b = Bouncer {
             k: 1e6,
             c: 40.0,
@@ -888,7 +1072,7 @@ mod event_tests {
             last_force: 0.0,
         };
         let h = t_end / steps as f64;
-        let mut rk = EventRk4::new(1, 1);
+        let mut rk = EventRk::new(1, 1, tab);
         rk.locate = locate;
         let (mut q, mut v, mut a) = (vec![-1.234e-4], vec![0.1], vec![0.0]);
         let mut modes = [0];
@@ -915,28 +1099,43 @@ mod event_tests {
         let ex = exact(&b, q0, v0);
         let t_end = 5e-3; // contact 1.234 ms .. about 4.4 ms, then flight
         let q_exact = |t: f64| ex.q_release + ex.v_release * (t - ex.t_release);
-        let err = |locate: bool, steps: usize| {
-            let (q, v, ev) = run(locate, steps, t_end);
-            ((q - q_exact(t_end)).abs(), (v - ex.v_release).abs(), ev)
-        };
-        // the step is not a divisor of the contact times, so a fixed step straddles both
-        let (eq1, ev1, times) = err(true, 170);
-        assert_eq!(times.len(), 2, "{times:?}");
-        assert!((times[0] - ex.t_contact).abs() < 1e-9, "{times:?}");
-        assert!(
-            (times[1] - ex.t_release).abs() < 1e-8,
-            "{times:?} vs {}",
-            ex.t_release
-        );
-        let (eq2, ev2, _) = err(true, 340);
-        // fourth order with location (≈ 16 per halving)
-        let order_q = (eq1 / eq2).log2();
-        assert!(order_q > 3.5, "order {order_q}: {eq1:e} {eq2:e}");
-        assert!(ev1 / ev2 > 8.0, "{ev1:e} {ev2:e}");
-        // without location the impact costs the order (and a lot of accuracy)
-        let (pq1, _, _) = err(false, 170);
-        let (pq2, _, _) = err(false, 340);
-        assert!((pq1 / pq2).log2() < 2.5, "{pq1:e} {pq2:e}");
-        assert!(pq1 > 100.0 * eq1, "plain {pq1:e} located {eq1:e}");
+        for tab in [RK4, MERSON] {
+            let err = |locate: bool, steps: usize| {
+                let (q, v, ev) = run(tab, locate, steps, t_end);
+                ((q - q_exact(t_end)).abs(), (v - ex.v_release).abs(), ev)
+            };
+            // the step is not a divisor of the contact times, so a fixed step straddles both
+            // Merson's errors at RK4's steps are at the event-time floor: coarser steps
+            let n1 = if tab == MERSON { 60 } else { 170 };
+            let (eq1, ev1, times) = err(true, n1);
+            assert_eq!(times.len(), 2, "{times:?}");
+            assert!((times[0] - ex.t_contact).abs() < 1e-9, "{times:?}");
+            assert!(
+                (times[1] - ex.t_release).abs() < 1e-8,
+                "{times:?} vs {}",
+                ex.t_release
+            );
+            let (eq2, ev2, _) = err(true, 2 * n1);
+            // fourth order with location (≈ 16 per halving)
+            let order_q = (eq1 / eq2).log2();
+            assert!(order_q > 3.5, "order {order_q}: {eq1:e} {eq2:e}");
+            // the velocity converges at fourth order down to the floor the located event
+            // times set: the damping jump c v / m times the time tolerance
+            let floor = b.c * v0.abs() / b.m * EVENT_TIME_TOLERANCE * t_end / n1 as f64;
+            assert!(
+                ev1 / ev2 > 8.0 || ev1.max(ev2) < floor,
+                "{}: {ev1:e} {ev2:e} (floor {floor:e})",
+                tab.name
+            );
+            // without location the impact costs the order (and a lot of accuracy)
+            let (pq1, _, _) = err(false, n1);
+            let (pq2, _, _) = err(false, 2 * n1);
+            assert!((pq1 / pq2).log2() < 2.5, "{pq1:e} {pq2:e}");
+            assert!(
+                pq1 > 100.0 * eq1,
+                "{}: plain {pq1:e} located {eq1:e}",
+                tab.name
+            );
+        }
     }
 }

@@ -89,5 +89,28 @@ fn bench_json_reports_real_time_factor_dof_and_step() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["dof"].as_u64(), Some(42));
     assert!(v["real_time_factor"].as_f64().unwrap() > 0.0);
-    assert!((v["step_s"].as_f64().unwrap() - 1.0 / 51200.0 / 2.0).abs() < 1e-12);
+    // the default: Kutta–Merson at one step per sample (docs/solver.md), 5 evaluations
+    assert!((v["step_s"].as_f64().unwrap() - 1.0 / 51200.0).abs() < 1e-12);
+    assert_eq!(v["integrator"].as_str(), Some("merson"));
+    assert_eq!(v["rhs_evaluations_per_sample"].as_u64(), Some(5));
+}
+
+#[test]
+fn bench_raises_the_steps_where_the_flexible_shafts_need_them() {
+    // the reduced flexible model's top mode (28.5 kHz, docs/shaft_model.md) is beyond
+    // Merson's stability limit at one step per 51.2 kHz sample (ωh = 3.5 > 3.46): `auto`
+    // takes RK4 at two steps, stable (ωh = 1.75 < 0.8 × 2.83) and cheaper than Merson at two
+    let o = gt(&[
+        "bench",
+        "--duration",
+        "0.01",
+        "--json",
+        "--set",
+        "model.fidelity=flexible_reduced",
+    ]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["integrator"].as_str(), Some("rk4"));
+    assert_eq!(v["substeps"].as_u64(), Some(2));
+    assert_eq!(v["rhs_evaluations_per_sample"].as_u64(), Some(8));
 }

@@ -1,4 +1,5 @@
-//! The production solver (RK4 at the default substeps) against the reference mode
+//! The production solver (the default `auto`: Kutta–Merson at one step per sample) against
+//! the reference mode
 //! (Dormand–Prince 5(4), rtol 1e-9): issue 3's accuracy criteria, on a shortened window so
 //! the suite stays fast (`gearbox_twin convergence --duration 0.1` runs the full study).
 
@@ -10,6 +11,10 @@ fn production_solver_converges_to_the_reference_mode() {
     let base = GearboxConfig::embedded_default();
     let imp = impacting_scenario(&base).unwrap();
     let r = compare(&base, &imp, base.solver.substeps, 1e-9, 0.05, 0.1).unwrap();
+    assert_eq!(
+        base.solver.substeps, 1,
+        "the default is one step per sample"
+    );
     // rated load: fluctuating mesh forces and (non-cancelled) accelerations within 1 %
     assert!(r.smooth_mesh_force_error < 0.01, "{r:?}");
     assert!(r.smooth_significant_acceleration_error < 0.01, "{r:?}");
@@ -41,8 +46,9 @@ fn production_solver_converges_to_the_reference_mode() {
 }
 
 #[test]
-fn halving_the_step_reduces_the_smooth_error_by_the_rk4_order() {
-    // RK4 is 4th order: halving h should shrink the error by ~16 (at least 8 here).
+fn halving_the_step_reduces_the_smooth_error_by_the_fourth_order() {
+    // the production method (Kutta–Merson) is 4th order: halving h should shrink the error
+    // by ~16 (at least 8 here)
     let base = GearboxConfig::embedded_default();
     let imp = impacting_scenario(&base).unwrap();
     let a = compare(&base, &imp, 1, 1e-10, 0.01, 0.01).unwrap();

@@ -1,4 +1,4 @@
-//! Convergence of the production solver (fixed-step RK4) against the reference mode
+//! Convergence of the production solver (the fixed-step method) against the reference mode
 //! (Dormand–Prince 5(4) with error control), with the acceptance metrics of issue 3:
 //!
 //! - *smooth* scenario (rated load): for every mesh force and every body acceleration, the RMS
@@ -69,7 +69,9 @@ fn rel(a: f64, b: f64) -> f64 {
 /// Result of the comparison.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ConvergenceReport {
-    /// RK4 substeps per sample of the production run.
+    /// Fixed-step method of the production run.
+    pub method: SolverMethod,
+    /// Steps per sample requested of the production run.
     pub substeps: u32,
     /// Reference tolerance.
     pub reference_tolerance: f64,
@@ -176,17 +178,18 @@ fn impact_metrics(p: &Record, r: &Record, fs: f64, fm: f64) -> ImpactMetrics {
 
 fn with_method(cfg: &GearboxConfig, reference: bool, substeps: u32, tol: f64) -> GearboxConfig {
     let mut c = cfg.clone();
-    c.solver.method = if reference {
-        SolverMethod::Reference
-    } else {
-        SolverMethod::Rk4
+    c.solver.method = match (reference, cfg.solver.method) {
+        (true, _) => SolverMethod::Reference,
+        // a reference config compared "against itself" checks the production default
+        (false, SolverMethod::Reference) => SolverMethod::Merson,
+        (false, m) => m,
     };
     c.solver.substeps = substeps;
     c.solver.reference_tolerance = tol;
     c
 }
 
-/// Compares RK4 at `substeps` with the reference at `tol` on `smooth` and `impacting`
+/// Compares the config's fixed-step method at `substeps` with the reference at `tol` on `smooth` and `impacting`
 /// scenarios, each over `dur_s` after `settle_s`.
 pub fn compare(
     smooth: &GearboxConfig,
@@ -276,6 +279,7 @@ pub fn compare(
         .map(|i| r.separated[i] as f64 / r.n as f64)
         .fold(0.0, f64::max);
     Ok(ConvergenceReport {
+        method: with_method(smooth, false, substeps, tol).solver.method,
         substeps,
         reference_tolerance: tol,
         duration_s: dur_s,

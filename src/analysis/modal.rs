@@ -9,7 +9,7 @@
 //! translate and tilt in the transverse plane (multiplicity 2); in *planet* modes the central
 //! members do not move at all (multiplicity N − 3).
 
-use nalgebra::SymmetricEigen;
+use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::config::Dof;
 use crate::model::{BodyKind, Model};
@@ -47,12 +47,10 @@ pub struct Mode {
     pub shape: Vec<f64>,
 }
 
-/// All modes sorted by frequency.
-pub fn modes(model: &Model) -> Vec<Mode> {
-    let n = model.dof_count();
+/// `K φ = ω² M φ` with `M = L Lᵀ` (diagonal for rigid bodies, dense blocks for flexible
+/// shafts) as the symmetric `A = L⁻¹ K L⁻ᵀ` (`φ = L⁻ᵀ ψ`); returns `(A, L, M)`.
+fn symmetric_problem(model: &Model) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let k = model.mean_stiffness_matrix();
-    // K φ = ω² M φ with M = L Lᵀ (diagonal for rigid bodies, dense blocks for flexible
-    // shafts): A = L⁻¹ K L⁻ᵀ, φ = L⁻ᵀ ψ
     let mm = model.mass_matrix();
     let l = mm
         .clone()
@@ -63,7 +61,23 @@ pub fn modes(model: &Model) -> Vec<Mode> {
     let a = l
         .solve_lower_triangular(&a.transpose())
         .expect("non-singular factor");
-    let a = 0.5 * (&a + a.transpose());
+    (0.5 * (&a + a.transpose()), l, mm)
+}
+
+/// The highest undamped natural frequency ω_max [rad/s] (mean stiffness, no backlash), from
+/// the eigenvalues alone: what bounds an explicit method's stable step.
+pub fn highest_natural_frequency_rad_s(model: &Model) -> f64 {
+    let (a, _, _) = symmetric_problem(model);
+    a.symmetric_eigenvalues()
+        .iter()
+        .fold(0.0f64, |m, &l| m.max(l))
+        .sqrt()
+}
+
+/// All modes sorted by frequency.
+pub fn modes(model: &Model) -> Vec<Mode> {
+    let n = model.dof_count();
+    let (a, l, mm) = symmetric_problem(model);
     let eig = SymmetricEigen::new(a);
     let phi = l
         .transpose()

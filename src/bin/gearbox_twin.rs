@@ -85,12 +85,12 @@ enum Command {
         #[arg(long)]
         no_bag: bool,
     },
-    /// Compare the production solver (RK4) with the reference mode on a smooth (rated) and an
+    /// Compare the production solver (the config's fixed-step method) with the reference mode on a smooth (rated) and an
     /// impacting (1 % load, paper unbalance) scenario.
     Convergence {
         #[command(flatten)]
         cfg: ConfigArgs,
-        /// RK4 substeps per sample to test (default: the config's).
+        /// Fixed steps per sample to test (default: the config's).
         #[arg(long)]
         substeps: Option<u32>,
         /// Compared duration [s] (after a 0.05 s settle).
@@ -518,7 +518,9 @@ fn bench(cfg: &GearboxConfig, duration: f64, json: bool) -> Result<()> {
     let t0 = Instant::now();
     sim.advance(n, &mut NullSink)?;
     let wall = t0.elapsed().as_secs_f64();
-    let substeps = cfg.solver.substeps;
+    // the steps actually taken per sample (solver.substeps raised for stability if needed)
+    let substeps = sim.steps_per_sample();
+    let per_step = sim.tableau().evaluations_per_step();
     let ev = sim.event_stats();
     let v = json!({
         "real_time_factor": duration / wall,
@@ -528,13 +530,14 @@ fn bench(cfg: &GearboxConfig, duration: f64, json: bool) -> Result<()> {
         "sample_rate_hz": fs,
         "substeps": substeps,
         "method": cfg.solver.method,
+        "integrator": sim.tableau().name,
         "simulated_s": duration,
         "wall_s": wall,
-        "rhs_evaluations_per_sample": 4 * substeps,
+        "rhs_evaluations_per_sample": per_step * substeps,
         "wall_per_step_ns": wall / (n as f64 * substeps as f64) * 1e9,
         "locate_contact_events": cfg.solver.locate_contact_events,
         "contact_events": {
-            "rk4_steps": ev.steps,
+            "steps": ev.steps,
             "steps_with_events": ev.steps_with_events,
             "located_splits": ev.splits,
             "mesh_switches": ev.switches,
