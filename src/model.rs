@@ -54,6 +54,17 @@ impl Row {
         s
     }
 
+    /// `(Σ coef · x[idx], Σ coef · y[idx])` in one pass.
+    #[inline(always)]
+    pub fn dot2(&self, x: &[f64], y: &[f64]) -> (f64, f64) {
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for (c, &i) in self.coef[..self.len].iter().zip(&self.idx[..self.len]) {
+            sx += c * x[i as usize];
+            sy += c * y[i as usize];
+        }
+        (sx, sy)
+    }
+
     /// `y[idx] += a · coef`.
     #[inline(always)]
     pub fn scatter(&self, a: f64, y: &mut [f64]) {
@@ -127,14 +138,62 @@ impl SegmentRow {
         placed[..row.len].iter().all(|&p| p).then_some(s)
     }
 
+    /// One past the last state index the windows cover.
+    #[inline(always)]
+    pub fn end(&self) -> usize {
+        self.start[0].max(self.start[1]) + SEGMENT_WIDTH
+    }
+
     /// `(r · q, r · v)`, two lanes at a time.
     #[inline(always)]
     pub fn dot2(&self, q: &[f64], v: &[f64]) -> (f64, f64) {
+        assert!(
+            self.end() <= q.len().min(v.len()),
+            "window inside the state"
+        );
+        // SAFETY: both windows end at or before `self.end()`, checked against both lengths.
+        unsafe { self.dot2_unchecked(q, v) }
+    }
+
+    /// `y += a · r`, two lanes at a time.
+    #[inline(always)]
+    pub fn scatter(&self, a: f64, y: &mut [f64]) {
+        assert!(self.end() <= y.len(), "window inside the state");
+        // SAFETY: both windows end at or before `self.end() <= y.len()`.
+        unsafe { self.scatter_unchecked(a, y) }
+    }
+
+    /// `[(r · q, r · v), (o · q, o · v)]` of this row `r` and a row `o` on the same windows,
+    /// in one pass over the state.
+    #[inline(always)]
+    pub fn dot2_pair(&self, o: &SegmentRow, q: &[f64], v: &[f64]) -> [(f64, f64); 2] {
+        assert_eq!(self.start, o.start, "rows on the same windows");
+        assert!(
+            self.end() <= q.len().min(v.len()),
+            "window inside the state"
+        );
+        // SAFETY: same windows, ending at or before both lengths (checked above).
+        unsafe { self.dot2_pair_unchecked(o, q, v) }
+    }
+
+    /// `y += a · r + b · o` for this row `r` and a row `o` on the same windows.
+    #[inline(always)]
+    pub fn scatter_pair(&self, a: f64, o: &SegmentRow, b: f64, y: &mut [f64]) {
+        assert_eq!(self.start, o.start, "rows on the same windows");
+        assert!(self.end() <= y.len(), "window inside the state");
+        // SAFETY: same windows, ending at or before `y.len()` (checked above).
+        unsafe { self.scatter_pair_unchecked(a, o, b, y) }
+    }
+
+    /// [`SegmentRow::dot2`] without the bounds check.
+    ///
+    /// # Safety
+    /// `self.end() <= q.len()` and `self.end() <= v.len()`.
+    #[inline(always)]
+    unsafe fn dot2_unchecked(&self, q: &[f64], v: &[f64]) -> (f64, f64) {
         let [a, b] = self.start;
-        let qa = window(q, a);
-        let qb = window(q, b);
-        let va = window(v, a);
-        let vb = window(v, b);
+        // SAFETY: the caller guarantees both windows lie inside `q` and `v`.
+        let (qa, qb, va, vb) = unsafe { (window(q, a), window(q, b), window(v, a), window(v, b)) };
         let [ca, cb] = &self.coef;
         let mut sq = f64x2::ZERO;
         let mut sv = f64x2::ZERO;
@@ -146,14 +205,16 @@ impl SegmentRow {
         (sq.reduce_add(), sv.reduce_add())
     }
 
-    /// `y += a · r`, two lanes at a time.
+    /// [`SegmentRow::scatter`] without the bounds check.
+    ///
+    /// # Safety
+    /// `self.end() <= y.len()`.
     #[inline(always)]
-    pub fn scatter(&self, a: f64, y: &mut [f64]) {
+    unsafe fn scatter_unchecked(&self, a: f64, y: &mut [f64]) {
         let a2 = f64x2::splat(a);
         for (&s, c) in self.start.iter().zip(&self.coef) {
-            let yw: &mut [f64; SEGMENT_WIDTH] = (&mut y[s..s + SEGMENT_WIDTH])
-                .try_into()
-                .expect("window inside the state");
+            // SAFETY: the caller guarantees the window lies inside `y`.
+            let yw = unsafe { window_mut(y, s) };
             for k in [0, 2, 4] {
                 let r = (lanes(yw, k) + a2 * lanes(c, k)).to_array();
                 yw[k] = r[0];
@@ -161,16 +222,17 @@ impl SegmentRow {
             }
         }
     }
-}
 
-impl SegmentRow {
-    /// `[(r · q, r · v), (o · q, o · v)]` of this row `r` and a row `o` on the same windows,
-    /// in one pass over the state.
+    /// [`SegmentRow::dot2_pair`] without the checks.
+    ///
+    /// # Safety
+    /// `self.start == o.start`, `self.end() <= q.len()` and `self.end() <= v.len()`.
     #[inline(always)]
-    pub fn dot2_pair(&self, o: &SegmentRow, q: &[f64], v: &[f64]) -> [(f64, f64); 2] {
-        assert_eq!(self.start, o.start, "rows on the same windows");
+    unsafe fn dot2_pair_unchecked(&self, o: &SegmentRow, q: &[f64], v: &[f64]) -> [(f64, f64); 2] {
+        debug_assert_eq!(self.start, o.start, "rows on the same windows");
         let [a, b] = self.start;
-        let (qa, qb, va, vb) = (window(q, a), window(q, b), window(v, a), window(v, b));
+        // SAFETY: the caller guarantees both windows lie inside `q` and `v`.
+        let (qa, qb, va, vb) = unsafe { (window(q, a), window(q, b), window(v, a), window(v, b)) };
         let ([ra, rb], [oa, ob]) = (&self.coef, &o.coef);
         let mut s = [f64x2::ZERO; 4];
         for k in [0, 2, 4] {
@@ -187,15 +249,17 @@ impl SegmentRow {
         ]
     }
 
-    /// `y += a · r + b · o` for this row `r` and a row `o` on the same windows.
+    /// [`SegmentRow::scatter_pair`] without the checks.
+    ///
+    /// # Safety
+    /// `self.start == o.start` and `self.end() <= y.len()`.
     #[inline(always)]
-    pub fn scatter_pair(&self, a: f64, o: &SegmentRow, b: f64, y: &mut [f64]) {
-        assert_eq!(self.start, o.start, "rows on the same windows");
+    unsafe fn scatter_pair_unchecked(&self, a: f64, o: &SegmentRow, b: f64, y: &mut [f64]) {
+        debug_assert_eq!(self.start, o.start, "rows on the same windows");
         let (a2, b2) = (f64x2::splat(a), f64x2::splat(b));
         for ((&s, c), d) in self.start.iter().zip(&self.coef).zip(&o.coef) {
-            let yw: &mut [f64; SEGMENT_WIDTH] = (&mut y[s..s + SEGMENT_WIDTH])
-                .try_into()
-                .expect("window inside the state");
+            // SAFETY: the caller guarantees the window lies inside `y`.
+            let yw = unsafe { window_mut(y, s) };
             for k in [0, 2, 4] {
                 let r = (lanes(yw, k) + (a2 * lanes(c, k) + b2 * lanes(d, k))).to_array();
                 yw[k] = r[0];
@@ -206,11 +270,26 @@ impl SegmentRow {
 }
 
 /// The window of `x` that starts at `s`.
+///
+/// # Safety
+/// `s + SEGMENT_WIDTH <= x.len()`.
 #[inline(always)]
-fn window(x: &[f64], s: usize) -> &[f64; SEGMENT_WIDTH] {
-    x[s..s + SEGMENT_WIDTH]
-        .try_into()
-        .expect("window inside the state")
+unsafe fn window(x: &[f64], s: usize) -> &[f64; SEGMENT_WIDTH] {
+    debug_assert!(s + SEGMENT_WIDTH <= x.len());
+    // SAFETY: the caller guarantees the SEGMENT_WIDTH entries from `s` lie inside `x`;
+    // `[f64; N]` has the layout of N consecutive `f64`.
+    unsafe { &*(x.as_ptr().add(s) as *const [f64; SEGMENT_WIDTH]) }
+}
+
+/// The mutable window of `x` that starts at `s`.
+///
+/// # Safety
+/// `s + SEGMENT_WIDTH <= x.len()`.
+#[inline(always)]
+unsafe fn window_mut(x: &mut [f64], s: usize) -> &mut [f64; SEGMENT_WIDTH] {
+    debug_assert!(s + SEGMENT_WIDTH <= x.len());
+    // SAFETY: as in `window`; the borrow of `x` is exclusive.
+    unsafe { &mut *(x.as_mut_ptr().add(s) as *mut [f64; SEGMENT_WIDTH]) }
 }
 
 /// Entries `k, k + 1` of a window as one vector.
@@ -219,72 +298,232 @@ fn lanes(x: &[f64; SEGMENT_WIDTH], k: usize) -> f64x2 {
     f64x2::new([x[k], x[k + 1]])
 }
 
-/// The linear supports `Σ (k r rᵀ q + c r rᵀ q̇)` assembled into one sparse matrix pair with
-/// a shared pattern (compressed rows): `f_i = Σ_e K_e q_j(e) + C_e q̇_j(e)`.
+/// The linear supports `Σ (k r rᵀ q + c r rᵀ q̇)` assembled once into `K` and `C`. Both are
+/// symmetric by construction (sums of `k r rᵀ`), so they are stored as their diagonals
+/// (contiguous, applied two lanes at a time) and their upper-triangle off-diagonal entries,
+/// each applied to both `(i, j)` and `(j, i)`. This holds for any set of support rows (a
+/// support between two bodies only adds off-diagonal entries); no block structure is assumed.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SupportMatrix {
-    /// Start of each row's entries (length n + 1).
-    pub row_start: Vec<usize>,
-    /// Column of each entry.
-    pub col: Vec<usize>,
-    /// Stiffness entries [N/m, N/rad, N m/m, N m/rad].
-    pub stiffness: Vec<f64>,
-    /// Damping entries.
-    pub damping: Vec<f64>,
-    /// Rows that have entries (the others are skipped).
-    pub rows: Vec<usize>,
+    /// Number of state entries the matrices act on.
+    n: usize,
+    /// Diagonal of K [N/m, N m/rad].
+    stiffness_diagonal: Vec<f64>,
+    /// Diagonal of C [N s/m, N m s/rad].
+    damping_diagonal: Vec<f64>,
+    /// Off-diagonal entries `K_ij = K_ji`, `C_ij = C_ji` with `i < j < n`, by row (private:
+    /// [`SupportMatrix::apply_negative`] relies on the bounds).
+    pairs: Vec<SupportPair>,
+}
+
+/// One off-diagonal entry pair of a [`SupportMatrix`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupportPair {
+    /// Row (the smaller index).
+    pub i: u32,
+    /// Column (the larger index).
+    pub j: u32,
+    /// `K_ij = K_ji` [N/m, N/rad, N m/m, N m/rad].
+    pub stiffness: f64,
+    /// `C_ij = C_ji`.
+    pub damping: f64,
 }
 
 impl SupportMatrix {
-    fn new(rows: &[SupportRow], n: usize) -> SupportMatrix {
+    /// Assembles the rows (their indices below `n`).
+    pub fn new(rows: &[SupportRow], n: usize) -> SupportMatrix {
+        // the upper triangle (i ≤ j) of K and C, dense during assembly
         let mut k = vec![0.0; n * n];
         let mut c = vec![0.0; n * n];
         for s in rows {
             let r = &s.row;
             for a in 0..r.len {
                 for b in 0..r.len {
-                    let ij = r.idx[a] as usize * n + r.idx[b] as usize;
-                    k[ij] += s.stiffness * r.coef[a] * r.coef[b];
-                    c[ij] += s.damping * r.coef[a] * r.coef[b];
+                    let (i, j) = (r.idx[a] as usize, r.idx[b] as usize);
+                    assert!(i < n && j < n, "support row inside the state");
+                    // a row's indices are distinct (Row::add merges them): every unordered
+                    // pair once
+                    if i <= j {
+                        k[i * n + j] += s.stiffness * r.coef[a] * r.coef[b];
+                        c[i * n + j] += s.damping * r.coef[a] * r.coef[b];
+                    }
                 }
             }
         }
         let mut m = SupportMatrix {
-            row_start: vec![0],
-            ..Default::default()
+            n,
+            stiffness_diagonal: (0..n).map(|i| k[i * n + i]).collect(),
+            damping_diagonal: (0..n).map(|i| c[i * n + i]).collect(),
+            pairs: Vec::new(),
         };
         for i in 0..n {
-            for j in 0..n {
+            for j in i + 1..n {
                 let ij = i * n + j;
                 if k[ij] != 0.0 || c[ij] != 0.0 {
-                    m.col.push(j);
-                    m.stiffness.push(k[ij]);
-                    m.damping.push(c[ij]);
+                    m.pairs.push(SupportPair {
+                        i: i as u32,
+                        j: j as u32,
+                        stiffness: k[ij],
+                        damping: c[ij],
+                    });
                 }
-            }
-            m.row_start.push(m.col.len());
-            if m.row_start[i + 1] > m.row_start[i] {
-                m.rows.push(i);
             }
         }
         m
     }
 
-    /// `f −= K q + C v`.
+    /// Number of state entries the matrices act on.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Number of stored off-diagonal entry pairs.
+    pub fn pair_count(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// The dense `(K, C)` (for checks and analysis).
+    pub fn dense(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        let n = self.n;
+        let mut k = DMatrix::from_diagonal(&DVector::from_column_slice(&self.stiffness_diagonal));
+        let mut c = DMatrix::from_diagonal(&DVector::from_column_slice(&self.damping_diagonal));
+        for p in &self.pairs {
+            let (i, j) = (p.i as usize, p.j as usize);
+            k[(i, j)] = p.stiffness;
+            k[(j, i)] = p.stiffness;
+            c[(i, j)] = p.damping;
+            c[(j, i)] = p.damping;
+        }
+        debug_assert_eq!(k.nrows(), n);
+        (k, c)
+    }
+
+    /// `f −= K q + C v` on the first `n` entries of `q`, `v`, `f`.
     #[inline(always)]
-    fn apply_negative(&self, q: &[f64], v: &[f64], f: &mut [f64]) {
-        for &i in &self.rows {
-            let fi = &mut f[i];
-            let (a, b) = (self.row_start[i], self.row_start[i + 1]);
-            let mut s = 0.0;
-            for ((&j, &k), &c) in self.col[a..b]
-                .iter()
-                .zip(&self.stiffness[a..b])
-                .zip(&self.damping[a..b])
-            {
-                s += k * q[j] + c * v[j];
+    pub fn apply_negative(&self, q: &[f64], v: &[f64], f: &mut [f64]) {
+        let n = self.n;
+        let (q, v, f) = (&q[..n], &v[..n], &mut f[..n]);
+        let (kd, cd) = (&self.stiffness_diagonal[..n], &self.damping_diagonal[..n]);
+        let mut fc = f.chunks_exact_mut(2);
+        let mut rest = 0;
+        for ((((fi, qi), vi), ki), ci) in (&mut fc)
+            .zip(q.chunks_exact(2))
+            .zip(v.chunks_exact(2))
+            .zip(kd.chunks_exact(2))
+            .zip(cd.chunks_exact(2))
+        {
+            let x = f64x2::new([fi[0], fi[1]])
+                - (f64x2::new([ki[0], ki[1]]) * f64x2::new([qi[0], qi[1]])
+                    + f64x2::new([ci[0], ci[1]]) * f64x2::new([vi[0], vi[1]]));
+            let x = x.to_array();
+            fi[0] = x[0];
+            fi[1] = x[1];
+            rest += 2;
+        }
+        for i in rest..n {
+            f[i] -= kd[i] * q[i] + cd[i] * v[i];
+        }
+        for p in &self.pairs {
+            let (i, j) = (p.i as usize, p.j as usize);
+            // SAFETY: the fields are private and set only by `SupportMatrix::new`, which
+            // pushes pairs with i < j < n (its loops run i < j < n); `q`, `v`, `f` were sliced
+            // to exactly `n` entries above (panicking if shorter), so both indices are in
+            // bounds.
+            debug_assert!(i < j && j < n);
+            unsafe {
+                let (qi, qj) = (*q.get_unchecked(i), *q.get_unchecked(j));
+                let (vi, vj) = (*v.get_unchecked(i), *v.get_unchecked(j));
+                *f.get_unchecked_mut(i) -= p.stiffness * qj + p.damping * vj;
+                *f.get_unchecked_mut(j) -= p.stiffness * qi + p.damping * vi;
             }
-            *fi -= s;
+        }
+    }
+}
+
+/// The meshes' stiffness and transmission-error series as tables by harmonic order over the
+/// meshes (structure of arrays): one contiguous, vectorizable pass per order evaluates every
+/// mesh. Gives the values of [`PhasedSeries::eval`] bit for bit (per mesh the same
+/// operations in the same order; orders above a mesh's own add zero coefficients).
+#[derive(Debug, Clone, PartialEq, Default)]
+struct MeshSeriesTable {
+    /// Highest order.
+    order: usize,
+    /// Number of meshes.
+    meshes: usize,
+    /// Sine and cosine coefficients of the relative stiffness fluctuation, `[(j − 1) n + i]`.
+    stiffness_sin: Vec<f64>,
+    stiffness_cos: Vec<f64>,
+    /// The same for the transmission error [m].
+    te_sin: Vec<f64>,
+    te_cos: Vec<f64>,
+    /// Mean stiffness k0 [N/m] and backlash [m] per mesh.
+    mean_stiffness: Vec<f64>,
+    backlash: Vec<f64>,
+}
+
+impl MeshSeriesTable {
+    fn new(meshes: &[MeshElement], order: usize) -> MeshSeriesTable {
+        let n = meshes.len();
+        let table = |f: &dyn Fn(&MeshElement) -> &[f64; MAX_HARMONICS + 1]| -> Vec<f64> {
+            (1..=order)
+                .flat_map(|j| meshes.iter().map(move |m| f(m)[j]))
+                .collect()
+        };
+        MeshSeriesTable {
+            order,
+            meshes: n,
+            stiffness_sin: table(&|m| &m.stiffness.sin_coef),
+            stiffness_cos: table(&|m| &m.stiffness.cos_coef),
+            te_sin: table(&|m| &m.transmission_error.sin_coef),
+            te_cos: table(&|m| &m.transmission_error.cos_coef),
+            mean_stiffness: meshes.iter().map(|m| m.mean_stiffness_n_m).collect(),
+            backlash: meshes.iter().map(|m| m.backlash_m).collect(),
+        }
+    }
+
+    /// Writes k(t) (times the fault factor), e(t) (plus the fault TE) and the backlash (plus
+    /// its fault change) of every mesh into `exc`, from its basis.
+    #[inline]
+    fn fill(&self, exc: &mut Excitation) {
+        let n = self.meshes;
+        let k = &mut exc.mesh_stiffness_n_m[..n];
+        let e = &mut exc.mesh_transmission_error_m[..n];
+        k.fill(0.0);
+        e.fill(0.0);
+        for j in 1..=self.order {
+            let (s, c) = (exc.basis.sin[j], exc.basis.cos[j]);
+            let r = (j - 1) * n..j * n;
+            for ((k, a), b) in k
+                .iter_mut()
+                .zip(&self.stiffness_sin[r.clone()])
+                .zip(&self.stiffness_cos[r.clone()])
+            {
+                *k += a * s + b * c;
+            }
+            for ((e, a), b) in e
+                .iter_mut()
+                .zip(&self.te_sin[r.clone()])
+                .zip(&self.te_cos[r])
+            {
+                *e += a * s + b * c;
+            }
+        }
+        for ((k, k0), f) in k
+            .iter_mut()
+            .zip(&self.mean_stiffness)
+            .zip(&exc.mesh_stiffness_factor)
+        {
+            *k = k0 * (1.0 + *k) * f;
+        }
+        for (e, x) in e.iter_mut().zip(&exc.mesh_extra_te_m) {
+            *e += x;
+        }
+        for ((b, b0), db) in exc.mesh_backlash_m[..n]
+            .iter_mut()
+            .zip(&self.backlash)
+            .zip(&exc.mesh_backlash_change_m)
+        {
+            *b = b0 + db;
         }
     }
 }
@@ -434,6 +673,14 @@ pub struct Model {
     support_rows: Vec<SupportRow>,
     /// The mesh rows as contiguous windows (of a state padded to at least SEGMENT_WIDTH).
     mesh_segments: Vec<SegmentRow>,
+    /// The meshes in evaluation groups `(first, pair)`: a pair (the two helix halves of a
+    /// herringbone mesh) shares its windows (checked at construction).
+    mesh_groups: Vec<(usize, bool)>,
+    /// One past the last state index any mesh window covers (≤ the padded state length).
+    mesh_window_end: usize,
+    /// The meshes' time-varying series by harmonic order (structure of arrays, see
+    /// [`MeshSeriesTable`]).
+    mesh_series: MeshSeriesTable,
     /// The support rows assembled into K and C.
     support_matrix: SupportMatrix,
     supports: Vec<Support>,
@@ -1024,10 +1271,22 @@ impl Model {
             f.unit_inverse_mass(&mut inv_mass);
         }
         // every mesh couples two bodies, whose DOFs are contiguous: two windows hold it
-        let mesh_segments = meshes
+        let mesh_segments: Vec<SegmentRow> = meshes
             .iter()
             .map(|m| SegmentRow::new(&m.row, n_dof.max(SEGMENT_WIDTH)).expect("two bodies"))
             .collect();
+        let mut mesh_groups = Vec::new();
+        let mut i = 0;
+        while i < mesh_segments.len() {
+            let pair =
+                i + 1 < mesh_segments.len() && mesh_segments[i].start == mesh_segments[i + 1].start;
+            mesh_groups.push((i, pair));
+            i += 1 + pair as usize;
+        }
+        // the windows lie inside the (padded) body DOFs, which precede any flexible extras
+        let mesh_window_end = mesh_segments.iter().map(SegmentRow::end).max().unwrap_or(0);
+        assert!(mesh_window_end <= n_state.max(SEGMENT_WIDTH));
+        let mesh_series = MeshSeriesTable::new(&meshes, max_order);
         let body_names = bodies.iter().map(|b| b.name.clone()).collect();
         let planet_names = (1..=n_planets).map(|i| format!("planet{i}")).collect();
         let mesh_names = meshes.iter().map(|m| m.name.clone()).collect();
@@ -1048,6 +1307,9 @@ impl Model {
             meshes,
             mesh_names,
             mesh_segments,
+            mesh_groups,
+            mesh_window_end,
+            mesh_series,
             // all state DOFs (the rows not folded into flexible blocks)
             support_matrix: SupportMatrix::new(&matrix_rows, n_state),
             support_rows,
@@ -1262,23 +1524,7 @@ impl Model {
         }
         // fault models act inside the dynamics, at every stage time
         self.faults.apply(exc);
-        let basis = &exc.basis;
-        for ((((m, k), e), b), (factor, (extra_te, db))) in self
-            .meshes
-            .iter()
-            .zip(&mut exc.mesh_stiffness_n_m)
-            .zip(&mut exc.mesh_transmission_error_m)
-            .zip(&mut exc.mesh_backlash_m)
-            .zip(
-                exc.mesh_stiffness_factor
-                    .iter()
-                    .zip(exc.mesh_extra_te_m.iter().zip(&exc.mesh_backlash_change_m)),
-            )
-        {
-            *k = m.mean_stiffness_n_m * (1.0 + m.stiffness.eval(basis)) * factor;
-            *e = m.transmission_error.eval(basis) + extra_te;
-            *b = m.backlash_m + db;
-        }
+        self.mesh_series.fill(exc);
         let f = &mut exc.dof_force;
         if exc.extra_force_active {
             f.copy_from_slice(&exc.dof_extra_force);
@@ -1480,31 +1726,70 @@ impl Model {
         // the two helix halves of a herringbone mesh share their windows: one pass over the
         // state for both
         let segs = &self.mesh_segments;
-        let mut i = 0;
-        while i < segs.len() {
-            if i + 1 < segs.len() && segs[i].start == segs[i + 1].start {
-                let [(dq1, dv1), (dq2, dv2)] = segs[i].dot2_pair(&segs[i + 1], q, v);
-                let f1 = self.force_of::<FROZEN>(i, exc, dq1, dv1, mesh_out, frozen);
-                let f2 = self.force_of::<FROZEN>(i + 1, exc, dq2, dv2, mesh_out, frozen);
+        let end = self.mesh_window_end;
+        assert!(
+            q.len() >= end && v.len() >= end && f.len() >= end,
+            "mesh windows inside the state"
+        );
+        let nm = self.meshes.len();
+        assert!(
+            segs.len() == nm
+                && exc.mesh_stiffness_n_m.len() >= nm
+                && exc.mesh_transmission_error_m.len() >= nm
+                && exc.mesh_backlash_m.len() >= nm
+                && mesh_out.force_n.len() >= nm
+                && mesh_out.deflection_m.len() >= nm
+                && mesh_out.stiffness_n_m.len() >= nm
+                && mesh_out.contact.len() >= nm
+                && (!FROZEN || frozen.len() >= nm),
+            "one entry per mesh"
+        );
+        for &(i, pair) in &self.mesh_groups {
+            // `Model::new` builds the groups with i (+ 1 for a pair) < nm; the fields are
+            // private and not changed after construction
+            debug_assert!(i + (pair as usize) < nm);
+            if pair {
+                // SAFETY: i + 1 < nm = segs.len() (construction, above)
+                let (r, o) = unsafe { (segs.get_unchecked(i), segs.get_unchecked(i + 1)) };
+                // SAFETY: `Model::new` groups only rows with equal windows as pairs, and every
+                // window ends at or before `mesh_window_end`, checked against the three
+                // lengths above.
+                let [(dq1, dv1), (dq2, dv2)] = unsafe { r.dot2_pair_unchecked(o, q, v) };
+                // SAFETY: i, i + 1 < nm and every per-mesh vector holds nm entries (checked
+                // above).
+                let (f1, f2) = unsafe {
+                    (
+                        self.force_of::<FROZEN>(i, exc, dq1, dv1, mesh_out, frozen),
+                        self.force_of::<FROZEN>(i + 1, exc, dq2, dv2, mesh_out, frozen),
+                    )
+                };
                 if f1 != 0.0 || f2 != 0.0 {
-                    segs[i].scatter_pair(-f1, &segs[i + 1], -f2, f);
+                    // SAFETY: as above.
+                    unsafe { r.scatter_pair_unchecked(-f1, o, -f2, f) };
                 }
-                i += 2;
             } else {
-                let (dq, dv) = segs[i].dot2(q, v);
-                let force = self.force_of::<FROZEN>(i, exc, dq, dv, mesh_out, frozen);
+                // SAFETY: i < nm = segs.len() (construction, above)
+                let r = unsafe { segs.get_unchecked(i) };
+                // SAFETY: the window ends at or before `mesh_window_end` (checked above).
+                let (dq, dv) = unsafe { r.dot2_unchecked(q, v) };
+                // SAFETY: i < nm and every per-mesh vector holds nm entries (checked above).
+                let force = unsafe { self.force_of::<FROZEN>(i, exc, dq, dv, mesh_out, frozen) };
                 if force != 0.0 {
-                    segs[i].scatter(-force, f);
+                    // SAFETY: as above.
+                    unsafe { r.scatter_unchecked(-force, f) };
                 }
-                i += 1;
             }
         }
     }
 
     /// Force of mesh `i` from its deflection functional `dq = r·q` and rate `dv = r·v`,
     /// written into `mesh_out` with the deflection, stiffness and contact state.
+    ///
+    /// # Safety
+    /// `i < self.meshes.len()`, and the per-mesh vectors of `exc` (stiffness, transmission
+    /// error, backlash) and of `mesh_out` hold at least `self.meshes.len()` entries.
     #[inline(always)]
-    fn mesh_force(
+    unsafe fn mesh_force(
         &self,
         i: usize,
         exc: &Excitation,
@@ -1512,25 +1797,32 @@ impl Model {
         dv: f64,
         mesh_out: &mut MeshOutputs,
     ) -> f64 {
-        let k = exc.mesh_stiffness_n_m[i];
-        let delta = dq + exc.mesh_transmission_error_m[i];
-        let (g, state) = backlash(delta, exc.mesh_backlash_m[i]);
-        let c = self.meshes[i].damping_n_s_m;
-        let force = match state {
-            ContactState::Separated => 0.0,
-            ContactState::Drive => (k * g + c * dv).max(0.0),
-            ContactState::Back => (k * g + c * dv).min(0.0),
-        };
-        mesh_out.force_n[i] = force;
-        mesh_out.deflection_m[i] = delta;
-        mesh_out.stiffness_n_m[i] = k;
-        mesh_out.contact[i] = state;
-        force
+        debug_assert!(i < self.meshes.len());
+        // SAFETY: `i` is below every length involved (the caller's contract).
+        unsafe {
+            let k = *exc.mesh_stiffness_n_m.get_unchecked(i);
+            let delta = dq + *exc.mesh_transmission_error_m.get_unchecked(i);
+            let (g, state) = backlash(delta, *exc.mesh_backlash_m.get_unchecked(i));
+            let c = self.meshes.get_unchecked(i).damping_n_s_m;
+            let force = match state {
+                ContactState::Separated => 0.0,
+                ContactState::Drive => (k * g + c * dv).max(0.0),
+                ContactState::Back => (k * g + c * dv).min(0.0),
+            };
+            *mesh_out.force_n.get_unchecked_mut(i) = force;
+            *mesh_out.deflection_m.get_unchecked_mut(i) = delta;
+            *mesh_out.stiffness_n_m.get_unchecked_mut(i) = k;
+            *mesh_out.contact.get_unchecked_mut(i) = state;
+            force
+        }
     }
 
     /// The force of mesh `i`: natural, or (`FROZEN`) on the branch `frozen[i]`.
+    ///
+    /// # Safety
+    /// As [`Model::mesh_force`], and with `FROZEN` also `i < frozen.len()`.
     #[inline(always)]
-    fn force_of<const FROZEN: bool>(
+    unsafe fn force_of<const FROZEN: bool>(
         &self,
         i: usize,
         exc: &Excitation,
@@ -1539,18 +1831,24 @@ impl Model {
         mesh_out: &mut MeshOutputs,
         frozen: &[u8],
     ) -> f64 {
-        if FROZEN {
-            self.mesh_force_frozen(i, exc, dq, dv, mesh_out, frozen[i])
-        } else {
-            self.mesh_force(i, exc, dq, dv, mesh_out)
+        // SAFETY: the caller's contract, passed on.
+        unsafe {
+            if FROZEN {
+                self.mesh_force_frozen(i, exc, dq, dv, mesh_out, *frozen.get_unchecked(i))
+            } else {
+                self.mesh_force(i, exc, dq, dv, mesh_out)
+            }
         }
     }
 
     /// [`Model::mesh_force`] with the mesh held on `branch`: writes the natural quantities
     /// into `mesh_out` and returns the force of the held branch, `0` or `k (δ ∓ b) + c δ̇`
     /// (the same expression as the natural one, so equal to it when the branches agree).
+    ///
+    /// # Safety
+    /// As [`Model::mesh_force`].
     #[inline(always)]
-    fn mesh_force_frozen(
+    unsafe fn mesh_force_frozen(
         &self,
         i: usize,
         exc: &Excitation,
@@ -1559,15 +1857,18 @@ impl Model {
         mesh_out: &mut MeshOutputs,
         branch: u8,
     ) -> f64 {
-        self.mesh_force(i, exc, dq, dv, mesh_out);
-        let k = exc.mesh_stiffness_n_m[i];
-        let delta = dq + exc.mesh_transmission_error_m[i];
-        let b = exc.mesh_backlash_m[i];
-        let c = self.meshes[i].damping_n_s_m;
-        match branch {
-            MESH_BRANCH_DRIVE => k * (delta - b) + c * dv,
-            MESH_BRANCH_BACK => k * (delta + b) + c * dv,
-            _ => 0.0,
+        // SAFETY: the caller's contract, passed on.
+        unsafe {
+            self.mesh_force(i, exc, dq, dv, mesh_out);
+            let k = *exc.mesh_stiffness_n_m.get_unchecked(i);
+            let delta = dq + *exc.mesh_transmission_error_m.get_unchecked(i);
+            let b = *exc.mesh_backlash_m.get_unchecked(i);
+            let c = self.meshes.get_unchecked(i).damping_n_s_m;
+            match branch {
+                MESH_BRANCH_DRIVE => k * (delta - b) + c * dv,
+                MESH_BRANCH_BACK => k * (delta + b) + c * dv,
+                _ => 0.0,
+            }
         }
     }
 
@@ -1718,7 +2019,10 @@ mod tests {
     use super::*;
 
     /// The element form of docs/model.md §7 evaluated row by row (the definition):
-    /// `M a = f(t) − Σ_s (k r rᵀ q + c r rᵀ v) − Σ_m F_m r_m + gyroscopic`, in a star model.
+    /// `M a = f(t) − Σ_s (k r rᵀ q + c r rᵀ v) − Σ_m F_m r_m + gyroscopic`, plus in the
+    /// planetary arrangement the carrier-frame terms of docs/model.md (Coriolis
+    /// `2 m Ω_c (v_y, −v_x)`, centripetal `m Ω_c² (x, y)` and the centrifugal force of the
+    /// planets' nominal positions `m Ω_c² c`).
     fn element_form(model: &Model, exc: &Excitation, q: &[f64], v: &[f64]) -> Vec<f64> {
         let mut f = exc.dof_force.clone();
         for s in model.support_rows() {
@@ -1742,6 +2046,20 @@ mod tests {
             let h = ip * ratio * exc.sun_speed_rad_s;
             f[ix] -= h * v[iy];
             f[iy] += h * v[ix];
+        }
+        let wc = model.ratios().carrier * exc.sun_speed_rad_s;
+        if model.config().gears.arrangement == Arrangement::Planetary {
+            for b in model.bodies() {
+                if let (Some(ix), Some(iy)) = (b.dof_index[0], b.dof_index[1]) {
+                    let m = b.mass_kg;
+                    f[ix] += m * (2.0 * wc * v[iy] + wc * wc * q[ix]);
+                    f[iy] += m * (-2.0 * wc * v[ix] + wc * wc * q[iy]);
+                    if let BodyKind::Planet(_) = b.kind {
+                        f[ix] += m * wc * wc * b.centre_m[0];
+                        f[iy] += m * wc * wc * b.centre_m[1];
+                    }
+                }
+            }
         }
         f.iter()
             .zip(model.mass_diagonal())
@@ -1808,13 +2126,82 @@ mod tests {
         }
     }
 
+    /// The support product (diagonals plus symmetric off-diagonal pairs) equals the dense
+    /// `K q + C v` of the support rows assembled entry by entry (`K = Σ k r rᵀ`, the
+    /// definition in docs/model.md §7) to 1e-12 of the product's magnitude, in the star
+    /// default (every support on one body) and in the planetary arrangement, where each
+    /// planet bearing couples a planet to the carrier (off-diagonal blocks between bodies).
+    #[test]
+    fn support_product_equals_the_dense_assembled_matrices() {
+        let star = GearboxConfig::embedded_default();
+        let mut planetary = star.clone();
+        planetary.gears.arrangement = Arrangement::Planetary;
+        for (cfg, couples) in [(&star, false), (&planetary, true)] {
+            let model = Model::new(cfg).unwrap();
+            assert!(model.flex.is_none());
+            let n = model.dof_count();
+            let sm = &model.support_matrix;
+            assert_eq!(sm.dim(), n);
+            // the dense matrices from the rows, and whether some row spans two bodies
+            let mut k = DMatrix::<f64>::zeros(n, n);
+            let mut c = DMatrix::<f64>::zeros(n, n);
+            let body_of = |i: usize| {
+                model
+                    .bodies()
+                    .iter()
+                    .position(|b| b.dof_index.contains(&Some(i)))
+                    .unwrap()
+            };
+            let mut two_bodies = false;
+            for r in model.support_rows() {
+                let row = &r.row;
+                for a in 0..row.len {
+                    let i = row.idx[a] as usize;
+                    two_bodies |= body_of(i) != body_of(row.idx[0] as usize);
+                    for b in 0..row.len {
+                        let j = row.idx[b] as usize;
+                        k[(i, j)] += r.stiffness * row.coef[a] * row.coef[b];
+                        c[(i, j)] += r.damping * row.coef[a] * row.coef[b];
+                    }
+                }
+            }
+            assert_eq!(two_bodies, couples, "{:?}", cfg.gears.arrangement);
+            let (kd, cd) = sm.dense();
+            let scale_k = k.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let scale_c = c.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            assert!((&kd - &k).amax() <= 1e-14 * scale_k);
+            assert!((&cd - &c).amax() <= 1e-14 * scale_c);
+            for seed in [1.0, 2.0, 3.0] {
+                let q = DVector::from_fn(n, |i, _| 1e-5 * (seed * i as f64 * 0.77).sin());
+                let v = DVector::from_fn(n, |i, _| 1e-2 * (seed * i as f64 * 1.3).cos());
+                let want = &k * &q + &c * &v;
+                let mag = k.abs() * q.abs() + c.abs() * v.abs();
+                let mut f = vec![0.0; n];
+                sm.apply_negative(q.as_slice(), v.as_slice(), &mut f);
+                for i in 0..n {
+                    assert!(
+                        (-f[i] - want[i]).abs() <= 1e-12 * mag.max(),
+                        "{}: {} vs {}",
+                        model.dof_labels()[i],
+                        -f[i],
+                        want[i]
+                    );
+                }
+            }
+        }
+    }
+
     /// The assembled support matrix and the windowed mesh rows reproduce the element-by-element
-    /// equations of motion to round-off, for the 42-DOF default and for a 3-DOF model (one
+    /// equations of motion to round-off, for the 42-DOF default, its planetary variant (planet
+    /// bearings coupling planets and carrier) and for a 3-DOF model (one
     /// planet, torsional) whose state is shorter than a window.
     #[test]
     fn assembled_equations_equal_the_element_form() {
         let base = GearboxConfig::embedded_default();
         check(&base);
+        let mut planetary = base.clone();
+        planetary.gears.arrangement = Arrangement::Planetary;
+        check(&planetary);
         let mut c = base.clone();
         c.set_path("bodies.dof_set", "torsional").unwrap();
         check(&c);

@@ -77,9 +77,10 @@ struct HousingRow {
     c: f64,
     /// Unit axis in the carrier frame (force direction, or moment axis).
     axis: [f64; 3],
-    /// Application point in the carrier frame [m].
-    point: [f64; 3],
     moment: bool,
+    /// Moment about the casing centre per unit row force, carrier frame: the axis of a
+    /// moment row, `p × axis` of a force row applied at `p` [m].
+    moment_arm: [f64; 3],
     /// Local source (planet) it belongs to, if any.
     source: Option<usize>,
 }
@@ -113,6 +114,8 @@ pub struct HousingPath {
     pub source_force: Vec<[f64; 3]>,
     /// Sensor mounting radius [m].
     pub radius_m: f64,
+    /// Carrier angle at which `source_angle` was last computed (NaN: not yet).
+    angle_at: f64,
 }
 
 fn rot(c: f64, s: f64, v: [f64; 3]) -> [f64; 3] {
@@ -189,13 +192,18 @@ impl HousingPath {
                     "ry" => (1, true),
                     _ => continue, // rz: torsional, not into the housing here
                 };
+                let point = [centre[0], centre[1], centre[2] + axial];
                 rows.push(HousingRow {
                     row: r.row,
                     k: r.stiffness,
                     c: r.damping,
                     axis: frame[k],
-                    point: [centre[0], centre[1], centre[2] + axial],
                     moment,
+                    moment_arm: if moment {
+                        frame[k]
+                    } else {
+                        cross(point, frame[k])
+                    },
                     source,
                 });
             }
@@ -246,6 +254,7 @@ impl HousingPath {
             source_angle: vec![0.0; n],
             source_force: vec![[0.0; 3]; n],
             radius_m: h.sensor_radius_m,
+            angle_at: f64::NAN,
         }
     }
 
@@ -257,6 +266,10 @@ impl HousingPath {
     }
 
     /// Evaluates the housing inputs of sample `s` and advances the casing one sample.
+    ///
+    /// The row reactions are summed in the carrier frame and the sums rotated into the
+    /// housing frame once (a rotation about the axis is linear and preserves cross products,
+    /// so `Σ R(v_r) = R(Σ v_r)` and `R p × R f = R (p × f)`).
     pub fn update(&mut self, s: &SampleView<'_>) {
         let th = self.carrier_body.map_or(0.0, |i| s.spin_angle_rad[i]);
         let (sn, cs) = th.sin_cos();
@@ -266,19 +279,15 @@ impl HousingPath {
             *sf = [0.0; 3];
         }
         for r in &self.rows {
-            let val = r.k * r.row.dot(s.displacement) + r.c * r.row.dot(s.velocity);
-            let axis = rot(cs, sn, r.axis);
-            if r.moment {
-                for i in 0..3 {
-                    m[i] += val * axis[i];
-                }
-            } else {
-                let fv = [val * axis[0], val * axis[1], val * axis[2]];
-                let p = rot(cs, sn, r.point);
-                let mm = cross(p, fv);
+            let (dq, dv) = r.row.dot2(s.displacement, s.velocity);
+            let val = r.k * dq + r.c * dv;
+            for (m, a) in m.iter_mut().zip(r.moment_arm) {
+                *m += val * a;
+            }
+            if !r.moment {
+                let fv = [val * r.axis[0], val * r.axis[1], val * r.axis[2]];
                 for i in 0..3 {
                     f[i] += fv[i];
-                    m[i] += mm[i];
                 }
                 if let Some(k) = r.source {
                     for (acc, f) in self.source_force[k].iter_mut().zip(fv) {
@@ -287,13 +296,20 @@ impl HousingPath {
                 }
             }
         }
+        let (f, m) = (rot(cs, sn, f), rot(cs, sn, m));
+        let recompute_angles = th.to_bits() != self.angle_at.to_bits();
+        self.angle_at = th;
         for (k, src) in self.sources.iter().enumerate() {
-            self.source_angle[k] = (src.angle + th).rem_euclid(TAU);
+            if recompute_angles {
+                self.source_angle[k] = (src.angle + th).rem_euclid(TAU);
+            }
+            let sf = &mut self.source_force[k];
+            *sf = rot(cs, sn, *sf);
             for &mi in &src.meshes {
                 // force on the ring is −F n (n: force on the planet)
                 let n = rot(cs, sn, self.mesh_normals[mi]);
                 let fm = s.mesh_force_n[mi];
-                for (acc, ni) in self.source_force[k].iter_mut().zip(n) {
+                for (acc, ni) in sf.iter_mut().zip(n) {
                     *acc -= fm * ni;
                 }
             }

@@ -379,6 +379,12 @@ pub struct SensorBank {
     values: Vec<f64>,
     sigma: f64,
     floor: f64,
+    /// Path weight of each accelerometer channel for each source, `[channel · sources +
+    /// source]`, at the source angles `weight_angles` (recomputed only for a source whose
+    /// angle changed: in a star gearbox the sources do not move).
+    weights: Vec<f64>,
+    /// Source angles the weights were computed at (NaN: not yet).
+    weight_angles: Vec<f64>,
 }
 
 impl SensorBank {
@@ -433,6 +439,8 @@ impl SensorBank {
             values: vec![0.0; channels.len()],
             sigma: cfg.housing.path_width_deg.to_radians(),
             floor: cfg.housing.path_floor,
+            weights: Vec::new(),
+            weight_angles: Vec::new(),
             cfg: cfg.clone(),
             housing,
             accels,
@@ -455,6 +463,7 @@ impl SensorBank {
             model.config().solver.sample_rate_hz,
         );
         std::mem::swap(&mut h, &mut self.housing);
+        self.weight_angles.clear();
         // keep the casing state: the oscillators are unchanged unless the housing changed
         if h.radius_m == self.housing.radius_m {
             self.housing.lin = h.lin;
@@ -495,10 +504,33 @@ impl SensorBank {
             self.housing.update(s);
         }
         let h = &self.housing;
-        for (a, out) in self.accels.iter_mut().zip(self.values.iter_mut()) {
+        let ns = h.source_angle.len();
+        if self.weight_angles.len() != ns {
+            self.weight_angles = vec![f64::NAN; ns];
+            self.weights = vec![0.0; ns * self.accels.len()];
+        }
+        for (k, (&ang, last)) in h
+            .source_angle
+            .iter()
+            .zip(self.weight_angles.iter_mut())
+            .enumerate()
+        {
+            if ang.to_bits() != last.to_bits() {
+                for (ai, a) in self.accels.iter().enumerate() {
+                    self.weights[ai * ns + k] =
+                        housing::path_weight(a.angle - ang, self.sigma, self.floor);
+                }
+                *last = ang;
+            }
+        }
+        for ((a, out), ws) in self
+            .accels
+            .iter_mut()
+            .zip(self.values.iter_mut())
+            .zip(self.weights.chunks_exact(ns.max(1)))
+        {
             let mut local = 0.0;
-            for (ang, f) in h.source_angle.iter().zip(&h.source_force) {
-                let w = housing::path_weight(a.angle - ang, self.sigma, self.floor);
+            for (w, f) in ws.iter().zip(&h.source_force) {
                 local += w * (f[0] * a.dir[0] + f[1] * a.dir[1] + f[2] * a.dir[2]);
             }
             let rigid = h.rigid_acceleration(a.point, a.dir);
