@@ -201,6 +201,25 @@ impl CharacteristicFrequencies {
     }
 }
 
+/// `x.rem_euclid(2π)`, bit for bit, without the `fmod` call for the usual arguments (a sum of
+/// wrapped angles and a small vibratory angle, in `[−2π, 4π)`): `x` itself on `[0, 2π)`,
+/// `x − 2π` on `[2π, 4π)` (exact: Sterbenz), `x + 2π` on `(−2π, 0)` (what `rem_euclid`
+/// computes there, `x % 2π = x` plus 2π, rounded once), `rem_euclid` otherwise (−2π gives
+/// −0).
+#[inline]
+pub fn wrap_tau(x: f64) -> f64 {
+    use std::f64::consts::TAU;
+    if (0.0..TAU).contains(&x) {
+        x
+    } else if (TAU..2.0 * TAU).contains(&x) {
+        x - TAU
+    } else if x > -TAU && x < 0.0 {
+        x + TAU
+    } else {
+        x.rem_euclid(TAU)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -267,5 +286,49 @@ mod tests {
         // planet-sun mesh kinematics: (ω_p − ω_c) Z_p = −(ω_s − ω_c) Z_s (planet stored relative)
         assert!((r.planet * 37.0 + (r.sun - r.carrier) * 48.0).abs() < 1e-12);
         assert!((r.carrier - 48.0 / 170.0).abs() < 1e-12);
+    }
+
+    /// `wrap_tau` is `rem_euclid(2π)` bit for bit (the definition it replaces), at the range
+    /// boundaries, their neighbours, and a dense sweep over [−3π, 9π].
+    #[test]
+    fn wrap_tau_is_rem_euclid_bit_for_bit() {
+        use std::f64::consts::TAU;
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            TAU,
+            -TAU,
+            2.0 * TAU,
+            -1e-300,
+            1e-300,
+            1e300,
+            -1e300,
+        ];
+        for b in [0.0, TAU, -TAU, 2.0 * TAU] {
+            let mut lo = b;
+            let mut hi = b;
+            for _ in 0..4 {
+                lo = f64::from_bits(if lo > 0.0 {
+                    lo.to_bits() - 1
+                } else {
+                    lo.to_bits() + 1
+                });
+                hi = f64::from_bits(if hi >= 0.0 {
+                    hi.to_bits() + 1
+                } else {
+                    hi.to_bits() - 1
+                });
+                xs.push(lo);
+                xs.push(hi);
+            }
+        }
+        xs.extend((0..200_000).map(|i| -1.5 * TAU + 6.0 * TAU * i as f64 / 200_000.0 + 1e-9));
+        for x in xs {
+            assert_eq!(
+                super::wrap_tau(x).to_bits(),
+                x.rem_euclid(TAU).to_bits(),
+                "{x:e}"
+            );
+        }
     }
 }

@@ -384,7 +384,6 @@ impl SupportMatrix {
 
     /// The dense `(K, C)` (for checks and analysis).
     pub fn dense(&self) -> (DMatrix<f64>, DMatrix<f64>) {
-        let n = self.n;
         let mut k = DMatrix::from_diagonal(&DVector::from_column_slice(&self.stiffness_diagonal));
         let mut c = DMatrix::from_diagonal(&DVector::from_column_slice(&self.damping_diagonal));
         for p in &self.pairs {
@@ -394,34 +393,57 @@ impl SupportMatrix {
             c[(i, j)] = p.damping;
             c[(j, i)] = p.damping;
         }
-        debug_assert_eq!(k.nrows(), n);
         (k, c)
     }
 
     /// `f −= K q + C v` on the first `n` entries of `q`, `v`, `f`.
     #[inline(always)]
     pub fn apply_negative(&self, q: &[f64], v: &[f64], f: &mut [f64]) {
+        self.apply_negative_from(None, q, v, f);
+    }
+
+    /// `f = f0 − (K q + C v)` (`f0` the current `f` when `None`) on the first `n` entries:
+    /// the copy of `f0` is fused into the pass over the diagonals.
+    #[inline(always)]
+    pub fn apply_negative_from(&self, f0: Option<&[f64]>, q: &[f64], v: &[f64], f: &mut [f64]) {
         let n = self.n;
         let (q, v, f) = (&q[..n], &v[..n], &mut f[..n]);
         let (kd, cd) = (&self.stiffness_diagonal[..n], &self.damping_diagonal[..n]);
-        let mut fc = f.chunks_exact_mut(2);
-        let mut rest = 0;
-        for ((((fi, qi), vi), ki), ci) in (&mut fc)
-            .zip(q.chunks_exact(2))
-            .zip(v.chunks_exact(2))
-            .zip(kd.chunks_exact(2))
-            .zip(cd.chunks_exact(2))
-        {
-            let x = f64x2::new([fi[0], fi[1]])
-                - (f64x2::new([ki[0], ki[1]]) * f64x2::new([qi[0], qi[1]])
-                    + f64x2::new([ci[0], ci[1]]) * f64x2::new([vi[0], vi[1]]));
-            let x = x.to_array();
-            fi[0] = x[0];
-            fi[1] = x[1];
-            rest += 2;
-        }
-        for i in rest..n {
-            f[i] -= kd[i] * q[i] + cd[i] * v[i];
+        let two = |x: &[f64]| f64x2::new([x[0], x[1]]);
+        let tail = n - n % 2;
+        match f0 {
+            Some(f0) => {
+                let f0 = &f0[..n];
+                for (((((fi, bi), qi), vi), ki), ci) in f
+                    .chunks_exact_mut(2)
+                    .zip(f0.chunks_exact(2))
+                    .zip(q.chunks_exact(2))
+                    .zip(v.chunks_exact(2))
+                    .zip(kd.chunks_exact(2))
+                    .zip(cd.chunks_exact(2))
+                {
+                    let x = (two(bi) - (two(ki) * two(qi) + two(ci) * two(vi))).to_array();
+                    fi.copy_from_slice(&x);
+                }
+                for i in tail..n {
+                    f[i] = f0[i] - (kd[i] * q[i] + cd[i] * v[i]);
+                }
+            }
+            None => {
+                for ((((fi, qi), vi), ki), ci) in f
+                    .chunks_exact_mut(2)
+                    .zip(q.chunks_exact(2))
+                    .zip(v.chunks_exact(2))
+                    .zip(kd.chunks_exact(2))
+                    .zip(cd.chunks_exact(2))
+                {
+                    let x = (two(fi) - (two(ki) * two(qi) + two(ci) * two(vi))).to_array();
+                    fi.copy_from_slice(&x);
+                }
+                for i in tail..n {
+                    f[i] -= kd[i] * q[i] + cd[i] * v[i];
+                }
+            }
         }
         for p in &self.pairs {
             let (i, j) = (p.i as usize, p.j as usize);
@@ -1266,6 +1288,11 @@ impl Model {
             None => support_rows.clone(),
         };
         let n_state = mass.len();
+        assert!(
+            gyro.iter()
+                .all(|&(ix, iy, _, _)| ix < n_state && iy < n_state),
+            "gyroscopic DOFs inside the state"
+        );
         let mut inv_mass: Vec<f64> = mass.iter().map(|m| 1.0 / m).collect();
         if let Some(f) = &flex {
             f.unit_inverse_mass(&mut inv_mass);
@@ -1649,9 +1676,9 @@ impl Model {
     ) {
         let n = self.dof_count();
         // time-only forces (load, unbalance, faults), then the linear supports
-        acc[..n].copy_from_slice(&exc.dof_force);
         acc[n..].fill(0.0);
-        self.support_matrix.apply_negative(q, v, &mut acc[..n]);
+        self.support_matrix
+            .apply_negative_from(Some(&exc.dof_force), q, v, &mut acc[..n]);
         self.add_mesh_forces_of::<FROZEN>(exc, q, v, acc, mesh_out, frozen);
         let w = exc.sun_speed_rad_s;
         let al = exc.sun_accel_rad_s2;
@@ -1674,10 +1701,17 @@ impl Model {
             }
         }
         // gyroscopic moments: I_d θ̈x + I_p Ω θ̇y = M_x, I_d θ̈y − I_p Ω θ̇x = M_y
+        let (acc_n, v_n) = (&mut acc[..n], &v[..n]);
         for &(ix, iy, ip, ratio) in &self.gyro {
             let h = ip * ratio * w;
-            acc[ix] -= h * v[iy];
-            acc[iy] += h * v[ix];
+            debug_assert!(ix < n && iy < n);
+            // SAFETY: `Model::new` asserts every gyroscopic index below `dof_count()` = n,
+            // and both slices hold exactly n entries.
+            unsafe {
+                let (vx, vy) = (*v_n.get_unchecked(ix), *v_n.get_unchecked(iy));
+                *acc_n.get_unchecked_mut(ix) -= h * vy;
+                *acc_n.get_unchecked_mut(iy) += h * vx;
+            }
         }
         for (a, im) in acc[..n].iter_mut().zip(&self.inv_mass) {
             *a *= im;

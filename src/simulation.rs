@@ -569,7 +569,8 @@ impl Simulation {
             let (dq, dv) = ix.map_or((0.0, 0.0), |i| (self.q[i], self.v[i]));
             // body angles are relative to the carrier frame (0 for the carrier itself), so
             // every body's absolute angle, the carrier's included, adds the carrier angle
-            self.spin_angle[bi] = (self.body_angle[bi] + self.carrier_angle + dq).rem_euclid(TAU);
+            self.spin_angle[bi] =
+                crate::geometry::wrap_tau(self.body_angle[bi] + self.carrier_angle + dq);
             self.spin_speed[bi] = b.frame_speed_ratio * self.speed + wc + dv;
         }
     }

@@ -77,6 +77,9 @@ struct HousingRow {
     c: f64,
     /// Unit axis in the carrier frame (force direction, or moment axis).
     axis: [f64; 3],
+    /// Application point in the carrier frame [m] (the update uses `moment_arm`).
+    #[cfg_attr(not(test), allow(dead_code))]
+    point: [f64; 3],
     moment: bool,
     /// Moment about the casing centre per unit row force, carrier frame: the axis of a
     /// moment row, `p × axis` of a force row applied at `p` [m].
@@ -198,6 +201,7 @@ impl HousingPath {
                     k: r.stiffness,
                     c: r.damping,
                     axis: frame[k],
+                    point,
                     moment,
                     moment_arm: if moment {
                         frame[k]
@@ -301,7 +305,7 @@ impl HousingPath {
         self.angle_at = th;
         for (k, src) in self.sources.iter().enumerate() {
             if recompute_angles {
-                self.source_angle[k] = (src.angle + th).rem_euclid(TAU);
+                self.source_angle[k] = crate::geometry::wrap_tau(src.angle + th);
             }
             let sf = &mut self.source_force[k];
             *sf = rot(cs, sn, *sf);
@@ -341,6 +345,88 @@ pub fn path_weight(delta: f64, sigma: f64, floor: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The housing inputs as first written (each row's reaction rotated into the housing
+    /// frame and its moment taken about the rotated point), the definition that
+    /// `HousingPath::update` (sums in the carrier frame, rotated once) must reproduce.
+    fn reference_update(h: &mut HousingPath, s: &SampleView<'_>) {
+        let th = h.carrier_body.map_or(0.0, |i| s.spin_angle_rad[i]);
+        let (sn, cs) = th.sin_cos();
+        let mut f = [0.0; 3];
+        let mut m = [0.0; 3];
+        for sf in h.source_force.iter_mut() {
+            *sf = [0.0; 3];
+        }
+        for r in &h.rows {
+            let val = r.k * r.row.dot(s.displacement) + r.c * r.row.dot(s.velocity);
+            let axis = rot(cs, sn, r.axis);
+            if r.moment {
+                (0..3).for_each(|i| m[i] += val * axis[i]);
+            } else {
+                let fv = [val * axis[0], val * axis[1], val * axis[2]];
+                let mm = cross(rot(cs, sn, r.point), fv);
+                (0..3).for_each(|i| {
+                    f[i] += fv[i];
+                    m[i] += mm[i];
+                });
+                if let Some(k) = r.source {
+                    (0..3).for_each(|i| h.source_force[k][i] += fv[i]);
+                }
+            }
+        }
+        for (k, src) in h.sources.iter().enumerate() {
+            h.source_angle[k] = (src.angle + th).rem_euclid(TAU);
+            for &mi in &src.meshes {
+                let n = rot(cs, sn, h.mesh_normals[mi]);
+                let fm = s.mesh_force_n[mi];
+                (0..3).for_each(|i| h.source_force[k][i] -= fm * n[i]);
+            }
+        }
+        for i in 0..3 {
+            h.lin[i] = h.rigid[i].step(f[i] / h.inertia[i]);
+            h.ang[i] = h.rigid[3 + i].step(m[i] / h.inertia[3 + i]);
+        }
+    }
+
+    /// `HousingPath::update` equals the row-by-row definition to round-off, in the star
+    /// default (fixed carrier) and in the planetary arrangement after the carrier has turned
+    /// (the rotation into the housing frame is then not the identity).
+    #[test]
+    fn carrier_frame_sums_equal_the_row_by_row_reactions() {
+        use crate::config::GearboxConfig;
+        use crate::simulation::Simulation;
+        let star = GearboxConfig::embedded_default();
+        let mut planetary = star.clone();
+        planetary.gears.arrangement = Arrangement::Planetary;
+        planetary.solver.start_from_static_equilibrium = false;
+        for cfg in [star, planetary] {
+            let mut sim = Simulation::new(Model::new(&cfg).unwrap());
+            sim.advance(300, &mut |_: &SampleView<'_>| {}).unwrap();
+            let s = sim.view();
+            let h0 = sim.sensor_bank().unwrap().housing().clone();
+            let (mut a, mut b) = (h0.clone(), h0);
+            for _ in 0..3 {
+                a.update(&s);
+                reference_update(&mut b, &s);
+                assert_eq!(a.source_angle, b.source_angle);
+                let close = |x: &[f64], y: &[f64]| {
+                    let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    assert!(scale > 0.0);
+                    for (x, y) in x.iter().zip(y) {
+                        assert!((x - y).abs() <= 1e-12 * scale, "{x} vs {y}");
+                    }
+                };
+                close(&a.lin, &b.lin);
+                close(&a.ang, &b.ang);
+                let flat = |h: &HousingPath| h.source_force.concat();
+                close(&flat(&a), &flat(&b));
+            }
+            if cfg.gears.arrangement == Arrangement::Planetary {
+                let ci = a.carrier_body.unwrap();
+                assert!(s.spin_angle_rad[ci].abs() > 1e-3, "the carrier has turned");
+            }
+        }
+    }
 
     #[test]
     fn sdof_matches_static_gain_and_free_decay_rate() {
