@@ -88,6 +88,68 @@ struct HousingRow {
     source: Option<usize>,
 }
 
+/// Width of a [`HousingBlock`] window (a body's six DOFs).
+const BLOCK_WIDTH: usize = 6;
+
+/// The rows of one body (and source) that fit one contiguous window of the state, summed:
+/// `[F; M] = A q_w + B v_w` with `q_w`, `v_w` the window and `F`, `M` the carrier-frame
+/// force and moment about the casing centre of all those rows.
+#[derive(Debug, Clone, PartialEq)]
+struct HousingBlock {
+    /// First state index of the window.
+    start: usize,
+    /// Local source the rows' forces belong to, if any.
+    source: Option<usize>,
+    /// `A` (stiffness part), by output (F x, y, z, M x, y, z) and window entry.
+    kq: [[f64; BLOCK_WIDTH]; 6],
+    /// `B` (damping part).
+    cv: [[f64; BLOCK_WIDTH]; 6],
+}
+
+impl HousingBlock {
+    /// Adds `row`'s reaction (the window must hold it).
+    fn add(&mut self, r: &HousingRow) {
+        let fa = if r.moment { [0.0; 3] } else { r.axis };
+        for e in 0..r.row.len {
+            let col = r.row.idx[e] as usize - self.start;
+            let coef = r.row.coef[e];
+            for (o, (&d, &arm)) in fa.iter().zip(&r.moment_arm).enumerate() {
+                self.kq[o][col] += r.k * coef * d;
+                self.cv[o][col] += r.c * coef * d;
+                self.kq[3 + o][col] += r.k * coef * arm;
+                self.cv[3 + o][col] += r.c * coef * arm;
+            }
+        }
+    }
+
+    /// `[F; M]` at the window of `q`, `v` (which hold at least `start + BLOCK_WIDTH`).
+    #[inline(always)]
+    fn eval(&self, q: &[f64], v: &[f64]) -> [f64; 6] {
+        let qw: &[f64; BLOCK_WIDTH] = q[self.start..self.start + BLOCK_WIDTH]
+            .try_into()
+            .expect("window inside the state");
+        let vw: &[f64; BLOCK_WIDTH] = v[self.start..self.start + BLOCK_WIDTH]
+            .try_into()
+            .expect("window inside the state");
+        let (q0, q1, q2) = (lane(qw, 0), lane(qw, 2), lane(qw, 4));
+        let (v0, v1, v2) = (lane(vw, 0), lane(vw, 2), lane(vw, 4));
+        let mut out = [0.0; 6];
+        for (o, (a, b)) in out.iter_mut().zip(self.kq.iter().zip(&self.cv)) {
+            let acc = (lane(a, 0) * q0 + lane(b, 0) * v0)
+                + (lane(a, 2) * q1 + lane(b, 2) * v1)
+                + (lane(a, 4) * q2 + lane(b, 4) * v2);
+            *o = acc.reduce_add();
+        }
+        out
+    }
+}
+
+/// Entries `k, k + 1` of a window as one vector.
+#[inline(always)]
+fn lane(x: &[f64; BLOCK_WIDTH], k: usize) -> wide::f64x2 {
+    wide::f64x2::new([x[k], x[k + 1]])
+}
+
 /// A local source: a force entering the housing at an angle around the axis.
 #[derive(Debug, Clone, PartialEq)]
 struct LocalSource {
@@ -100,7 +162,13 @@ struct LocalSource {
 /// The housing: rigid casing on mounts (6 oscillators) plus the local path inputs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HousingPath {
+    /// All rows (the definition; evaluated through `blocks` and `loose`).
+    #[cfg_attr(not(test), allow(dead_code))]
     rows: Vec<HousingRow>,
+    /// The rows that fit a body window, summed per (window, source).
+    blocks: Vec<HousingBlock>,
+    /// The rows that fit no window (a row spanning two bodies), evaluated one by one.
+    loose: Vec<HousingRow>,
     sources: Vec<LocalSource>,
     mesh_normals: Vec<[f64; 3]>,
     carrier_body: Option<usize>,
@@ -242,8 +310,39 @@ impl HousingPath {
             let f = (ms[i] / inertia[i]).sqrt() / TAU;
             Sdof::new(f, h.mount_damping_ratio, fs)
         });
+        let n_state = model.dof_count();
+        let (mut blocks, mut loose) = (Vec::<HousingBlock>::new(), Vec::new());
+        for r in &rows {
+            let idx = &r.row.idx[..r.row.len];
+            let fits = n_state >= BLOCK_WIDTH && !idx.is_empty();
+            let start = idx.iter().min().map_or(0, |&i| {
+                (i as usize).min(n_state.saturating_sub(BLOCK_WIDTH))
+            });
+            if fits && idx.iter().all(|&i| (i as usize) < start + BLOCK_WIDTH) {
+                let b = match blocks
+                    .iter()
+                    .position(|b| b.start == start && b.source == r.source)
+                {
+                    Some(b) => b,
+                    None => {
+                        blocks.push(HousingBlock {
+                            start,
+                            source: r.source,
+                            kq: [[0.0; BLOCK_WIDTH]; 6],
+                            cv: [[0.0; BLOCK_WIDTH]; 6],
+                        });
+                        blocks.len() - 1
+                    }
+                };
+                blocks[b].add(r);
+            } else {
+                loose.push(r.clone());
+            }
+        }
         let n = sources.len();
         HousingPath {
+            blocks,
+            loose,
             rows,
             sources,
             mesh_normals: model.meshes().iter().map(|m| m.normal).collect(),
@@ -273,7 +372,8 @@ impl HousingPath {
     ///
     /// The row reactions are summed in the carrier frame and the sums rotated into the
     /// housing frame once (a rotation about the axis is linear and preserves cross products,
-    /// so `Σ R(v_r) = R(Σ v_r)` and `R p × R f = R (p × f)`).
+    /// so `Σ R(v_r) = R(Σ v_r)` and `R p × R f = R (p × f)`); the rows of one body window
+    /// and source are pre-summed into one 6 × 6 block pair (`[F; M] = A q_w + B v_w`).
     pub fn update(&mut self, s: &SampleView<'_>) {
         let th = self.carrier_body.map_or(0.0, |i| s.spin_angle_rad[i]);
         let (sn, cs) = th.sin_cos();
@@ -282,7 +382,19 @@ impl HousingPath {
         for sf in self.source_force.iter_mut() {
             *sf = [0.0; 3];
         }
-        for r in &self.rows {
+        for b in &self.blocks {
+            let out = b.eval(s.displacement, s.velocity);
+            for i in 0..3 {
+                f[i] += out[i];
+                m[i] += out[3 + i];
+            }
+            if let Some(k) = b.source {
+                for (acc, o) in self.source_force[k].iter_mut().zip(&out[..3]) {
+                    *acc += o;
+                }
+            }
+        }
+        for r in &self.loose {
             let (dq, dv) = r.row.dot2(s.displacement, s.velocity);
             let val = r.k * dq + r.c * dv;
             for (m, a) in m.iter_mut().zip(r.moment_arm) {
@@ -399,23 +511,32 @@ mod tests {
         let mut planetary = star.clone();
         planetary.gears.arrangement = Arrangement::Planetary;
         planetary.solver.start_from_static_equilibrium = false;
+        let close = |x: &[f64], y: &[f64]| {
+            let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(scale > 0.0);
+            for (x, y) in x.iter().zip(y) {
+                assert!((x - y).abs() <= 1e-12 * scale, "{x} vs {y}");
+            }
+        };
         for cfg in [star, planetary] {
             let mut sim = Simulation::new(Model::new(&cfg).unwrap());
             sim.advance(300, &mut |_: &SampleView<'_>| {}).unwrap();
             let s = sim.view();
             let h0 = sim.sensor_bank().unwrap().housing().clone();
+            // every row of these models fits a body window; the row-by-row path is checked
+            // by moving them all there
+            assert!(!h0.blocks.is_empty() && h0.loose.is_empty());
+            let mut c = h0.clone();
+            c.loose = c.rows.clone();
+            c.blocks.clear();
             let (mut a, mut b) = (h0.clone(), h0);
             for _ in 0..3 {
                 a.update(&s);
+                c.update(&s);
                 reference_update(&mut b, &s);
                 assert_eq!(a.source_angle, b.source_angle);
-                let close = |x: &[f64], y: &[f64]| {
-                    let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                    assert!(scale > 0.0);
-                    for (x, y) in x.iter().zip(y) {
-                        assert!((x - y).abs() <= 1e-12 * scale, "{x} vs {y}");
-                    }
-                };
+                close(&c.lin, &b.lin);
+                close(&c.ang, &b.ang);
                 close(&a.lin, &b.lin);
                 close(&a.ang, &b.ang);
                 let flat = |h: &HousingPath| h.source_force.concat();
