@@ -91,6 +91,9 @@ struct HousingRow {
 /// Width of a [`HousingBlock`] window (a body's six DOFs).
 const BLOCK_WIDTH: usize = 6;
 
+/// Fewest rows worth a [`HousingBlock`].
+const MIN_BLOCK_ROWS: usize = 4;
+
 /// The rows of one body (and source) that fit one contiguous window of the state, summed:
 /// `[F; M] = A q_w + B v_w` with `q_w`, `v_w` the window and `F`, `M` the carrier-frame
 /// force and moment about the casing centre of all those rows.
@@ -311,7 +314,10 @@ impl HousingPath {
             Sdof::new(f, h.mount_damping_ratio, fs)
         });
         let n_state = model.dof_count();
-        let (mut blocks, mut loose) = (Vec::<HousingBlock>::new(), Vec::new());
+        // group the rows by (window, source); a block (72 products per pair of windows)
+        // pays only for several rows (about 8 products each), the rest stay row by row
+        let mut groups: Vec<(usize, Option<usize>, Vec<HousingRow>)> = Vec::new();
+        let mut loose = Vec::new();
         for r in &rows {
             let idx = &r.row.idx[..r.row.len];
             let fits = n_state >= BLOCK_WIDTH && !idx.is_empty();
@@ -319,25 +325,28 @@ impl HousingPath {
                 (i as usize).min(n_state.saturating_sub(BLOCK_WIDTH))
             });
             if fits && idx.iter().all(|&i| (i as usize) < start + BLOCK_WIDTH) {
-                let b = match blocks
-                    .iter()
-                    .position(|b| b.start == start && b.source == r.source)
-                {
-                    Some(b) => b,
-                    None => {
-                        blocks.push(HousingBlock {
-                            start,
-                            source: r.source,
-                            kq: [[0.0; BLOCK_WIDTH]; 6],
-                            cv: [[0.0; BLOCK_WIDTH]; 6],
-                        });
-                        blocks.len() - 1
-                    }
-                };
-                blocks[b].add(r);
+                match groups.iter_mut().find(|g| g.0 == start && g.1 == r.source) {
+                    Some(g) => g.2.push(r.clone()),
+                    None => groups.push((start, r.source, vec![r.clone()])),
+                }
             } else {
                 loose.push(r.clone());
             }
+        }
+        let mut blocks = Vec::new();
+        for (start, source, members) in groups {
+            if members.len() < MIN_BLOCK_ROWS {
+                loose.extend(members);
+                continue;
+            }
+            let mut b = HousingBlock {
+                start,
+                source,
+                kq: [[0.0; BLOCK_WIDTH]; 6],
+                cv: [[0.0; BLOCK_WIDTH]; 6],
+            };
+            members.iter().for_each(|r| b.add(r));
+            blocks.push(b);
         }
         let n = sources.len();
         HousingPath {
