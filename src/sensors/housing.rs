@@ -532,9 +532,9 @@ mod tests {
             sim.advance(300, &mut |_: &SampleView<'_>| {}).unwrap();
             let s = sim.view();
             let h0 = sim.sensor_bank().unwrap().housing().clone();
-            // every row of these models fits a body window; the row-by-row path is checked
-            // by moving them all there
-            assert!(!h0.blocks.is_empty() && h0.loose.is_empty());
+            // blocks are in use (small groups stay row by row); the row-by-row path alone
+            // is checked by moving every row there
+            assert!(!h0.blocks.is_empty());
             let mut c = h0.clone();
             c.loose = c.rows.clone();
             c.blocks.clear();
