@@ -77,11 +77,80 @@ struct HousingRow {
     c: f64,
     /// Unit axis in the carrier frame (force direction, or moment axis).
     axis: [f64; 3],
-    /// Application point in the carrier frame [m].
+    /// Application point in the carrier frame [m] (the update uses `moment_arm`).
+    #[cfg_attr(not(test), allow(dead_code))]
     point: [f64; 3],
     moment: bool,
+    /// Moment about the casing centre per unit row force, carrier frame: the axis of a
+    /// moment row, `p × axis` of a force row applied at `p` [m].
+    moment_arm: [f64; 3],
     /// Local source (planet) it belongs to, if any.
     source: Option<usize>,
+}
+
+/// Width of a [`HousingBlock`] window (a body's six DOFs).
+const BLOCK_WIDTH: usize = 6;
+
+/// Fewest rows worth a [`HousingBlock`].
+const MIN_BLOCK_ROWS: usize = 4;
+
+/// The rows of one body (and source) that fit one contiguous window of the state, summed:
+/// `[F; M] = A q_w + B v_w` with `q_w`, `v_w` the window and `F`, `M` the carrier-frame
+/// force and moment about the casing centre of all those rows.
+#[derive(Debug, Clone, PartialEq)]
+struct HousingBlock {
+    /// First state index of the window.
+    start: usize,
+    /// Local source the rows' forces belong to, if any.
+    source: Option<usize>,
+    /// `A` (stiffness part), by output (F x, y, z, M x, y, z) and window entry.
+    kq: [[f64; BLOCK_WIDTH]; 6],
+    /// `B` (damping part).
+    cv: [[f64; BLOCK_WIDTH]; 6],
+}
+
+impl HousingBlock {
+    /// Adds `row`'s reaction (the window must hold it).
+    fn add(&mut self, r: &HousingRow) {
+        let fa = if r.moment { [0.0; 3] } else { r.axis };
+        for e in 0..r.row.len {
+            let col = r.row.idx[e] as usize - self.start;
+            let coef = r.row.coef[e];
+            for (o, (&d, &arm)) in fa.iter().zip(&r.moment_arm).enumerate() {
+                self.kq[o][col] += r.k * coef * d;
+                self.cv[o][col] += r.c * coef * d;
+                self.kq[3 + o][col] += r.k * coef * arm;
+                self.cv[3 + o][col] += r.c * coef * arm;
+            }
+        }
+    }
+
+    /// `[F; M]` at the window of `q`, `v` (which hold at least `start + BLOCK_WIDTH`).
+    #[inline(always)]
+    fn eval(&self, q: &[f64], v: &[f64]) -> [f64; 6] {
+        let qw: &[f64; BLOCK_WIDTH] = q[self.start..self.start + BLOCK_WIDTH]
+            .try_into()
+            .expect("window inside the state");
+        let vw: &[f64; BLOCK_WIDTH] = v[self.start..self.start + BLOCK_WIDTH]
+            .try_into()
+            .expect("window inside the state");
+        let (q0, q1, q2) = (lane(qw, 0), lane(qw, 2), lane(qw, 4));
+        let (v0, v1, v2) = (lane(vw, 0), lane(vw, 2), lane(vw, 4));
+        let mut out = [0.0; 6];
+        for (o, (a, b)) in out.iter_mut().zip(self.kq.iter().zip(&self.cv)) {
+            let acc = (lane(a, 0) * q0 + lane(b, 0) * v0)
+                + (lane(a, 2) * q1 + lane(b, 2) * v1)
+                + (lane(a, 4) * q2 + lane(b, 4) * v2);
+            *o = acc.reduce_add();
+        }
+        out
+    }
+}
+
+/// Entries `k, k + 1` of a window as one vector.
+#[inline(always)]
+fn lane(x: &[f64; BLOCK_WIDTH], k: usize) -> wide::f64x2 {
+    wide::f64x2::new([x[k], x[k + 1]])
 }
 
 /// A local source: a force entering the housing at an angle around the axis.
@@ -96,7 +165,13 @@ struct LocalSource {
 /// The housing: rigid casing on mounts (6 oscillators) plus the local path inputs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HousingPath {
+    /// All rows (the definition; evaluated through `blocks` and `loose`).
+    #[cfg_attr(not(test), allow(dead_code))]
     rows: Vec<HousingRow>,
+    /// The rows that fit a body window, summed per (window, source).
+    blocks: Vec<HousingBlock>,
+    /// The rows that fit no window (a row spanning two bodies), evaluated one by one.
+    loose: Vec<HousingRow>,
     sources: Vec<LocalSource>,
     mesh_normals: Vec<[f64; 3]>,
     carrier_body: Option<usize>,
@@ -113,6 +188,8 @@ pub struct HousingPath {
     pub source_force: Vec<[f64; 3]>,
     /// Sensor mounting radius [m].
     pub radius_m: f64,
+    /// Carrier angle at which `source_angle` was last computed (NaN: not yet).
+    angle_at: f64,
 }
 
 fn rot(c: f64, s: f64, v: [f64; 3]) -> [f64; 3] {
@@ -189,13 +266,19 @@ impl HousingPath {
                     "ry" => (1, true),
                     _ => continue, // rz: torsional, not into the housing here
                 };
+                let point = [centre[0], centre[1], centre[2] + axial];
                 rows.push(HousingRow {
                     row: r.row,
                     k: r.stiffness,
                     c: r.damping,
                     axis: frame[k],
-                    point: [centre[0], centre[1], centre[2] + axial],
+                    point,
                     moment,
+                    moment_arm: if moment {
+                        frame[k]
+                    } else {
+                        cross(point, frame[k])
+                    },
                     source,
                 });
             }
@@ -230,8 +313,45 @@ impl HousingPath {
             let f = (ms[i] / inertia[i]).sqrt() / TAU;
             Sdof::new(f, h.mount_damping_ratio, fs)
         });
+        let n_state = model.dof_count();
+        // group the rows by (window, source); a block (72 products per pair of windows)
+        // pays only for several rows (about 8 products each), the rest stay row by row
+        let mut groups: Vec<(usize, Option<usize>, Vec<HousingRow>)> = Vec::new();
+        let mut loose = Vec::new();
+        for r in &rows {
+            let idx = &r.row.idx[..r.row.len];
+            let fits = n_state >= BLOCK_WIDTH && !idx.is_empty();
+            let start = idx.iter().min().map_or(0, |&i| {
+                (i as usize).min(n_state.saturating_sub(BLOCK_WIDTH))
+            });
+            if fits && idx.iter().all(|&i| (i as usize) < start + BLOCK_WIDTH) {
+                match groups.iter_mut().find(|g| g.0 == start && g.1 == r.source) {
+                    Some(g) => g.2.push(r.clone()),
+                    None => groups.push((start, r.source, vec![r.clone()])),
+                }
+            } else {
+                loose.push(r.clone());
+            }
+        }
+        let mut blocks = Vec::new();
+        for (start, source, members) in groups {
+            if members.len() < MIN_BLOCK_ROWS {
+                loose.extend(members);
+                continue;
+            }
+            let mut b = HousingBlock {
+                start,
+                source,
+                kq: [[0.0; BLOCK_WIDTH]; 6],
+                cv: [[0.0; BLOCK_WIDTH]; 6],
+            };
+            members.iter().for_each(|r| b.add(r));
+            blocks.push(b);
+        }
         let n = sources.len();
         HousingPath {
+            blocks,
+            loose,
             rows,
             sources,
             mesh_normals: model.meshes().iter().map(|m| m.normal).collect(),
@@ -246,6 +366,7 @@ impl HousingPath {
             source_angle: vec![0.0; n],
             source_force: vec![[0.0; 3]; n],
             radius_m: h.sensor_radius_m,
+            angle_at: f64::NAN,
         }
     }
 
@@ -257,6 +378,11 @@ impl HousingPath {
     }
 
     /// Evaluates the housing inputs of sample `s` and advances the casing one sample.
+    ///
+    /// The row reactions are summed in the carrier frame and the sums rotated into the
+    /// housing frame once (a rotation about the axis is linear and preserves cross products,
+    /// so `Σ R(v_r) = R(Σ v_r)` and `R p × R f = R (p × f)`); the rows of one body window
+    /// and source are pre-summed into one 6 × 6 block pair (`[F; M] = A q_w + B v_w`).
     pub fn update(&mut self, s: &SampleView<'_>) {
         let th = self.carrier_body.map_or(0.0, |i| s.spin_angle_rad[i]);
         let (sn, cs) = th.sin_cos();
@@ -265,20 +391,28 @@ impl HousingPath {
         for sf in self.source_force.iter_mut() {
             *sf = [0.0; 3];
         }
-        for r in &self.rows {
-            let val = r.k * r.row.dot(s.displacement) + r.c * r.row.dot(s.velocity);
-            let axis = rot(cs, sn, r.axis);
-            if r.moment {
-                for i in 0..3 {
-                    m[i] += val * axis[i];
+        for b in &self.blocks {
+            let out = b.eval(s.displacement, s.velocity);
+            for i in 0..3 {
+                f[i] += out[i];
+                m[i] += out[3 + i];
+            }
+            if let Some(k) = b.source {
+                for (acc, o) in self.source_force[k].iter_mut().zip(&out[..3]) {
+                    *acc += o;
                 }
-            } else {
-                let fv = [val * axis[0], val * axis[1], val * axis[2]];
-                let p = rot(cs, sn, r.point);
-                let mm = cross(p, fv);
+            }
+        }
+        for r in &self.loose {
+            let (dq, dv) = r.row.dot2(s.displacement, s.velocity);
+            let val = r.k * dq + r.c * dv;
+            for (m, a) in m.iter_mut().zip(r.moment_arm) {
+                *m += val * a;
+            }
+            if !r.moment {
+                let fv = [val * r.axis[0], val * r.axis[1], val * r.axis[2]];
                 for i in 0..3 {
                     f[i] += fv[i];
-                    m[i] += mm[i];
                 }
                 if let Some(k) = r.source {
                     for (acc, f) in self.source_force[k].iter_mut().zip(fv) {
@@ -287,13 +421,20 @@ impl HousingPath {
                 }
             }
         }
+        let (f, m) = (rot(cs, sn, f), rot(cs, sn, m));
+        let recompute_angles = th.to_bits() != self.angle_at.to_bits();
+        self.angle_at = th;
         for (k, src) in self.sources.iter().enumerate() {
-            self.source_angle[k] = (src.angle + th).rem_euclid(TAU);
+            if recompute_angles {
+                self.source_angle[k] = crate::geometry::wrap_tau(src.angle + th);
+            }
+            let sf = &mut self.source_force[k];
+            *sf = rot(cs, sn, *sf);
             for &mi in &src.meshes {
                 // force on the ring is −F n (n: force on the planet)
                 let n = rot(cs, sn, self.mesh_normals[mi]);
                 let fm = s.mesh_force_n[mi];
-                for (acc, ni) in self.source_force[k].iter_mut().zip(n) {
+                for (acc, ni) in sf.iter_mut().zip(n) {
                     *acc -= fm * ni;
                 }
             }
@@ -325,6 +466,97 @@ pub fn path_weight(delta: f64, sigma: f64, floor: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The housing inputs as first written (each row's reaction rotated into the housing
+    /// frame and its moment taken about the rotated point), the definition that
+    /// `HousingPath::update` (sums in the carrier frame, rotated once) must reproduce.
+    fn reference_update(h: &mut HousingPath, s: &SampleView<'_>) {
+        let th = h.carrier_body.map_or(0.0, |i| s.spin_angle_rad[i]);
+        let (sn, cs) = th.sin_cos();
+        let mut f = [0.0; 3];
+        let mut m = [0.0; 3];
+        for sf in h.source_force.iter_mut() {
+            *sf = [0.0; 3];
+        }
+        for r in &h.rows {
+            let val = r.k * r.row.dot(s.displacement) + r.c * r.row.dot(s.velocity);
+            let axis = rot(cs, sn, r.axis);
+            if r.moment {
+                (0..3).for_each(|i| m[i] += val * axis[i]);
+            } else {
+                let fv = [val * axis[0], val * axis[1], val * axis[2]];
+                let mm = cross(rot(cs, sn, r.point), fv);
+                (0..3).for_each(|i| {
+                    f[i] += fv[i];
+                    m[i] += mm[i];
+                });
+                if let Some(k) = r.source {
+                    (0..3).for_each(|i| h.source_force[k][i] += fv[i]);
+                }
+            }
+        }
+        for (k, src) in h.sources.iter().enumerate() {
+            h.source_angle[k] = (src.angle + th).rem_euclid(TAU);
+            for &mi in &src.meshes {
+                let n = rot(cs, sn, h.mesh_normals[mi]);
+                let fm = s.mesh_force_n[mi];
+                (0..3).for_each(|i| h.source_force[k][i] -= fm * n[i]);
+            }
+        }
+        for i in 0..3 {
+            h.lin[i] = h.rigid[i].step(f[i] / h.inertia[i]);
+            h.ang[i] = h.rigid[3 + i].step(m[i] / h.inertia[3 + i]);
+        }
+    }
+
+    /// `HousingPath::update` equals the row-by-row definition to round-off, in the star
+    /// default (fixed carrier) and in the planetary arrangement after the carrier has turned
+    /// (the rotation into the housing frame is then not the identity).
+    #[test]
+    fn carrier_frame_sums_equal_the_row_by_row_reactions() {
+        use crate::config::GearboxConfig;
+        use crate::simulation::Simulation;
+        let star = GearboxConfig::embedded_default();
+        let mut planetary = star.clone();
+        planetary.gears.arrangement = Arrangement::Planetary;
+        planetary.solver.start_from_static_equilibrium = false;
+        let close = |x: &[f64], y: &[f64]| {
+            let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(scale > 0.0);
+            for (x, y) in x.iter().zip(y) {
+                assert!((x - y).abs() <= 1e-12 * scale, "{x} vs {y}");
+            }
+        };
+        for cfg in [star, planetary] {
+            let mut sim = Simulation::new(Model::new(&cfg).unwrap());
+            sim.advance(300, &mut |_: &SampleView<'_>| {}).unwrap();
+            let s = sim.view();
+            let h0 = sim.sensor_bank().unwrap().housing().clone();
+            // blocks are in use (small groups stay row by row); the row-by-row path alone
+            // is checked by moving every row there
+            assert!(!h0.blocks.is_empty());
+            let mut c = h0.clone();
+            c.loose = c.rows.clone();
+            c.blocks.clear();
+            let (mut a, mut b) = (h0.clone(), h0);
+            for _ in 0..3 {
+                a.update(&s);
+                c.update(&s);
+                reference_update(&mut b, &s);
+                assert_eq!(a.source_angle, b.source_angle);
+                close(&c.lin, &b.lin);
+                close(&c.ang, &b.ang);
+                close(&a.lin, &b.lin);
+                close(&a.ang, &b.ang);
+                let flat = |h: &HousingPath| h.source_force.concat();
+                close(&flat(&a), &flat(&b));
+            }
+            if cfg.gears.arrangement == Arrangement::Planetary {
+                let ci = a.carrier_body.unwrap();
+                assert!(s.spin_angle_rad[ci].abs() > 1e-3, "the carrier has turned");
+            }
+        }
+    }
 
     #[test]
     fn sdof_matches_static_gain_and_free_decay_rate() {
