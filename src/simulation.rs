@@ -7,10 +7,10 @@
 //! interval, and the nominal angles (mesh angle, body angles) are integrated from the speed in
 //! force, so mesh phase and frequency follow run-ups and coast-downs.
 
-use std::f64::consts::TAU;
 
 use crate::config::{ConfigError, GearboxConfig, SolverMethod};
 use crate::faults::FaultState;
+use crate::geometry::wrap_tau;
 use crate::mesh::{ContactState, HarmonicBasis};
 use crate::model::{Excitation, MeshOutputs, Model, mesh_branch};
 use crate::outputs::Energies;
@@ -747,17 +747,16 @@ impl Simulation {
             self.v_prev.copy_from_slice(&self.v);
             // nominal angles and inputs at the interval end
             let dphi = iv.dphi(dt);
-            let mesh_end = (self.mesh_angle + self.model.mesh_angle_ratio() * dphi).rem_euclid(TAU);
+            let mesh_end = wrap_tau(self.mesh_angle + self.model.mesh_angle_ratio() * dphi);
             for ((e, ang), b) in self
                 .end_angle
                 .iter_mut()
                 .zip(&self.body_angle)
                 .zip(self.model.bodies())
             {
-                *e = (*ang + b.frame_speed_ratio * dphi).rem_euclid(TAU);
+                *e = wrap_tau(*ang + b.frame_speed_ratio * dphi);
             }
-            let carrier_end =
-                (self.carrier_angle + self.model.ratios().carrier * dphi).rem_euclid(TAU);
+            let carrier_end = wrap_tau(self.carrier_angle + self.model.ratios().carrier * dphi);
             let (speed_end, torque_end) = (self.speed + dw, self.torque + dtq);
             let time_end = (self.index + 1) as f64 * dt;
             let steady = iv.alpha == 0.0 && iv.tdot == 0.0;
