@@ -7,7 +7,6 @@
 //! interval, and the nominal angles (mesh angle, body angles) are integrated from the speed in
 //! force, so mesh phase and frequency follow run-ups and coast-downs.
 
-
 use crate::config::{ConfigError, GearboxConfig, SolverMethod};
 use crate::faults::FaultState;
 use crate::geometry::wrap_tau;

@@ -87,7 +87,6 @@ pub const MERSON: Tableau = Tableau {
 pub struct FixedRk {
     tableau: Tableau,
     qt: Vec<f64>,
-    vt: Vec<f64>,
     /// Stage velocities `V_i` (stage `i` at `i n`, from stage 2).
     sv: Vec<f64>,
     /// Stage accelerations `A_i`.
@@ -104,7 +103,6 @@ impl FixedRk {
         FixedRk {
             tableau,
             qt: vec![0.0; n],
-            vt: vec![0.0; n],
             sv: vec![0.0; n * tableau.stages],
             sa: vec![0.0; n * tableau.stages],
         }
@@ -144,45 +142,82 @@ impl FixedRk {
         let (q0, v0, a0) = start;
         let n = q0.len();
         let tab = self.tableau;
+        let empty: &[f64] = &[];
         for i in 1..tab.stages {
-            // Q_i = q0 + h Σ a_ij V_j, V_i = v0 + h Σ a_ij A_j (V_1 = v0, A_1 = a0)
-            self.qt.copy_from_slice(q0);
-            self.vt.copy_from_slice(v0);
+            // Q_i = q0 + h Σ a_ij V_j, V_i = v0 + h Σ a_ij A_j (V_1 = v0, A_1 = a0), one pass
+            // each; V_i goes straight into its stage slot
+            let (sv_done, sv_rest) = self.sv.split_at_mut(i * n);
+            let (sa_done, sa_rest) = self.sa.split_at_mut(i * n);
+            let (mut tq, mut tv) = ([(0.0, empty); MAX_STAGES], [(0.0, empty); MAX_STAGES]);
+            let mut m = 0;
             for j in 0..i {
                 let w = h * tab.a[i][j];
-                if w == 0.0 {
-                    continue;
+                if w != 0.0 {
+                    let (vj, aj) = if j == 0 {
+                        (v0, a0)
+                    } else {
+                        (&sv_done[j * n..(j + 1) * n], &sa_done[j * n..(j + 1) * n])
+                    };
+                    tq[m] = (w, vj);
+                    tv[m] = (w, aj);
+                    m += 1;
                 }
-                let (vj, aj) = if j == 0 {
-                    (v0, a0)
-                } else {
-                    (&self.sv[j * n..(j + 1) * n], &self.sa[j * n..(j + 1) * n])
-                };
-                axpy(w, vj, &mut self.qt);
-                axpy(w, aj, &mut self.vt);
             }
-            self.sv[i * n..(i + 1) * n].copy_from_slice(&self.vt);
+            let vi = &mut sv_rest[..n];
+            combine(&mut self.qt, q0, &tq[..m]);
+            combine(vi, v0, &tv[..m]);
             let t = if tab.c[i] == 1.0 {
                 t_end
             } else {
                 tau + tab.c[i] * h
             };
-            f(t, &self.qt, &self.vt, &mut self.sa[i * n..(i + 1) * n]);
+            f(t, &self.qt, vi, &mut sa_rest[..n]);
         }
-        q.copy_from_slice(q0);
-        v.copy_from_slice(v0);
+        let (mut tq, mut tv) = ([(0.0, empty); MAX_STAGES], [(0.0, empty); MAX_STAGES]);
+        let mut m = 0;
         for j in 0..tab.stages {
             let w = h * tab.b[j];
-            if w == 0.0 {
-                continue;
+            if w != 0.0 {
+                let (vj, aj) = if j == 0 {
+                    (v0, a0)
+                } else {
+                    (&self.sv[j * n..(j + 1) * n], &self.sa[j * n..(j + 1) * n])
+                };
+                tq[m] = (w, vj);
+                tv[m] = (w, aj);
+                m += 1;
             }
-            let (vj, aj) = if j == 0 {
-                (v0, a0)
-            } else {
-                (&self.sv[j * n..(j + 1) * n], &self.sa[j * n..(j + 1) * n])
-            };
-            axpy(w, vj, q);
-            axpy(w, aj, v);
+        }
+        combine(q, q0, &tq[..m]);
+        combine(v, v0, &tv[..m]);
+    }
+}
+
+/// `out = base + Σ w_j x_j` (summed left to right) in one pass over the vectors.
+#[inline(always)]
+fn combine(out: &mut [f64], base: &[f64], terms: &[(f64, &[f64])]) {
+    match *terms {
+        [] => out.copy_from_slice(base),
+        [(w0, x0)] => {
+            for ((o, b), a) in out.iter_mut().zip(base).zip(x0) {
+                *o = b + w0 * a;
+            }
+        }
+        [(w0, x0), (w1, x1)] => {
+            for (((o, b), a), c) in out.iter_mut().zip(base).zip(x0).zip(x1) {
+                *o = b + w0 * a + w1 * c;
+            }
+        }
+        [(w0, x0), (w1, x1), (w2, x2)] => {
+            for ((((o, b), a), c), d) in out.iter_mut().zip(base).zip(x0).zip(x1).zip(x2) {
+                *o = b + w0 * a + w1 * c + w2 * d;
+            }
+        }
+        _ => {
+            out.copy_from_slice(base);
+            for &(w, x) in terms {
+                axpy(w, x, out);
+            }
         }
     }
 }
