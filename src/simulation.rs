@@ -850,13 +850,22 @@ impl Simulation {
             self.speed = speed_end;
             self.torque = torque_end;
             self.time_s = time_end;
-            // health check before anything leaves
-            if let Some((i, x)) = self
-                .q
-                .iter()
-                .chain(self.v.iter())
-                .enumerate()
-                .find(|(_, x)| !x.is_finite())
+            // health check before anything leaves: one branch-free pass (a NaN fails the
+            // `<=`), the offending DOF searched only when it fails
+            let healthy =
+                self.q.iter().zip(&self.v).zip(&self.runaway_scale).fold(
+                    true,
+                    |ok, ((q, v), scale)| {
+                        ok & (q.abs() <= runaway * scale) & (v.abs() < f64::INFINITY)
+                    },
+                );
+            if !healthy
+                && let Some((i, x)) = self
+                    .q
+                    .iter()
+                    .chain(self.v.iter())
+                    .enumerate()
+                    .find(|(_, x)| !x.is_finite())
             {
                 let _ = x;
                 let dof = self.model.dof_labels()[i % self.q.len()].clone();
@@ -864,11 +873,12 @@ impl Simulation {
                 self.rollback();
                 return Err(SimError::NonFinite { time_s, dof });
             }
-            if let Some((i, x)) = self
-                .q
-                .iter()
-                .enumerate()
-                .find(|(i, x)| x.abs() > runaway * self.runaway_scale[*i])
+            if !healthy
+                && let Some((i, x)) = self
+                    .q
+                    .iter()
+                    .enumerate()
+                    .find(|(i, x)| x.abs() > runaway * self.runaway_scale[*i])
             {
                 let (dof, value, time_s) = (self.model.dof_labels()[i].clone(), *x, self.time_s);
                 self.rollback();
@@ -884,7 +894,11 @@ impl Simulation {
                 let t = self.time_s;
                 self.evaluate_end_at(t);
             }
-            if self.a.iter().any(|x| !x.is_finite()) {
+            if !self
+                .a
+                .iter()
+                .fold(true, |ok, x| ok & (x.abs() < f64::INFINITY))
+            {
                 let time_s = self.time_s;
                 self.rollback();
                 return Err(SimError::NonFinite {

@@ -401,3 +401,30 @@ fn runaway_state_is_reported_and_never_output() {
     );
     assert!(max_seen <= 1e-4 * 100.0);
 }
+
+#[test]
+fn non_finite_state_is_reported_and_never_output() {
+    // a NaN velocity in one DOF (as an overflow would leave it): the first sample fails,
+    // the error names a DOF, and the sink never sees a sample
+    let cfg = GearboxConfig::embedded_default();
+    let mut sim = Simulation::new(Model::new(&cfg).unwrap());
+    sim.advance(64, &mut gearbox_twin::simulation::NullSink).unwrap();
+    let q = sim.view().displacement.to_vec();
+    let mut v = sim.view().velocity.to_vec();
+    v[7] = f64::NAN;
+    sim.set_state(&q, &v);
+    let mut seen = 0;
+    let r = sim.advance(10, &mut |_: &SampleView<'_>| seen += 1);
+    match r {
+        Err(gearbox_twin::SimError::NonFinite { dof, .. }) => {
+            assert!(sim.model().dof_labels().contains(&dof), "{dof}")
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(seen, 0);
+    // a finite but runaway-free state is accepted again afterwards
+    v[7] = 0.0;
+    sim.set_state(&q, &v);
+    sim.advance(10, &mut |_: &SampleView<'_>| seen += 1).unwrap();
+    assert_eq!(seen, 10);
+}
