@@ -408,7 +408,8 @@ fn non_finite_state_is_reported_and_never_output() {
     // the error names a DOF, and the sink never sees a sample
     let cfg = GearboxConfig::embedded_default();
     let mut sim = Simulation::new(Model::new(&cfg).unwrap());
-    sim.advance(64, &mut gearbox_twin::simulation::NullSink).unwrap();
+    sim.advance(64, &mut gearbox_twin::simulation::NullSink)
+        .unwrap();
     let q = sim.view().displacement.to_vec();
     let mut v = sim.view().velocity.to_vec();
     v[7] = f64::NAN;
@@ -425,6 +426,7 @@ fn non_finite_state_is_reported_and_never_output() {
     // a finite but runaway-free state is accepted again afterwards
     v[7] = 0.0;
     sim.set_state(&q, &v);
-    sim.advance(10, &mut |_: &SampleView<'_>| seen += 1).unwrap();
+    sim.advance(10, &mut |_: &SampleView<'_>| seen += 1)
+        .unwrap();
     assert_eq!(seen, 10);
 }
