@@ -121,6 +121,12 @@ impl HarmonicBasis {
     #[inline]
     pub fn set(&mut self, phi: f64, order: usize) {
         let (s1, c1) = phi.sin_cos();
+        self.set_sin_cos(s1, c1, order);
+    }
+
+    /// Recomputes in place from `sin Φ`, `cos Φ` given (e.g. by angle addition).
+    #[inline]
+    pub fn set_sin_cos(&mut self, s1: f64, c1: f64, order: usize) {
         self.sin[0] = 0.0;
         self.cos[0] = 1.0;
         for j in 1..=order.min(MAX_HARMONICS) {

@@ -1516,6 +1516,33 @@ impl Model {
         self.fill_time_terms(exc);
     }
 
+    /// [`Model::excitation_into`] with the sin/cos of the angles given: `mesh_sin_cos` of
+    /// `mesh_angle` and `body_sin_cos(i)` of `body_angles[i]` (asked only for the bodies with
+    /// unbalance), e.g. by angle addition from the sample start (the simulation's stage
+    /// times). Equal to [`Model::excitation_into`] to the round-off of the given values.
+    #[allow(clippy::too_many_arguments)]
+    pub fn excitation_into_with_sin_cos(
+        &self,
+        exc: &mut Excitation,
+        t: f64,
+        w: f64,
+        alpha: f64,
+        load: f64,
+        (mesh_angle, mesh_sin_cos): (f64, (f64, f64)),
+        body_angles: &[f64],
+        body_sin_cos: impl Fn(usize) -> (f64, f64),
+    ) {
+        exc.time_s = t;
+        exc.sun_speed_rad_s = w;
+        exc.sun_accel_rad_s2 = alpha;
+        exc.load_torque_n_m = load;
+        exc.mesh_angle_rad = mesh_angle;
+        exc.basis
+            .set_sin_cos(mesh_sin_cos.0, mesh_sin_cos.1, self.max_order);
+        exc.body_angle_rad.copy_from_slice(body_angles);
+        self.fill_time_terms_with(exc, |bi, _| body_sin_cos(bi));
+    }
+
     /// Computes the time-only terms of `exc` from its time, speed, acceleration, load and
     /// angles, once per distinct stage time rather than in every right-hand side:
     /// - the unbalance forces `U [ω² cos φ + ω̇ sin φ, ω² sin φ − ω̇ cos φ]` at each body's
@@ -1526,20 +1553,33 @@ impl Model {
     ///   backlash with its fault change;
     /// - the generalized force of the load torque, the unbalance and the fault forces.
     pub fn fill_time_terms(&self, exc: &mut Excitation) {
+        let mut last = f64::NAN;
+        let mut sc = (0.0, 1.0);
+        self.fill_time_terms_with(exc, |_, ang| {
+            if ang != last {
+                sc = ang.sin_cos();
+                last = ang;
+            }
+            sc
+        });
+    }
+
+    /// [`Model::fill_time_terms`] with `sin_cos(body, angle)` giving the sin/cos of each
+    /// unbalanced body's nominal angle.
+    #[inline]
+    fn fill_time_terms_with(
+        &self,
+        exc: &mut Excitation,
+        mut sin_cos: impl FnMut(usize, f64) -> (f64, f64),
+    ) {
         let w = exc.sun_speed_rad_s;
         let al = exc.sun_accel_rad_s2;
-        let mut last = f64::NAN;
-        let (mut s0, mut c0) = (0.0, 1.0);
         for (bi, b) in self.bodies.iter().enumerate() {
             if b.unbalance_kg_m == 0.0 {
                 exc.unbalance_force_n[bi] = [0.0, 0.0];
                 continue;
             }
-            let ang = exc.body_angle_rad[bi];
-            if ang != last {
-                (s0, c0) = ang.sin_cos();
-                last = ang;
-            }
+            let (s0, c0) = sin_cos(bi, exc.body_angle_rad[bi]);
             let (sp, cp) = b.unbalance_phase_sin_cos;
             let (s, c) = (s0 * cp + c0 * sp, c0 * cp - s0 * sp);
             let wb = b.frame_speed_ratio * w;

@@ -7,7 +7,6 @@
 //! interval, and the nominal angles (mesh angle, body angles) are integrated from the speed in
 //! force, so mesh phase and frequency follow run-ups and coast-downs.
 
-
 use crate::config::{ConfigError, GearboxConfig, SolverMethod};
 use crate::faults::FaultState;
 use crate::geometry::wrap_tau;
@@ -15,6 +14,10 @@ use crate::mesh::{ContactState, HarmonicBasis};
 use crate::model::{Excitation, MeshOutputs, Model, mesh_branch};
 use crate::outputs::Energies;
 use crate::sensors::{SensorBank, SensorChannel};
+mod stage_trig;
+
+use stage_trig::StageTrig;
+
 use crate::solver::{Dopri5, EventRk, EventStats, MERSON, Mode, RK4, SwitchedSystem, Tableau};
 
 /// Operating inputs.
@@ -176,6 +179,8 @@ pub struct Simulation {
     refine_until: u64,
     /// Scratch mesh-angle basis of the contact switching functions.
     switch_basis: HarmonicBasis,
+    /// sin/cos of the nominal angles at the stage times ([`StageTrig`]).
+    trig: StageTrig,
     dopri: Option<Dopri5>,
     vibration: Vec<f64>,
     spin_angle: Vec<f64>,
@@ -204,7 +209,10 @@ impl Interval {
 }
 
 /// The excitation at `tau` into the interval that starts at `time0` with mesh angle `mesh0`
-/// and body angles `angles0`; `angles` is scratch for the stage's body angles.
+/// and body angles `angles0`; `angles` is scratch for the stage's body angles. With `trig`
+/// (begun at `mesh0`, `angles0` by [`StageTrig::begin_sample`]) the sin/cos of the stage
+/// angles come by angle addition from the sample start, else from `sin_cos` of the angles
+/// (the same to round-off).
 #[allow(clippy::too_many_arguments)]
 fn excitation_at(
     model: &Model,
@@ -215,20 +223,30 @@ fn excitation_at(
     mesh0: f64,
     angles0: &[f64],
     tau: f64,
+    trig: Option<&mut StageTrig>,
 ) {
     let dphi = iv.dphi(tau);
     for ((a, a0), b) in angles.iter_mut().zip(angles0).zip(model.bodies()) {
         *a = a0 + b.frame_speed_ratio * dphi;
     }
-    model.excitation_into(
-        exc,
-        time0 + tau,
-        iv.w0 + iv.alpha * tau,
-        iv.alpha,
-        iv.t0 + iv.tdot * tau,
-        mesh0 + model.mesh_angle_ratio() * dphi,
-        angles,
-    );
+    let (t, w, load) = (time0 + tau, iv.w0 + iv.alpha * tau, iv.t0 + iv.tdot * tau);
+    let mesh = mesh0 + model.mesh_angle_ratio() * dphi;
+    match trig {
+        Some(tr) => {
+            tr.stage(dphi);
+            model.excitation_into_with_sin_cos(
+                exc,
+                t,
+                w,
+                iv.alpha,
+                load,
+                (mesh, tr.mesh()),
+                angles,
+                |bi| tr.body(bi),
+            );
+        }
+        None => model.excitation_into(exc, t, w, iv.alpha, load, mesh, angles),
+    }
 }
 
 /// The fixed-step method and its steps per output sample for `solver.method` and
@@ -344,6 +362,8 @@ struct SampleRhs<'a> {
     end: Option<EndPoint<'a>>,
     /// Scratch mesh-angle basis of the switching functions.
     basis: &'a mut HarmonicBasis,
+    /// sin/cos of the stage angles, begun at `mesh0`, `angles0`.
+    trig: &'a mut StageTrig,
 }
 
 impl SampleRhs<'_> {
@@ -359,6 +379,7 @@ impl SampleRhs<'_> {
                 self.mesh0,
                 self.angles0,
                 tau,
+                Some(self.trig),
             );
             self.last_tau = tau;
         }
@@ -384,6 +405,7 @@ impl SwitchedSystem for SampleRhs<'_> {
                     e.mesh_angle,
                     e.angles,
                     0.0,
+                    None,
                 );
                 self.last_tau = f64::NAN;
                 self.model.accelerations(self.exc, q, v, a, self.out);
@@ -464,6 +486,7 @@ impl Simulation {
             end_angle: vec![0.0; nb],
             refine_until: 0,
             switch_basis: HarmonicBasis::new(0.0, 0),
+            trig: StageTrig::new(&model),
             dopri: None,
             vibration: vec![0.0; vib_dofs.len()],
             spin_angle: vec![0.0; nb],
@@ -515,6 +538,7 @@ impl Simulation {
         }
         self.steps = steps;
         self.rattle_steps = rattle_steps;
+        self.trig = StageTrig::new(&self.model);
     }
 
     /// Back to t = 0 at the config's initial operating point.
@@ -694,6 +718,7 @@ impl Simulation {
             self.mesh_angle,
             &self.body_angle,
             0.0,
+            None,
         );
         self.evaluate_end();
     }
@@ -769,7 +794,7 @@ impl Simulation {
                 let mut last_tau = f64::NAN;
                 let mut f = |tau: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
                     if tau != last_tau {
-                        excitation_at(model, exc, angles, &iv, t0, mesh0, angles0, tau);
+                        excitation_at(model, exc, angles, &iv, t0, mesh0, angles0, tau, None);
                         last_tau = tau;
                     }
                     model.accelerations(exc, q, v, a, scratch);
@@ -794,7 +819,9 @@ impl Simulation {
                     out: &mut self.mesh_out,
                     end: None,
                     basis: &mut self.switch_basis,
+                    trig: &mut self.trig,
                 };
+                sys.trig.begin_sample(mesh0, &self.body_angle);
                 // while the meshes rattle (contact events in the last CONTACT_HOLD_SAMPLES
                 // samples) the step is refined: the short contact pulses need it
                 let (stepper, substeps) = if self.index < self.refine_until {
@@ -840,6 +867,7 @@ impl Simulation {
                         &mut self.modes,
                     );
                 }
+                sys.trig.end_sample(dphi, mesh_end, &self.end_angle);
                 if stepper.stats.steps_with_events != events_before {
                     self.refine_until = self.index + 1 + CONTACT_HOLD_SAMPLES;
                 }
