@@ -348,7 +348,8 @@ struct EndPoint<'a> {
 
 /// The gearbox over one sample interval as a [`SwitchedSystem`] (the meshes are the
 /// switching elements, their contact branches the modes). The time-only terms are computed
-/// once per distinct stage time (RK4's two midpoint stages share theirs).
+/// once per distinct stage time (stages at the same node, such as RK4's two midpoint stages
+/// or Merson's two at h/3, share theirs).
 struct SampleRhs<'a> {
     model: &'a Model,
     exc: &'a mut Excitation,
