@@ -312,7 +312,7 @@ pub struct SupportMatrix {
     /// Diagonal of C [N s/m, N m s/rad].
     damping_diagonal: Vec<f64>,
     /// Off-diagonal entries `K_ij = K_ji`, `C_ij = C_ji` with `i < j < n`, by row (private:
-    /// [`SupportMatrix::apply_negative`] relies on the bounds).
+    /// [`SupportMatrix::apply_negative_from`] relies on the bounds).
     pairs: Vec<SupportPair>,
 }
 
@@ -396,54 +396,29 @@ impl SupportMatrix {
         (k, c)
     }
 
-    /// `f −= K q + C v` on the first `n` entries of `q`, `v`, `f`.
+    /// `f = f0 − (K q + C v)` on the first `n` entries: the copy of `f0` is fused into the
+    /// pass over the diagonals.
     #[inline(always)]
-    pub fn apply_negative(&self, q: &[f64], v: &[f64], f: &mut [f64]) {
-        self.apply_negative_from(None, q, v, f);
-    }
-
-    /// `f = f0 − (K q + C v)` (`f0` the current `f` when `None`) on the first `n` entries:
-    /// the copy of `f0` is fused into the pass over the diagonals.
-    #[inline(always)]
-    pub fn apply_negative_from(&self, f0: Option<&[f64]>, q: &[f64], v: &[f64], f: &mut [f64]) {
+    pub fn apply_negative_from(&self, f0: &[f64], q: &[f64], v: &[f64], f: &mut [f64]) {
         let n = self.n;
         let (q, v, f) = (&q[..n], &v[..n], &mut f[..n]);
         let (kd, cd) = (&self.stiffness_diagonal[..n], &self.damping_diagonal[..n]);
         let two = |x: &[f64]| f64x2::new([x[0], x[1]]);
         let tail = n - n % 2;
-        match f0 {
-            Some(f0) => {
-                let f0 = &f0[..n];
-                for (((((fi, bi), qi), vi), ki), ci) in f
-                    .chunks_exact_mut(2)
-                    .zip(f0.chunks_exact(2))
-                    .zip(q.chunks_exact(2))
-                    .zip(v.chunks_exact(2))
-                    .zip(kd.chunks_exact(2))
-                    .zip(cd.chunks_exact(2))
-                {
-                    let x = (two(bi) - (two(ki) * two(qi) + two(ci) * two(vi))).to_array();
-                    fi.copy_from_slice(&x);
-                }
-                for i in tail..n {
-                    f[i] = f0[i] - (kd[i] * q[i] + cd[i] * v[i]);
-                }
-            }
-            None => {
-                for ((((fi, qi), vi), ki), ci) in f
-                    .chunks_exact_mut(2)
-                    .zip(q.chunks_exact(2))
-                    .zip(v.chunks_exact(2))
-                    .zip(kd.chunks_exact(2))
-                    .zip(cd.chunks_exact(2))
-                {
-                    let x = (two(fi) - (two(ki) * two(qi) + two(ci) * two(vi))).to_array();
-                    fi.copy_from_slice(&x);
-                }
-                for i in tail..n {
-                    f[i] -= kd[i] * q[i] + cd[i] * v[i];
-                }
-            }
+        let f0 = &f0[..n];
+        for (((((fi, bi), qi), vi), ki), ci) in f
+            .chunks_exact_mut(2)
+            .zip(f0.chunks_exact(2))
+            .zip(q.chunks_exact(2))
+            .zip(v.chunks_exact(2))
+            .zip(kd.chunks_exact(2))
+            .zip(cd.chunks_exact(2))
+        {
+            let x = (two(bi) - (two(ki) * two(qi) + two(ci) * two(vi))).to_array();
+            fi.copy_from_slice(&x);
+        }
+        for i in tail..n {
+            f[i] = f0[i] - (kd[i] * q[i] + cd[i] * v[i]);
         }
         for p in &self.pairs {
             let (i, j) = (p.i as usize, p.j as usize);
@@ -1718,7 +1693,7 @@ impl Model {
         // time-only forces (load, unbalance, faults), then the linear supports
         acc[n..].fill(0.0);
         self.support_matrix
-            .apply_negative_from(Some(&exc.dof_force), q, v, &mut acc[..n]);
+            .apply_negative_from(&exc.dof_force, q, v, &mut acc[..n]);
         self.add_mesh_forces_of::<FROZEN>(exc, q, v, acc, mesh_out, frozen);
         let w = exc.sun_speed_rad_s;
         let al = exc.sun_accel_rad_s2;
@@ -2251,7 +2226,7 @@ mod tests {
                 let want = &k * &q + &c * &v;
                 let mag = k.abs() * q.abs() + c.abs() * v.abs();
                 let mut f = vec![0.0; n];
-                sm.apply_negative(q.as_slice(), v.as_slice(), &mut f);
+                sm.apply_negative_from(&vec![0.0; n], q.as_slice(), v.as_slice(), &mut f);
                 for i in 0..n {
                     assert!(
                         (-f[i] - want[i]).abs() <= 1e-12 * mag.max(),

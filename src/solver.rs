@@ -113,16 +113,6 @@ impl FixedRk {
         &self.tableau
     }
 
-    /// One step of size `h` from `tau`: `a0` must hold `a(tau, q, v)` on entry. On return
-    /// `q`, `v` are advanced; `a0` is NOT updated (the caller evaluates the end point).
-    pub fn step<F>(&mut self, f: &mut F, tau: f64, h: f64, q: &mut [f64], v: &mut [f64], a0: &[f64])
-    where
-        F: FnMut(f64, &[f64], &[f64], &mut [f64]),
-    {
-        let (q0, v0) = (q.to_vec(), v.to_vec());
-        self.step_into(f, tau, tau + h, h, (&q0, &v0, a0), q, v);
-    }
-
     /// One step of size `h` from `start = (q0, v0, a0)` at `tau` (with `a0` the right-hand
     /// side there) into `q`, `v`. Stage `i` is evaluated at `tau + c_i h`, or at `t_end` (the
     /// caller's time grid) where `c_i = 1`. No allocation.
@@ -142,27 +132,12 @@ impl FixedRk {
         let (q0, v0, a0) = start;
         let n = q0.len();
         let tab = self.tableau;
-        let empty: &[f64] = &[];
         for i in 1..tab.stages {
             // Q_i = q0 + h Σ a_ij V_j, V_i = v0 + h Σ a_ij A_j (V_1 = v0, A_1 = a0), one pass
             // each; V_i goes straight into its stage slot
             let (sv_done, sv_rest) = self.sv.split_at_mut(i * n);
             let (sa_done, sa_rest) = self.sa.split_at_mut(i * n);
-            let (mut tq, mut tv) = ([(0.0, empty); MAX_STAGES], [(0.0, empty); MAX_STAGES]);
-            let mut m = 0;
-            for j in 0..i {
-                let w = h * tab.a[i][j];
-                if w != 0.0 {
-                    let (vj, aj) = if j == 0 {
-                        (v0, a0)
-                    } else {
-                        (&sv_done[j * n..(j + 1) * n], &sa_done[j * n..(j + 1) * n])
-                    };
-                    tq[m] = (w, vj);
-                    tv[m] = (w, aj);
-                    m += 1;
-                }
-            }
+            let (tq, tv, m) = stage_terms(h, &tab.a[i][..i], (v0, a0), (sv_done, sa_done), n);
             let vi = &mut sv_rest[..n];
             combine(&mut self.qt, q0, &tq[..m]);
             combine(vi, v0, &tv[..m]);
@@ -173,24 +148,43 @@ impl FixedRk {
             };
             f(t, &self.qt, vi, &mut sa_rest[..n]);
         }
-        let (mut tq, mut tv) = ([(0.0, empty); MAX_STAGES], [(0.0, empty); MAX_STAGES]);
-        let mut m = 0;
-        for j in 0..tab.stages {
-            let w = h * tab.b[j];
-            if w != 0.0 {
-                let (vj, aj) = if j == 0 {
-                    (v0, a0)
-                } else {
-                    (&self.sv[j * n..(j + 1) * n], &self.sa[j * n..(j + 1) * n])
-                };
-                tq[m] = (w, vj);
-                tv[m] = (w, aj);
-                m += 1;
-            }
-        }
+        let (tq, tv, m) = stage_terms(h, &tab.b[..tab.stages], (v0, a0), (&self.sv, &self.sa), n);
         combine(q, q0, &tq[..m]);
         combine(v, v0, &tv[..m]);
     }
+}
+
+/// Weighted stage terms of [`combine`]: up to [`MAX_STAGES`] pairs `(h w, x)`.
+type StageTerms<'a> = [(f64, &'a [f64]); MAX_STAGES];
+
+/// The nonzero `h w_j` of `weights` (one per stage, from stage 1) with stage `j`'s velocity
+/// and acceleration, as the terms of [`combine`] for the positions and the velocities, and
+/// their count. Stage 1 is `first = (v0, a0)`; stage `j ≥ 2` is at `j n` in `stored`.
+#[inline(always)]
+fn stage_terms<'a>(
+    h: f64,
+    weights: &[f64],
+    first: (&'a [f64], &'a [f64]),
+    stored: (&'a [f64], &'a [f64]),
+    n: usize,
+) -> (StageTerms<'a>, StageTerms<'a>, usize) {
+    let empty: &[f64] = &[];
+    let (mut tq, mut tv) = ([(0.0, empty); MAX_STAGES], [(0.0, empty); MAX_STAGES]);
+    let mut m = 0;
+    for (j, &wj) in weights.iter().enumerate() {
+        let w = h * wj;
+        if w != 0.0 {
+            let (vj, aj) = if j == 0 {
+                first
+            } else {
+                (&stored.0[j * n..(j + 1) * n], &stored.1[j * n..(j + 1) * n])
+            };
+            tq[m] = (w, vj);
+            tv[m] = (w, aj);
+            m += 1;
+        }
+    }
+    (tq, tv, m)
 }
 
 /// `out = base + Σ w_j x_j` (summed left to right) in one pass over the vectors.
@@ -904,7 +898,9 @@ mod tests {
                 let (mut q, mut v, mut a) = (vec![1.0], vec![0.0], vec![-w * w]);
                 let mut rk = FixedRk::new(1, tab);
                 for k in 0..steps {
-                    rk.step(&mut f, k as f64 * h, h, &mut q, &mut v, &a.clone());
+                    let (q0, v0) = (q.clone(), v.clone());
+                    let t = k as f64 * h;
+                    rk.step_into(&mut f, t, t + h, h, (&q0, &v0, &a), &mut q, &mut v);
                     f(0.0, &q, &v, &mut a);
                 }
                 (q[0] - (w * 0.125).cos()).abs()
@@ -934,7 +930,9 @@ mod tests {
             let (mut q, mut v, mut a) = (vec![1.0], vec![0.0], vec![-2.0]);
             let mut rk = FixedRk::new(1, MERSON);
             for k in 0..steps {
-                rk.step(&mut f, k as f64 * h, h, &mut q, &mut v, &a.clone());
+                let (q0, v0) = (q.clone(), v.clone());
+                let t = k as f64 * h;
+                rk.step_into(&mut f, t, t + h, h, (&q0, &v0, &a), &mut q, &mut v);
                 f(0.0, &q, &v, &mut a);
             }
             q[0]
