@@ -30,7 +30,9 @@ while (($#)); do
 done
 [[ "${duration}" =~ ^[0-9]+([.][0-9]+)?$ ]] || { echo "demo.sh: --duration must be a number of seconds" >&2; exit 2; }
 
-echo "[demo] building gearbox_twin_node (release)"
+# every tool this needs, checked before anything is built (prints the install command)
+"${here}/check_prereqs.sh"
+echo "[demo] building gearbox_twin_node (release; the first build compiles for about 8 minutes)"
 (cd "${repo}" && cargo build --release --bin gearbox_twin_node)
 target="${CARGO_TARGET_DIR:-${repo}/target}"
 node="${target}/release/gearbox_twin_node"

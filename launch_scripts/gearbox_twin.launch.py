@@ -5,7 +5,7 @@
     ros2 launch gearbox_twin gearbox_twin.launch.py params_file:=/path/to/my.yaml
 
 launch_ros passes `--ros-args -r __node:=... -r __ns:=... --params-file ... -p ...`, which the
-node parses (see src/ros/args.rs). The `launch` package is not installable from the wheels
+node parses (see crates/gearbox_twin_node/src/args.rs). The `launch` package is not installable from the wheels
 here, so this file is checked for syntax and structure by tests/interop/test_node_launch.py,
 not executed.
 """

@@ -1,40 +1,17 @@
-//! # gearbox_twin
+//! # gearbox_twin: the offline program
 //!
-//! A virtual gearbox sensor: a nonlinear, time-varying lumped-parameter dynamic model of a
-//! herringbone star (or planetary) gearbox after Zhang, Zhao, Zhai & Han (2025), *The meshing
-//! characteristics of planetary gear transmission system considering the effects of load and
-//! system parameters*, J. Vibroengineering, doi:10.21595/jve.2025.24800.
+//! The front end of the virtual gearbox sensor: the `gearbox_twin` command line program, its
+//! parameter studies (parallel sweeps, data sets), plots, the generated paper report and
+//! rosbag2/MCAP bag files. The physics is the pure core crate [`gearbox_twin_core`], re-exported
+//! here whole so that `gearbox_twin::model::Model` and `gearbox_twin_core::model::Model` are the
+//! same item; the ROS 2 node is the `gearbox_twin_node` crate.
 //!
-//! The library is the pure physics core: no ROS, no file system, no wall clock. Simulated time
-//! moves only by the solver's step. Front ends (the `gearbox_twin` CLI, the
-//! `gearbox_twin_node` ROS 2 node) are thin adapters over it.
-//!
-//! Data flows: [`config`] → [`geometry`] → [`mesh`] → [`model`] → [`solver`] → [`simulation`]
-//! → [`outputs`] → [`analysis`] → [`sensors`] → [`indicators`]; [`faults`] act inside the
-//! excitation at every solver stage.
+//! Dependency rule (enforced by the crate boundaries): core ← this crate; core ← node. The core
+//! knows neither; this crate does not link the node's library (the `gearbox_twin_node` binary of
+//! this package, there for colcon and `ros2 run`, is a thin entry point into it).
 
-pub mod analysis;
-pub mod config;
-pub mod faults;
-pub mod flex;
-pub mod geometry;
-pub mod indicators;
-pub mod mesh;
-pub mod messages;
-pub mod model;
-pub mod outputs;
+pub use gearbox_twin_core::*;
+
 pub mod recording;
 pub mod report;
-pub mod sensors;
-pub mod shaft;
-pub mod simulation;
-pub mod solver;
 pub mod studies;
-
-/// The ROS 2 adapter (feature `ros`, on by default).
-#[cfg(feature = "ros")]
-pub mod ros;
-
-pub use config::{ConfigError, GearboxConfig};
-pub use model::Model;
-pub use simulation::{Inputs, OutputSink, SampleView, SimError, Simulation};

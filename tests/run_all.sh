@@ -2,8 +2,9 @@
 # tests/run_all.sh — the whole test suite of gearbox_twin, from nothing (README, command two).
 #
 #   1. cargo fmt --check
-#   2. cargo clippy --all-targets -- -D warnings   (all features: core, CLI and ROS node)
-#   3. cargo test                                  (Rust unit and integration tests; none of
+#   2. cargo clippy --workspace --all-targets      (all features: core, CLI and ROS node; and
+#                                                   the core and CLI without the node)
+#   3. cargo test --workspace                      (Rust unit and integration tests; none of
 #                                                   them opens DDS outside a namespace)
 #   4. cargo build --release --bins                (the node and the CLI the interop tests run)
 #   5. tests/interop/run.sh                        (sets up the ROS 2 Jazzy venv with pinned
@@ -20,14 +21,18 @@ cd "${repo}"
 start=$(date +%s)
 step() { printf '\n==[ %s ]== (%ds)\n' "$1" "$(( $(date +%s) - start ))"; }
 
+step "prerequisites (launch_scripts/check_prereqs.sh)"
+launch_scripts/check_prereqs.sh --tests
+
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
-step "cargo clippy --all-targets -- -D warnings"
-cargo clippy --locked --all-targets -- -D warnings
+step "cargo clippy --workspace --all-targets -- -D warnings (all features, then without the node)"
+cargo clippy --locked --workspace --all-targets -- -D warnings
+cargo clippy --locked -p gearbox_twin -p gearbox_twin_core --no-default-features --all-targets -- -D warnings
 
-step "cargo test"
-cargo test --locked
+step "cargo test --workspace"
+cargo test --locked --workspace
 
 step "cargo build --release --bins"
 cargo build --locked --release --bins

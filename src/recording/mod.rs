@@ -1,7 +1,8 @@
-//! Recordings: the node's message batching (pure, shared with the node) and rosbag2/MCAP
-//! bags (files; front-end code like `studies::cli`).
+//! Recordings: the node's message batching (pure, in the core crate, re-exported here) and
+//! rosbag2/MCAP bags (files; front-end code like `studies::cli`).
 //!
-//! - [`batch`]: engine samples → the node's messages ([`batch::Batcher`]).
+//! - [`batch`], [`ground_truth`]: engine samples → the node's messages ([`batch::Batcher`]),
+//!   from [`gearbox_twin_core::recording`].
 //! - [`bag`]: a generic rosbag2 (MCAP storage) writer and reader.
 //! - [`NodeRecorder`]: the node's topics in a bag, for `gearbox_twin run`.
 //!
@@ -9,9 +10,9 @@
 //! (type name and `include_str!` of its `.msg`), then `writer.add_typed_topic::<T>("/name")`
 //! and `writer.write(id, log_time_ns, &msg)`.
 
+pub use gearbox_twin_core::recording::*;
+
 pub mod bag;
-pub mod batch;
-pub mod ground_truth;
 
 use std::path::Path;
 

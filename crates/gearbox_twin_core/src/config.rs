@@ -15,7 +15,7 @@ use std::fmt;
 use crate::geometry::Arrangement;
 
 /// The embedded default configuration (YAML text).
-pub const DEFAULT_YAML: &str = include_str!("../config/default_gearbox.yaml");
+pub const DEFAULT_YAML: &str = include_str!("../../../config/default_gearbox.yaml");
 
 /// A configuration error: which field, which value, which rule.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -24,17 +24,17 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use crate::config::GearboxConfig;
-use crate::messages::builtin_interfaces::Time;
-use crate::messages::gearbox_twin_msgs::{
+use gearbox_twin_core::config::GearboxConfig;
+use gearbox_twin_core::messages::builtin_interfaces::Time;
+use gearbox_twin_core::messages::gearbox_twin_msgs::{
     Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
 };
-use crate::messages::rosgraph_msgs::Clock;
-use crate::messages::sensor_msgs::JointState;
-use crate::model::Model;
-use crate::recording::batch::{BatchMessage, BatchSettings};
-use crate::recording::ground_truth::{FaultStateTracker, FeatureWindow};
-use crate::simulation::{Inputs, Simulation};
+use gearbox_twin_core::messages::rosgraph_msgs::Clock;
+use gearbox_twin_core::messages::sensor_msgs::JointState;
+use gearbox_twin_core::model::Model;
+use gearbox_twin_core::recording::batch::{BatchMessage, BatchSettings};
+use gearbox_twin_core::recording::ground_truth::{FaultStateTracker, FeatureWindow};
+use gearbox_twin_core::simulation::{Inputs, Simulation};
 
 use super::params::{NodeSettings, TimeMode};
 
@@ -236,7 +236,7 @@ fn batch_settings(s: &NodeSettings) -> BatchSettings {
 }
 
 /// The node's batcher (shared with the offline recorder: `recording::batch`).
-type Batcher = crate::recording::batch::Batcher<Output>;
+type Batcher = gearbox_twin_core::recording::batch::Batcher<Output>;
 
 /// Everything the physics thread needs.
 pub struct PhysicsThread {
@@ -810,7 +810,7 @@ mod tests {
     /// features window of the default accelerometers gives finite indicators.
     #[test]
     fn fault_state_follows_changes_and_features_are_finite() {
-        use crate::messages::gearbox_twin_msgs::ConditionFeatures;
+        use gearbox_twin_core::messages::gearbox_twin_msgs::ConditionFeatures;
         let (ctx, orx, _stats, h) = start(TimeMode::Fast);
         let mut states: Vec<FaultState> = Vec::new();
         let mut features: Option<ConditionFeatures> = None;

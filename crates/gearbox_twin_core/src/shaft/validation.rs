@@ -526,7 +526,7 @@ analysis: { max_modes: 6 }
 /// backward one.
 #[test]
 fn planet_shaft_config_pairs_resolve_into_forward_and_backward() {
-    let yaml = include_str!("../../config/shaft_planet.yaml");
+    let yaml = include_str!("../../../../config/shaft_planet.yaml");
     let l = ShaftLineConfig::from_yaml_str(yaml)
         .and_then(|c| c.validate())
         .expect("valid");

@@ -182,38 +182,6 @@ pub mod rosgraph_msgs {
     }
 }
 
-/// `std_srvs` package (request and response halves of the services).
-pub mod std_srvs {
-    use super::*;
-
-    /// `std_srvs/srv/Trigger` request. The request has no fields; ROS 2's IDL mapping adds
-    /// this one-byte placeholder, which is therefore on the wire.
-    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-    pub struct TriggerRequest {
-        pub structure_needs_at_least_one_member: u8,
-    }
-
-    /// `std_srvs/srv/Trigger` response.
-    #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-    pub struct TriggerResponse {
-        pub success: bool,
-        pub message: String,
-    }
-
-    /// `std_srvs/srv/SetBool` request.
-    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-    pub struct SetBoolRequest {
-        pub data: bool,
-    }
-
-    /// `std_srvs/srv/SetBool` response.
-    #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-    pub struct SetBoolResponse {
-        pub success: bool,
-        pub message: String,
-    }
-}
-
 /// `gearbox_twin_msgs` package: the custom messages of `msg/msg/*.msg`.
 pub mod gearbox_twin_msgs {
     use super::std_msgs::Header;
@@ -376,13 +344,13 @@ pub mod gearbox_twin_msgs {
     }
 
     /// `.msg` definition texts, e.g. for MCAP schemas (encoding `ros2msg`).
-    pub const VIBRATION_BATCH_MSG: &str = include_str!("../msg/msg/VibrationBatch.msg");
-    pub const MESH_FORCE_BATCH_MSG: &str = include_str!("../msg/msg/MeshForceBatch.msg");
-    pub const LOAD_SHARING_MSG: &str = include_str!("../msg/msg/LoadSharing.msg");
-    pub const ENERGIES_MSG: &str = include_str!("../msg/msg/Energies.msg");
-    pub const FAULT_MSG: &str = include_str!("../msg/msg/Fault.msg");
-    pub const FAULT_STATE_MSG: &str = include_str!("../msg/msg/FaultState.msg");
-    pub const CONDITION_FEATURES_MSG: &str = include_str!("../msg/msg/ConditionFeatures.msg");
+    pub const VIBRATION_BATCH_MSG: &str = include_str!("../../../msg/msg/VibrationBatch.msg");
+    pub const MESH_FORCE_BATCH_MSG: &str = include_str!("../../../msg/msg/MeshForceBatch.msg");
+    pub const LOAD_SHARING_MSG: &str = include_str!("../../../msg/msg/LoadSharing.msg");
+    pub const ENERGIES_MSG: &str = include_str!("../../../msg/msg/Energies.msg");
+    pub const FAULT_MSG: &str = include_str!("../../../msg/msg/Fault.msg");
+    pub const FAULT_STATE_MSG: &str = include_str!("../../../msg/msg/FaultState.msg");
+    pub const CONDITION_FEATURES_MSG: &str = include_str!("../../../msg/msg/ConditionFeatures.msg");
 }
 
 /// `std_msgs/msg/Header` definition text (for MCAP `ros2msg` schemas, appended after a line

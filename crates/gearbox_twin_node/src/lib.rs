@@ -4,6 +4,7 @@
 //! - [`params`]: ROS parameters ↔ engine configuration and node settings, parameter files.
 //! - [`physics`]: the physics thread (pacing, batching, drop-and-count).
 //! - [`node`]: DDS participant, topics, services, parameters, diagnostics.
+//! - [`services`]: the `std_srvs` types of `~/reset` and `~/pause`.
 //!
 //! Nothing here opens DDS unless [`node::run`] is called, so `cargo test` runs without a
 //! network.
@@ -12,3 +13,4 @@ pub mod args;
 pub mod node;
 pub mod params;
 pub mod physics;
+pub mod services;

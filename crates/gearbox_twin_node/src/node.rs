@@ -19,40 +19,27 @@ use futures::StreamExt;
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::rosout::{NodeLoggingHandle, RosoutRaw};
 use ros2_client::{
-    Context, Message, MessageTypeName, Name, NodeName, NodeOptions, ParameterValue, QosProfile,
+    Context, MessageTypeName, Name, NodeName, NodeOptions, ParameterValue, QosProfile,
     ServiceMapping, ServiceTypeName,
 };
 use rustdds::DomainParticipantBuilder;
 
-use crate::messages::builtin_interfaces::Time;
-use crate::messages::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
-use crate::messages::gearbox_twin_msgs::{
+use crate::services::{SetBoolRequest, SetBoolResponse, TriggerRequest, TriggerResponse};
+use gearbox_twin_core::messages::builtin_interfaces::Time;
+use gearbox_twin_core::messages::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
+use gearbox_twin_core::messages::gearbox_twin_msgs::{
     ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
 };
-use crate::messages::rosgraph_msgs::Clock;
-use crate::messages::sensor_msgs::JointState;
-use crate::messages::std_msgs::{Float64, Header};
-use crate::messages::std_srvs::{SetBoolRequest, SetBoolResponse, TriggerRequest, TriggerResponse};
-use crate::model::Model;
-use crate::recording::ground_truth::FeatureWindow;
-use crate::simulation::Simulation;
+use gearbox_twin_core::messages::rosgraph_msgs::Clock;
+use gearbox_twin_core::messages::sensor_msgs::JointState;
+use gearbox_twin_core::messages::std_msgs::{Float64, Header};
+use gearbox_twin_core::model::Model;
+use gearbox_twin_core::recording::ground_truth::FeatureWindow;
+use gearbox_twin_core::simulation::Simulation;
 
 use super::args::{LogLevel, NameResolver, RosArgs};
 use super::params::{NodeConfig, TimeMode, parameters_from_file_text, yaml_to_parameter};
 use super::physics::{Command, Output, PhysicsThread, Release, Stats, Targets};
-
-impl Message for VibrationBatch {}
-impl Message for MeshForceBatch {}
-impl Message for LoadSharing {}
-impl Message for Energies {}
-impl Message for JointState {}
-impl Message for DiagnosticArray {}
-impl Message for Clock {}
-impl Message for Float64 {}
-impl Message for TriggerRequest {}
-impl Message for TriggerResponse {}
-impl Message for SetBoolRequest {}
-impl Message for SetBoolResponse {}
 
 /// Default node name.
 pub const NODE_NAME: &str = "gearbox_twin";
@@ -303,7 +290,7 @@ fn load_config(args: &RosArgs, resolver: &NameResolver) -> (NodeConfig, Vec<Stri
         warnings.push(format!(
             "configuration as a whole refused ({e}); using the embedded default"
         ));
-        cfg.gearbox = crate::config::GearboxConfig::embedded_default();
+        cfg.gearbox = gearbox_twin_core::config::GearboxConfig::embedded_default();
     }
     (cfg, warnings)
 }

@@ -6,8 +6,8 @@
 use ros2_client::ParameterValue;
 use serde_yaml_ng::Value;
 
-use crate::config::GearboxConfig;
-use crate::model::Model;
+use gearbox_twin_core::config::GearboxConfig;
+use gearbox_twin_core::model::Model;
 
 /// Prefix of the parameters that map onto the engine configuration.
 pub const GEARBOX_PREFIX: &str = "gearbox.";

@@ -21,51 +21,51 @@ use crate::GearboxConfig;
 pub const FILES: &[(&str, &str)] = &[
     (
         "unbalance_case1.yaml",
-        include_str!("../../config/paper/unbalance_case1.yaml"),
+        include_str!("../../../../config/paper/unbalance_case1.yaml"),
     ),
     (
         "unbalance_case2.yaml",
-        include_str!("../../config/paper/unbalance_case2.yaml"),
+        include_str!("../../../../config/paper/unbalance_case2.yaml"),
     ),
     (
         "load_1pct.yaml",
-        include_str!("../../config/paper/load_1pct.yaml"),
+        include_str!("../../../../config/paper/load_1pct.yaml"),
     ),
     (
         "load_10pct.yaml",
-        include_str!("../../config/paper/load_10pct.yaml"),
+        include_str!("../../../../config/paper/load_10pct.yaml"),
     ),
     (
         "load_200pct.yaml",
-        include_str!("../../config/paper/load_200pct.yaml"),
+        include_str!("../../../../config/paper/load_200pct.yaml"),
     ),
     (
         "backlash_200um.yaml",
-        include_str!("../../config/paper/backlash_200um.yaml"),
+        include_str!("../../../../config/paper/backlash_200um.yaml"),
     ),
     (
         "backlash_49um.yaml",
-        include_str!("../../config/paper/backlash_49um.yaml"),
+        include_str!("../../../../config/paper/backlash_49um.yaml"),
     ),
     (
         "backlash_46um.yaml",
-        include_str!("../../config/paper/backlash_46um.yaml"),
+        include_str!("../../../../config/paper/backlash_46um.yaml"),
     ),
     (
         "backlash_40um.yaml",
-        include_str!("../../config/paper/backlash_40um.yaml"),
+        include_str!("../../../../config/paper/backlash_40um.yaml"),
     ),
     (
         "te_2um.yaml",
-        include_str!("../../config/paper/te_2um.yaml"),
+        include_str!("../../../../config/paper/te_2um.yaml"),
     ),
     (
         "te_20um.yaml",
-        include_str!("../../config/paper/te_20um.yaml"),
+        include_str!("../../../../config/paper/te_20um.yaml"),
     ),
     (
         "te_50um.yaml",
-        include_str!("../../config/paper/te_50um.yaml"),
+        include_str!("../../../../config/paper/te_50um.yaml"),
     ),
 ];
 

@@ -1,0 +1,35 @@
+//! # gearbox_twin_core
+//!
+//! A virtual gearbox sensor: a nonlinear, time-varying lumped-parameter dynamic model of a
+//! herringbone star (or planetary) gearbox after Zhang, Zhao, Zhai & Han (2025), *The meshing
+//! characteristics of planetary gear transmission system considering the effects of load and
+//! system parameters*, J. Vibroengineering, doi:10.21595/jve.2025.24800.
+//!
+//! The library is the pure physics core: no ROS, no file system, no wall clock. Simulated time
+//! moves only by the solver's step. Front ends (the `gearbox_twin` CLI, the
+//! `gearbox_twin_node` ROS 2 node) are thin adapters over it.
+//!
+//! Data flows: [`config`] → [`geometry`] → [`mesh`] → [`model`] → [`solver`] → [`simulation`]
+//! → [`outputs`] → [`analysis`] → [`sensors`] → [`indicators`]; [`faults`] act inside the
+//! excitation at every solver stage.
+
+pub mod analysis;
+pub mod config;
+pub mod faults;
+pub mod flex;
+pub mod geometry;
+pub mod indicators;
+pub mod mesh;
+pub mod messages;
+pub mod model;
+pub mod outputs;
+pub mod recording;
+pub mod sensors;
+pub mod shaft;
+pub mod simulation;
+pub mod solver;
+pub mod studies;
+
+pub use config::{ConfigError, GearboxConfig};
+pub use model::Model;
+pub use simulation::{Inputs, OutputSink, SampleView, SimError, Simulation};
