@@ -281,7 +281,7 @@ fn run_bag_metadata_agrees_with_its_mcap_summary() {
         assert!(def.contains("\nMSG: std_msgs/Header\n"), "{def}");
         // the channel's QoS is the same list as metadata.yaml's (rosbags matches them)
         let from_channel: Vec<QosProfile> =
-            serde_yaml_ng::from_str(&ch.metadata["offered_qos_profiles"]).unwrap();
+            serde_saphyr::from_str(&ch.metadata["offered_qos_profiles"]).unwrap();
         assert_eq!(md.offered_qos_profiles, OfferedQos::List(from_channel));
     }
     // every message is counted where metadata.yaml says

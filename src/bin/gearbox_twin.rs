@@ -12,7 +12,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use serde_json::json;
 
 use gearbox_twin::analysis::{modal, spectrum};
@@ -260,8 +260,17 @@ fn build_model(cfg: &GearboxConfig) -> Result<Model> {
     Model::new(cfg).map_err(|e| UsageError(e.to_string()).into())
 }
 
+/// The parsed command line. Negative numbers are values, not flags, in every subcommand, so
+/// that `--duration -1` reaches the range check ("must be in (0, 3600] s") instead of clap's
+/// "unexpected argument '-1'".
+fn parse_cli() -> Cli {
+    let cmd = Cli::command().mut_subcommands(|s| s.allow_negative_numbers(true));
+    let matches = cmd.get_matches();
+    Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = parse_cli();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -436,7 +436,7 @@ impl BagWriter {
                 id
             }
         };
-        let qos_text = serde_yaml_ng::to_string(&qos.to_vec())
+        let qos_text = serde_saphyr::to_string(&qos.to_vec())
             .map_err(|e| BagError::Metadata(format!("QoS YAML: {e}")))?;
         let mut meta = BTreeMap::new();
         meta.insert(
@@ -553,11 +553,11 @@ impl BagWriter {
     /// `metadata.yaml`. Returns the metadata.
     pub fn finish(mut self) -> Result<BagInfo, BagError> {
         let info = self.info();
-        let text = serde_yaml_ng::to_string(&MetadataFile {
+        let text = serde_saphyr::to_string(&MetadataFile {
             rosbag2_bagfile_information: info.clone(),
         })
         .map_err(|e| BagError::Metadata(format!("metadata.yaml: {e}")))?;
-        let inner = serde_yaml_ng::to_string(&info)
+        let inner = serde_saphyr::to_string(&info)
             .map_err(|e| BagError::Metadata(format!("metadata.yaml: {e}")))?;
         self.mcap.write_metadata(&mcap::records::Metadata {
             name: "rosbag2".into(),
@@ -605,7 +605,7 @@ impl BagReader {
         }
         let meta = dir.join("metadata.yaml");
         let text = fs::read_to_string(&meta).map_err(io_err(&meta))?;
-        let file: MetadataFile = serde_yaml_ng::from_str(&text)
+        let file: MetadataFile = serde_saphyr::from_str(&text)
             .map_err(|e| BagError::Metadata(format!("{}: {e}", meta.display())))?;
         let info = file.rosbag2_bagfile_information;
         if info.storage_identifier != "mcap" {

@@ -46,8 +46,8 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use gearbox_twin_core::config::path::Value;
 use serde::{Deserialize, Serialize};
-use serde_yaml_ng::Value;
 
 use super::cli::{progress_bar, read_config, run_parallel};
 use super::{Axis, Grid, StudyError, apply_overrides};
@@ -118,7 +118,7 @@ pub const MAX_RUNS: usize = 100_000;
 impl DatasetSpec {
     /// Parses a spec file's text. Errors name the key.
     pub fn from_yaml_str(text: &str) -> Result<DatasetSpec, StudyError> {
-        let f: DatasetFile = serde_yaml_ng::from_str(text)
+        let f: DatasetFile = serde_saphyr::from_str(text)
             .map_err(|e| StudyError::Input(format!("dataset spec: {e}")))?;
         f.dataset.validate()?;
         Ok(f.dataset)

@@ -14,6 +14,8 @@ use std::fmt;
 
 use crate::geometry::Arrangement;
 
+pub mod path;
+
 /// The embedded default configuration (YAML text).
 pub const DEFAULT_YAML: &str = include_str!("../../../config/default_gearbox.yaml");
 
@@ -33,9 +35,15 @@ pub enum ConfigError {
         /// The rule that failed, e.g. `must be >= 0`.
         rule: String,
     },
-    /// A path given to [`GearboxConfig::set_path`] does not exist.
-    #[error("unknown parameter `{0}`")]
-    UnknownPath(String),
+    /// A dotted path (`--set`, a sweep axis, a node parameter) that does not exist; with the
+    /// nearest existing path when one is close.
+    #[error("unknown parameter `{path}`{}", suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
+    UnknownPath {
+        /// The path as given.
+        path: String,
+        /// The nearest existing path, if any is close ([`path::suggest`]).
+        suggestion: Option<String>,
+    },
     /// A structural field (tooth counts, planet count, DOF set, arrangement) cannot change
     /// while a simulation runs.
     #[error("`{0}` is structural and cannot change at run time (restart with a new config)")]
@@ -437,14 +445,28 @@ impl GearboxConfig {
     /// Parses and validates YAML text.
     pub fn from_yaml_str(text: &str) -> Result<Self, ConfigError> {
         let cfg: GearboxConfig =
-            serde_yaml_ng::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+            serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }
 
     /// YAML text of this config.
     pub fn to_yaml_string(&self) -> String {
-        serde_yaml_ng::to_string(self).expect("config serializes")
+        serde_saphyr::to_string(self).expect("config serializes")
+    }
+
+    /// The config as a dynamic tree ([`path::Value`]), for dotted-path access.
+    pub fn to_tree(&self) -> path::Value {
+        serde_json::to_value(self).expect("config serializes")
+    }
+
+    /// A config from a dynamic tree, validated. A value of the wrong type is
+    /// [`ConfigError::Invalid`] for `path` and `value` (the override that was applied).
+    pub fn from_tree(tree: path::Value, path: &str, value: &str) -> Result<Self, ConfigError> {
+        let cfg: GearboxConfig = serde_json::from_value(tree)
+            .map_err(|e| ConfigError::invalid(path, value, &format!("wrong type: {e}")))?;
+        cfg.validate()?;
+        Ok(cfg)
     }
 
     /// Whether a dotted path names a structural field.
@@ -455,55 +477,24 @@ impl GearboxConfig {
     }
 
     /// All scalar leaves as (dotted path, value); sequence elements are addressed by index
-    /// (`gears.planet_angles_deg.2`).
-    pub fn leaf_paths(&self) -> Vec<(String, serde_yaml_ng::Value)> {
-        let v = serde_yaml_ng::to_value(self).expect("config serializes");
-        let mut out = Vec::new();
-        collect_leaves("", &v, &mut out);
-        out
+    /// (`gears.planet_angles_deg.2`). Maps are in key order.
+    pub fn leaf_paths(&self) -> Vec<(String, path::Value)> {
+        path::leaves(&self.to_tree())
     }
 
     /// Reads a value by dotted path.
-    pub fn get_path(&self, path: &str) -> Option<serde_yaml_ng::Value> {
-        let v = serde_yaml_ng::to_value(self).ok()?;
-        let mut cur = &v;
-        for key in path.split('.') {
-            cur = match cur {
-                serde_yaml_ng::Value::Mapping(m) => m.get(key)?,
-                serde_yaml_ng::Value::Sequence(s) => s.get(key.parse::<usize>().ok()?)?,
-                _ => return None,
-            };
-        }
-        Some(cur.clone())
+    pub fn get_path(&self, dotted: &str) -> Option<path::Value> {
+        path::get(&self.to_tree(), dotted).cloned()
     }
 
     /// Sets a value by dotted path from YAML text (`"5e-5"`, `"[1, 2]"`, `"null"`), then
-    /// re-validates the whole config. On error `self` is unchanged.
-    pub fn set_path(&mut self, path: &str, yaml_value: &str) -> Result<(), ConfigError> {
-        let new: serde_yaml_ng::Value = serde_yaml_ng::from_str(yaml_value)
-            .map_err(|e| ConfigError::invalid(path, yaml_value, &format!("not YAML: {e}")))?;
-        let mut root = serde_yaml_ng::to_value(&*self).expect("config serializes");
-        {
-            let mut cur = &mut root;
-            for key in path.split('.') {
-                cur = match cur {
-                    serde_yaml_ng::Value::Mapping(m) => m
-                        .get_mut(key)
-                        .ok_or_else(|| ConfigError::UnknownPath(path.to_string()))?,
-                    serde_yaml_ng::Value::Sequence(s) => key
-                        .parse::<usize>()
-                        .ok()
-                        .and_then(|i| s.get_mut(i))
-                        .ok_or_else(|| ConfigError::UnknownPath(path.to_string()))?,
-                    _ => return Err(ConfigError::UnknownPath(path.to_string())),
-                };
-            }
-            *cur = new;
-        }
-        let cfg: GearboxConfig = serde_yaml_ng::from_value(root)
-            .map_err(|e| ConfigError::invalid(path, yaml_value, &format!("wrong type: {e}")))?;
-        cfg.validate()?;
-        *self = cfg;
+    /// re-validates the whole config. On error `self` is unchanged; an unknown path names the
+    /// nearest existing one.
+    pub fn set_path(&mut self, dotted: &str, yaml_value: &str) -> Result<(), ConfigError> {
+        let new = path::parse_value(dotted, yaml_value)?;
+        let mut root = self.to_tree();
+        path::set(&mut root, dotted, new)?;
+        *self = Self::from_tree(root, dotted, yaml_value)?;
         Ok(())
     }
 
@@ -520,7 +511,7 @@ impl GearboxConfig {
             }
         }
         // compare by path: a list that changed length (e.g. `faults`) shifts the leaves after it
-        let other: std::collections::HashMap<&str, &serde_yaml_ng::Value> =
+        let other: std::collections::HashMap<&str, &path::Value> =
             b.iter().map(|(p, v)| (p.as_str(), v)).collect();
         a.iter()
             .find(|(pa, va)| Self::is_structural(pa) && other.get(pa.as_str()) != Some(&va))
@@ -793,35 +784,6 @@ impl GearboxConfig {
     }
 }
 
-fn collect_leaves(
-    prefix: &str,
-    v: &serde_yaml_ng::Value,
-    out: &mut Vec<(String, serde_yaml_ng::Value)>,
-) {
-    let join = |k: &str| {
-        if prefix.is_empty() {
-            k.to_string()
-        } else {
-            format!("{prefix}.{k}")
-        }
-    };
-    match v {
-        serde_yaml_ng::Value::Mapping(m) => {
-            for (k, val) in m {
-                if let Some(k) = k.as_str() {
-                    collect_leaves(&join(k), val, out);
-                }
-            }
-        }
-        serde_yaml_ng::Value::Sequence(s) => {
-            for (i, val) in s.iter().enumerate() {
-                collect_leaves(&join(&i.to_string()), val, out);
-            }
-        }
-        other => out.push((prefix.to_string(), other.clone())),
-    }
-}
-
 fn finite(path: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() {
         Ok(())
@@ -904,7 +866,7 @@ mod tests {
         assert_eq!(c, before);
         assert!(matches!(
             c.set_path("meshes.nope", "1"),
-            Err(ConfigError::UnknownPath(_))
+            Err(ConfigError::UnknownPath { .. })
         ));
         assert!(matches!(
             c.set_path("gears.sun_teeth", "\"many\""),

@@ -253,7 +253,7 @@ fn load_config(args: &RosArgs, resolver: &NameResolver) -> (NodeConfig, Vec<Stri
                  warnings: &mut Vec<String>,
                  origin: &str,
                  name: &str,
-                 v: &serde_yaml_ng::Value| {
+                 v: &gearbox_twin_core::config::path::Value| {
         if name == "use_sim_time" {
             return;
         }
@@ -280,7 +280,7 @@ fn load_config(args: &RosArgs, resolver: &NameResolver) -> (NodeConfig, Vec<Stri
         }
     }
     for (name, text) in &args.params {
-        match serde_yaml_ng::from_str::<serde_yaml_ng::Value>(text) {
+        match serde_saphyr::from_str::<gearbox_twin_core::config::path::Value>(text) {
             Ok(v) => apply(&mut cfg, &mut warnings, "-p", name, &v),
             Err(e) => warnings.push(format!("-p {name}:={text}: not valid YAML: {e}")),
         }

@@ -3,8 +3,8 @@
 //! YAML files (`<node>: ros__parameters: ...`) and `-p` overrides over the embedded default,
 //! and validated again on every run-time set.
 
+use gearbox_twin_core::config::path::Value;
 use ros2_client::ParameterValue;
-use serde_yaml_ng::Value;
 
 use gearbox_twin_core::config::GearboxConfig;
 use gearbox_twin_core::model::Model;
@@ -247,7 +247,7 @@ pub fn yaml_to_parameter(v: &Value) -> Option<ParameterValue> {
             }
         }
         Value::String(s) => Some(ParameterValue::String(s.clone())),
-        Value::Sequence(seq) => {
+        Value::Array(seq) => {
             if seq.iter().all(|x| matches!(x, Value::Bool(_))) && !seq.is_empty() {
                 Some(ParameterValue::BooleanArray(
                     seq.iter().filter_map(Value::as_bool).collect(),
@@ -270,11 +270,10 @@ pub fn yaml_to_parameter(v: &Value) -> Option<ParameterValue> {
                 None
             }
         }
-        Value::Tagged(t) => yaml_to_parameter(&t.value),
         // A null leaf (e.g. "derive this value") is declared NOT_SET; any typed value may be
         // set later, the engine's validation decides.
         Value::Null => Some(ParameterValue::NotSet),
-        Value::Mapping(_) => None,
+        Value::Object(_) => None,
     }
 }
 
@@ -290,11 +289,8 @@ pub const FAULTS_PATH: &str = "faults";
 
 /// A ROS parameter value as YAML text for [`GearboxConfig::set_path`].
 pub fn parameter_to_yaml(v: &ParameterValue) -> Result<String, String> {
-    let quote = |s: &str| {
-        serde_yaml_ng::to_string(&Value::String(s.to_string()))
-            .map(|t| t.trim_end().to_string())
-            .map_err(|e| e.to_string())
-    };
+    // a JSON string is a YAML double-quoted scalar
+    let quote = |s: &str| serde_json::to_string(s).map_err(|e| e.to_string());
     Ok(match v {
         ParameterValue::NotSet => {
             return Err("a value is required (parameters cannot be unset)".into());
@@ -427,27 +423,29 @@ pub fn node_key_matches(key: &str, fq_node_name: &str, base_name: &str) -> bool 
     m(&key_toks, &name_toks)
 }
 
+/// A parameter file as written: maps keep their document order (the dynamic config tree
+/// [`Value`] orders keys), leaves are values.
+#[derive(Debug, serde::Deserialize)]
+#[serde(untagged)]
+enum ParamTree {
+    Map(indexmap::IndexMap<String, ParamTree>),
+    Leaf(Value),
+}
+
 /// Flatten a `ros__parameters` map into dotted names, in document order.
-fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
+fn flatten(prefix: &str, v: &ParamTree, out: &mut Vec<(String, Value)>) {
     match v {
-        Value::Mapping(map) => {
-            for (k, v) in map {
-                let key = match k {
-                    Value::String(s) => s.clone(),
-                    other => serde_yaml_ng::to_string(other)
-                        .unwrap_or_default()
-                        .trim()
-                        .to_string(),
-                };
+        ParamTree::Map(map) => {
+            for (key, v) in map {
                 let name = if prefix.is_empty() {
-                    key
+                    key.clone()
                 } else {
                     format!("{prefix}.{key}")
                 };
                 flatten(&name, v, out);
             }
         }
-        other => out.push((prefix.to_string(), other.clone())),
+        ParamTree::Leaf(other) => out.push((prefix.to_string(), other.clone())),
     }
 }
 
@@ -457,22 +455,23 @@ pub fn parameters_from_file_text(
     fq_node_name: &str,
     base_name: &str,
 ) -> Result<Vec<(String, Value)>, String> {
-    let doc: Value = serde_yaml_ng::from_str(text).map_err(|e| format!("not valid YAML: {e}"))?;
-    let Value::Mapping(top) = doc else {
+    let doc: ParamTree =
+        serde_saphyr::from_str(text).map_err(|e| format!("not valid YAML: {e}"))?;
+    let ParamTree::Map(top) = doc else {
         return Err("top level must be a map of node names".into());
     };
     let mut out = Vec::new();
-    for (k, v) in &top {
-        let Some(key) = k.as_str() else {
-            return Err("node keys must be strings".into());
-        };
+    for (key, v) in &top {
         if !node_key_matches(key, fq_node_name, base_name) {
             continue;
         }
-        let params = v
+        let ParamTree::Map(entry) = v else {
+            return Err(format!("entry '{key}' has no 'ros__parameters' map"));
+        };
+        let params = entry
             .get("ros__parameters")
             .ok_or_else(|| format!("entry '{key}' has no 'ros__parameters' map"))?;
-        if !params.is_mapping() {
+        if !matches!(params, ParamTree::Map(_)) {
             return Err(format!("'{key}: ros__parameters' must be a map"));
         }
         flatten("", params, &mut out);
@@ -572,11 +571,11 @@ other_node:
         assert!(parameter_to_yaml(&ParameterValue::Double(f64::INFINITY)).is_err());
         assert!(parameter_to_yaml(&ParameterValue::NotSet).is_err());
         let v: Value =
-            serde_yaml_ng::from_str(&parameter_to_yaml(&ParameterValue::Double(5e-5)).unwrap())
+            serde_saphyr::from_str(&parameter_to_yaml(&ParameterValue::Double(5e-5)).unwrap())
                 .unwrap();
         assert_eq!(v.as_f64(), Some(5e-5));
         let s = parameter_to_yaml(&ParameterValue::String("a: b".into())).unwrap();
-        let v: Value = serde_yaml_ng::from_str(&s).unwrap();
+        let v: Value = serde_saphyr::from_str(&s).unwrap();
         assert_eq!(v.as_str(), Some("a: b"));
     }
 

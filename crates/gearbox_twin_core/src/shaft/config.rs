@@ -355,7 +355,7 @@ impl MaterialConfig {
 impl ShaftLineConfig {
     /// Parses a YAML document (no file I/O: the caller reads the text).
     pub fn from_yaml_str(yaml: &str) -> Result<Self, ShaftError> {
-        serde_yaml_ng::from_str(yaml).map_err(|e| ShaftError::Parse {
+        serde_saphyr::from_str(yaml).map_err(|e| ShaftError::Parse {
             message: e.to_string(),
         })
     }

@@ -1,8 +1,8 @@
 //! Grids of config overrides, shards of grids, and config files written as overrides of
 //! the embedded default.
 
+use crate::config::path::{self, Value};
 use serde::{Deserialize, Serialize};
-use serde_yaml_ng::Value;
 
 use super::StudyError;
 use crate::config::{ConfigError, GearboxConfig};
@@ -149,55 +149,23 @@ pub fn apply_overrides(
     base: &GearboxConfig,
     overrides: &[(String, Value)],
 ) -> Result<GearboxConfig, ConfigError> {
-    let mut root = serde_yaml_ng::to_value(base).expect("config serializes");
-    for (path, new) in overrides {
-        let mut cur = &mut root;
-        for key in path.split('.') {
-            cur = match cur {
-                Value::Mapping(m) => m
-                    .get_mut(key)
-                    .ok_or_else(|| ConfigError::UnknownPath(path.clone()))?,
-                Value::Sequence(s) => key
-                    .parse::<usize>()
-                    .ok()
-                    .and_then(|i| s.get_mut(i))
-                    .ok_or_else(|| ConfigError::UnknownPath(path.clone()))?,
-                _ => return Err(ConfigError::UnknownPath(path.clone())),
-            };
-        }
-        *cur = new.clone();
+    let mut root = base.to_tree();
+    for (p, new) in overrides {
+        path::set(&mut root, p, new.clone())?;
     }
-    let cfg: GearboxConfig = serde_yaml_ng::from_value(root).map_err(|e| {
-        let (p, v) = overrides
-            .first()
-            .map(|(p, v)| (p.clone(), yaml_text(v)))
-            .unwrap_or_default();
-        ConfigError::Invalid {
-            path: if overrides.len() == 1 {
-                p
-            } else {
-                "(overrides)".into()
-            },
-            value: v,
-            rule: format!("wrong type: {e}"),
-        }
-    })?;
-    cfg.validate()?;
-    Ok(cfg)
+    let (p, v) = match overrides {
+        [(p, v)] => (p.clone(), yaml_text(v)),
+        _ => ("(overrides)".to_string(), String::new()),
+    };
+    GearboxConfig::from_tree(root, &p, &v)
 }
 
 fn yaml_text(v: &Value) -> String {
-    serde_yaml_ng::to_string(v)
-        .map(|s| s.trim().to_string())
-        .unwrap_or_default()
+    path::value_text(v)
 }
 
-fn parse_value(path: &str, text: &str) -> Result<Value, ConfigError> {
-    serde_yaml_ng::from_str(text).map_err(|e| ConfigError::Invalid {
-        path: path.to_string(),
-        value: text.to_string(),
-        rule: format!("not YAML: {e}"),
-    })
+fn parse_value(p: &str, text: &str) -> Result<Value, ConfigError> {
+    path::parse_value(p, text)
 }
 
 /// The cartesian product of axes over a base config. Point `i` is decoded in mixed radix
@@ -241,6 +209,7 @@ impl Grid {
             if base.get_path(&a.path).is_none() {
                 return Err(StudyError::UnknownParameter {
                     path: a.path.clone(),
+                    suggestion: path::suggest(&base.to_tree(), &a.path),
                 });
             }
             let vals = a
@@ -333,7 +302,9 @@ impl Grid {
     pub fn validate_indices(&self, indices: &[usize]) -> Result<(), StudyError> {
         for &i in indices {
             self.config_at(i).map_err(|e| match e {
-                ConfigError::UnknownPath(path) => StudyError::UnknownParameter { path },
+                ConfigError::UnknownPath { path, suggestion } => {
+                    StudyError::UnknownParameter { path, suggestion }
+                }
                 source => StudyError::InvalidPoint {
                     index: i,
                     point: self
@@ -412,16 +383,16 @@ impl Shard {
 /// Errors: YAML that parses as neither → `Config(Parse)`; an unknown override path →
 /// `UnknownParameter`; a rule broken → `Config(Invalid)`.
 pub fn load_config_text(text: &str) -> Result<GearboxConfig, StudyError> {
-    let v: Value = serde_yaml_ng::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
-    let is_override = matches!(&v, Value::Mapping(m) if m.contains_key("overrides"));
+    let v: Value = serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+    let is_override = matches!(&v, Value::Object(m) if m.contains_key("overrides"));
     if !is_override {
         return Ok(GearboxConfig::from_yaml_str(text)?);
     }
-    let Value::Mapping(m) = v else { unreachable!() };
+    let Value::Object(m) = v else { unreachable!() };
     for (k, val) in &m {
         match k.as_str() {
-            Some("overrides") | Some("scenario") => {}
-            Some("base") => {
+            "overrides" | "scenario" => {}
+            "base" => {
                 if val.as_str() != Some("default") {
                     return Err(ConfigError::Parse(format!(
                         "override file: `base` must be `default` (the embedded config), got {}",
@@ -439,14 +410,7 @@ pub fn load_config_text(text: &str) -> Result<GearboxConfig, StudyError> {
         }
     }
     let ov = match m.get("overrides") {
-        Some(Value::Mapping(o)) => o
-            .iter()
-            .map(|(k, v)| {
-                k.as_str()
-                    .map(|k| (k.to_string(), v.clone()))
-                    .ok_or_else(|| ConfigError::Parse("override keys must be strings".into()))
-            })
-            .collect::<Result<Vec<_>, _>>()?,
+        Some(Value::Object(o)) => o.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
         Some(Value::Null) => Vec::new(),
         _ => {
             return Err(ConfigError::Parse(
@@ -541,7 +505,7 @@ mod tests {
         ));
         assert!(matches!(
             Grid::new(d(), vec![axis("meshes.nope=1,2")]),
-            Err(StudyError::UnknownParameter { path }) if path == "meshes.nope"
+            Err(StudyError::UnknownParameter { path, .. }) if path == "meshes.nope"
         ));
         assert!(matches!(
             Grid::new(

@@ -40,10 +40,12 @@ pub enum StudyError {
         reason: String,
     },
     /// A parameter path that is not a leaf or subtree of the config.
-    #[error("unknown parameter `{path}` (see `gearbox_twin config` for the paths)")]
+    #[error("unknown parameter `{path}` ({}see `gearbox_twin config` for the paths)", suggestion.as_ref().map(|s| format!("did you mean `{s}`? ")).unwrap_or_default())]
     UnknownParameter {
         /// The dotted path.
         path: String,
+        /// The nearest existing path, if one is close.
+        suggestion: Option<String>,
     },
     /// A grid point whose config does not validate.
     #[error("grid point {index} ({point}): {source}")]
@@ -91,7 +93,9 @@ impl StudyError {
 impl From<ConfigError> for StudyError {
     fn from(e: ConfigError) -> Self {
         match e {
-            ConfigError::UnknownPath(path) => StudyError::UnknownParameter { path },
+            ConfigError::UnknownPath { path, suggestion } => {
+                StudyError::UnknownParameter { path, suggestion }
+            }
             other => StudyError::Config(other),
         }
     }

@@ -125,11 +125,11 @@ impl Scenario {
 pub fn scenario_info(text: &str) -> Option<ScenarioInfo> {
     #[derive(Deserialize)]
     struct Loose {
-        scenario: Option<serde_yaml_ng::Value>,
+        scenario: Option<serde_json::Value>,
     }
-    let l: Loose = serde_yaml_ng::from_str(text).ok()?;
+    let l: Loose = serde_saphyr::from_str(text).ok()?;
     l.scenario?;
-    serde_yaml_ng::from_str::<FileHead>(text)
+    serde_saphyr::from_str::<FileHead>(text)
         .ok()
         .map(|h| h.scenario)
 }
