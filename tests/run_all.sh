@@ -2,7 +2,9 @@
 # tests/run_all.sh — the whole test suite of gearbox_twin, from nothing (README, command two).
 #
 #   1. cargo fmt --check
-#   2. cargo clippy --workspace --all-targets      (all features: core, CLI and ROS node; and
+#   2. cargo deny check                            (licences, bans, sources; advisories when the
+#                                                   RustSec database can be fetched)
+#      cargo clippy --workspace --all-targets      (all features: core, CLI and ROS node; and
 #                                                   the core and CLI without the node)
 #   3. cargo test --workspace                      (Rust unit and integration tests; none of
 #                                                   them opens DDS outside a namespace)
@@ -12,8 +14,9 @@
 #                                                   rclpy interop tests inside ONE private
 #                                                   network namespace, bounded in time)
 #
-# Needs: cargo (with rustfmt and clippy), python3 ≥ 3.11, root or unprivileged user
-# namespaces (unshare -n). Everything else (crates, wheels, message package) it fetches itself.
+# Needs: README.md "Prerequisites" (Rust with rustfmt and clippy, a C/C++ toolchain, python3 ≥
+# 3.11 with venv and headers, unshare and ip; checked first by launch_scripts/check_prereqs.sh).
+# Everything else (crates, cargo-deny, wheels, message package) it fetches itself.
 set -euo pipefail
 
 repo="$(cd -- "$(dirname -- "${BASH_SOURCE[0]}")/.." && pwd -P)"
@@ -26,6 +29,22 @@ launch_scripts/check_prereqs.sh --tests
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
+
+step "cargo deny check (licences, bans, sources; advisories when the database can be fetched)"
+# cargo-deny at a pinned version, built into the target directory the first time (~5 min).
+tools="${CARGO_TARGET_DIR:-${repo}/target}/tools"
+if ! PATH="${tools}/bin:${PATH}" cargo deny --version 2>/dev/null | grep -q "0.22.2"; then
+    cargo install --locked --quiet cargo-deny@0.22.2 --root "${tools}"
+fi
+export PATH="${tools}/bin:${PATH}"
+cargo deny --locked check --hide-inclusion-graph licenses bans sources
+# The RustSec database is a git repository on GitHub: machines without access to it (these
+# CI machines) skip the advisories check and say so.
+if timeout 120 cargo deny fetch db >/dev/null 2>&1; then
+    cargo deny --locked check --hide-inclusion-graph advisories
+else
+    echo "cargo deny check advisories: SKIPPED (the RustSec advisory database could not be fetched from GitHub)"
+fi
 
 step "cargo clippy --workspace --all-targets -- -D warnings (all features, then without the node)"
 cargo clippy --locked --workspace --all-targets -- -D warnings

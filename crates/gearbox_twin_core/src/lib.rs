@@ -5,13 +5,15 @@
 //! characteristics of planetary gear transmission system considering the effects of load and
 //! system parameters*, J. Vibroengineering, doi:10.21595/jve.2025.24800.
 //!
-//! The library is the pure physics core: no ROS, no file system, no wall clock. Simulated time
-//! moves only by the solver's step. Front ends (the `gearbox_twin` CLI, the
-//! `gearbox_twin_node` ROS 2 node) are thin adapters over it.
+//! This crate is the pure physics core: no ROS, no file system, no wall clock. Simulated time
+//! moves only by the solver's step. Front ends (the `gearbox_twin` crate with the offline
+//! program, the `gearbox_twin_node` crate with the ROS 2 node) are thin adapters over it.
 //!
 //! Data flows: [`config`] → [`geometry`] → [`mesh`] → [`model`] → [`solver`] → [`simulation`]
 //! → [`outputs`] → [`analysis`] → [`sensors`] → [`indicators`]; [`faults`] act inside the
 //! excitation at every solver stage.
+
+#![warn(missing_docs)]
 
 pub mod analysis;
 pub mod config;

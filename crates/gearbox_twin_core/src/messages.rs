@@ -112,6 +112,7 @@ pub mod std_msgs {
     /// `std_msgs/msg/Float64`.
     #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
     pub struct Float64 {
+        /// The value (unit given by the topic: `input_speed` [rad/s], `load_torque` [N·m]).
         pub data: f64,
     }
 }
@@ -124,10 +125,15 @@ pub mod sensor_msgs {
     /// `sensor_msgs/msg/JointState`: position [rad], velocity [rad/s], effort [N·m].
     #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
     pub struct JointState {
+        /// Stamp of the state (simulation time).
         pub header: Header,
+        /// Joint names (sun, planets, ring, carrier).
         pub name: Vec<String>,
+        /// Shaft angles [rad].
         pub position: Vec<f64>,
+        /// Shaft speeds [rad/s].
         pub velocity: Vec<f64>,
+        /// Torques [N·m] (empty when not published).
         pub effort: Vec<f64>,
     }
 }
@@ -140,7 +146,9 @@ pub mod diagnostic_msgs {
     /// `diagnostic_msgs/msg/KeyValue`.
     #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
     pub struct KeyValue {
+        /// Name of the value.
         pub key: String,
+        /// The value as text.
         pub value: String,
     }
 
@@ -149,23 +157,33 @@ pub mod diagnostic_msgs {
     pub struct DiagnosticStatus {
         /// One of [`DiagnosticStatus::OK`], `WARN`, `ERROR`, `STALE` (ROS type `byte`).
         pub level: u8,
+        /// Name of the component (`gearbox_twin: timing`, ...).
         pub name: String,
+        /// One-line summary.
         pub message: String,
+        /// Fully qualified node name.
         pub hardware_id: String,
+        /// Named values (real-time factor, lag, counters, ...).
         pub values: Vec<KeyValue>,
     }
 
     impl DiagnosticStatus {
+        /// Level: everything is fine.
         pub const OK: u8 = 0;
+        /// Level: degraded (e.g. behind real time).
         pub const WARN: u8 = 1;
+        /// Level: failing.
         pub const ERROR: u8 = 2;
+        /// Level: no recent update.
         pub const STALE: u8 = 3;
     }
 
     /// `diagnostic_msgs/msg/DiagnosticArray`.
     #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
     pub struct DiagnosticArray {
+        /// Stamp of the report.
         pub header: Header,
+        /// One status per component.
         pub status: Vec<DiagnosticStatus>,
     }
 }
@@ -178,6 +196,7 @@ pub mod rosgraph_msgs {
     /// `rosgraph_msgs/msg/Clock`.
     #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
     pub struct Clock {
+        /// The current simulated time.
         pub clock: Time,
     }
 }
@@ -198,8 +217,11 @@ pub mod gearbox_twin_msgs {
         pub first_sample_index: u64,
         /// Samples per channel in this batch.
         pub samples_per_channel: u32,
+        /// One name per channel, e.g. "housing_acc_radial_0deg".
         pub channel_names: Vec<String>,
+        /// One TF frame id per channel (where the sensor is mounted).
         pub frame_ids: Vec<String>,
+        /// Physical unit of each channel, e.g. "m/s^2".
         pub units: Vec<String>,
         /// Sample-major: `data[k * channel_count + c]` [unit of the channel].
         pub data: Vec<f64>,
@@ -216,6 +238,7 @@ pub mod gearbox_twin_msgs {
         pub first_sample_index: u64,
         /// Samples per mesh in this batch.
         pub samples_per_mesh: u32,
+        /// Mesh names, e.g. "sun_planet1_left", "ring_planet1_right".
         pub mesh_names: Vec<String>,
         /// Normal mesh force along the line of action [N], sample-major.
         pub force_n: Vec<f64>,
@@ -226,8 +249,11 @@ pub mod gearbox_twin_msgs {
     }
 
     impl MeshForceBatch {
+        /// |deflection| within the backlash: no tooth contact.
         pub const CONTACT_SEPARATED: u8 = 0;
+        /// Contact on the working (drive) flank.
         pub const CONTACT_DRIVE: u8 = 1;
+        /// Contact on the back (coast) flank beyond the backlash.
         pub const CONTACT_BACK: u8 = 2;
     }
 
@@ -238,31 +264,48 @@ pub mod gearbox_twin_msgs {
         pub header: Header,
         /// Window length [s].
         pub window_s: f64,
+        /// Planet names, e.g. "planet1".
         pub planet_names: Vec<String>,
+        /// Per-planet maximum coefficient over the window: sun-planet left/right, ring-planet left/right.
         pub sun_left: Vec<f64>,
+        /// Per-planet maximum load-sharing coefficient over the window, sun–planet right half.
         pub sun_right: Vec<f64>,
+        /// Per-planet maximum load-sharing coefficient over the window, ring–planet left half.
         pub ring_left: Vec<f64>,
+        /// Per-planet maximum load-sharing coefficient over the window, ring–planet right half.
         pub ring_right: Vec<f64>,
+        /// Per-planet mean coefficient over the window (same order).
         pub sun_left_mean: Vec<f64>,
+        /// Per-planet mean load-sharing coefficient over the window, sun–planet right half.
         pub sun_right_mean: Vec<f64>,
+        /// Per-planet mean load-sharing coefficient over the window, ring–planet left half.
         pub ring_left_mean: Vec<f64>,
+        /// Per-planet mean load-sharing coefficient over the window, ring–planet right half.
         pub ring_right_mean: Vec<f64>,
+        /// System load-sharing coefficient B_s (paper Eq. 28): maximum over planets, sun–planet left half.
         pub b_s: f64,
+        /// System coefficient B_s': sun–planet right half.
         pub b_s_prime: f64,
+        /// System coefficient B_r: ring–planet left half.
         pub b_r: f64,
+        /// System coefficient B_r': ring–planet right half.
         pub b_r_prime: f64,
     }
 
     /// `gearbox_twin_msgs/msg/Energies` (see `msg/msg/Energies.msg`).
     #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
     pub struct Energies {
+        /// Mechanical energies at one instant (Eqs. 26-27 of Zhang et al. 2025), in joules.
         pub header: Header,
+        /// Kinetic energy of the vibratory motion of each body [J] (1/2 v^T M v about the nominal motion).
         pub body_names: Vec<String>,
         /// Kinetic energy per body [J].
         pub kinetic_energy_j: Vec<f64>,
+        /// Strain energy stored in each support (bearing) [J] (1/2 x^T K x).
         pub support_names: Vec<String>,
         /// Strain energy per support [J].
         pub support_strain_energy_j: Vec<f64>,
+        /// Strain energy stored in each gear mesh [J] (1/2 k(t) g(delta)^2).
         pub mesh_names: Vec<String>,
         /// Strain energy per mesh [J].
         pub mesh_strain_energy_j: Vec<f64>,
@@ -343,13 +386,19 @@ pub mod gearbox_twin_msgs {
         pub residual_kurtosis: Vec<f64>,
     }
 
-    /// `.msg` definition texts, e.g. for MCAP schemas (encoding `ros2msg`).
+    /// `.msg` definition texts, e.g. for MCAP schemas (encoding `ros2msg`): VibrationBatch.
     pub const VIBRATION_BATCH_MSG: &str = include_str!("../../../msg/msg/VibrationBatch.msg");
+    /// The `MeshForceBatch.msg` definition text.
     pub const MESH_FORCE_BATCH_MSG: &str = include_str!("../../../msg/msg/MeshForceBatch.msg");
+    /// The `LoadSharing.msg` definition text.
     pub const LOAD_SHARING_MSG: &str = include_str!("../../../msg/msg/LoadSharing.msg");
+    /// The `Energies.msg` definition text.
     pub const ENERGIES_MSG: &str = include_str!("../../../msg/msg/Energies.msg");
+    /// The `Fault.msg` definition text.
     pub const FAULT_MSG: &str = include_str!("../../../msg/msg/Fault.msg");
+    /// The `FaultState.msg` definition text.
     pub const FAULT_STATE_MSG: &str = include_str!("../../../msg/msg/FaultState.msg");
+    /// The `ConditionFeatures.msg` definition text.
     pub const CONDITION_FEATURES_MSG: &str = include_str!("../../../msg/msg/ConditionFeatures.msg");
 }
 
