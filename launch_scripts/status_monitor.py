@@ -136,6 +136,7 @@ class StatusMonitor:
         self.mesh = None
         self.start = time.monotonic()
         self.tty = sys.stdout.isatty()
+        self.last_line = None
         self.subs = [
             node.create_subscription(VibrationBatch, "vibration", self.on_vibration, qos),
             node.create_subscription(LoadSharing, "load_sharing", self.on_load, qos),
@@ -186,8 +187,13 @@ class StatusMonitor:
             + f"  batches {w.batches}"
         )
 
-    def print_status(self):
+    def print_status(self, final=False):
+        """Print the status line. The final one (at the end of the run) is skipped in a log
+        (not a terminal) when it says what the last periodic one said."""
         line = self.status_line()
+        if final and not self.tty and line == self.last_line:
+            return
+        self.last_line = line
         if self.tty:
             sys.stdout.write("\r" + line + "\x1b[K")
         else:
@@ -259,7 +265,7 @@ def main(argv=None):
             rclpy.shutdown()
     if node is None:
         return 1
-    monitor.print_status()
+    monitor.print_status(final=True)
     if monitor.tty:
         sys.stdout.write("\n")
     if interrupted:

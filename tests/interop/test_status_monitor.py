@@ -48,6 +48,27 @@ def test_sample_window_counts_gaps():
     assert w.samples().size == BATCH
 
 
+def test_final_status_line_is_not_repeated_in_a_log(capsys):
+    """In a log (not a terminal) the status line printed at the end of the run is skipped when
+    the last periodic line said the same; a changed one is printed."""
+
+    class Lines:
+        tty = False
+        last_line = None
+        text = "rtf 1.000"
+
+        def status_line(self):
+            return self.text
+
+    m = Lines()
+    status_monitor.StatusMonitor.print_status(m)
+    status_monitor.StatusMonitor.print_status(m, final=True)
+    assert capsys.readouterr().out == "rtf 1.000\n"
+    m.text = "rtf 0.999"
+    status_monitor.StatusMonitor.print_status(m, final=True)
+    assert capsys.readouterr().out == "rtf 0.999\n"
+
+
 class FakeTwin:
     """A publisher thread with its own rclpy context."""
 
