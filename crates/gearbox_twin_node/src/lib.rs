@@ -1,6 +1,8 @@
 //! The ROS 2 adapter: the `gearbox_twin_node` node over ros2-client / RustDDS.
 //!
 //! - [`args`]: `--ros-args` parsing and name resolution (namespace, remaps).
+//! - [`budget`]: the real-time budget: trial costs of parameter changes, why the node is
+//!   behind real time.
 //! - [`params`]: ROS parameters ↔ engine configuration and node settings, parameter files.
 //! - [`physics`]: the physics thread (pacing, batching, drop-and-count).
 //! - [`node`]: DDS participant, topics, services, parameters, diagnostics.
@@ -10,6 +12,7 @@
 //! network.
 
 pub mod args;
+pub mod budget;
 pub mod node;
 pub mod params;
 pub mod physics;

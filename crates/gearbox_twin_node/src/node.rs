@@ -40,6 +40,8 @@ use gearbox_twin_core::simulation::Simulation;
 use super::args::{LogLevel, NameResolver, RosArgs};
 use super::params::{NodeConfig, TimeMode, parameters_from_file_text, yaml_to_parameter};
 use super::physics::{Command, Output, PhysicsThread, Release, Stats, Targets};
+use crate::budget::{self, BudgetWindow, SolverWork, diagnose};
+use gearbox_twin_core::solver::EventStats;
 
 /// Default node name.
 pub const NODE_NAME: &str = "gearbox_twin";
@@ -111,6 +113,9 @@ impl Logger {
 enum ParamEvent {
     Applied(String),
     Refused(String, String),
+    /// The trial of an applied engine change: the WARN text when it is slower than real
+    /// time, `None` when it keeps pace.
+    Budget(Option<String>),
 }
 
 /// Counters of the input side, for diagnostics.
@@ -135,6 +140,9 @@ struct ConfigState {
     refused: u64,
     last_refusal: String,
     applied: u64,
+    /// The WARN of the last engine change whose trial was slower than real time (cleared by
+    /// the next change that keeps pace).
+    over_budget: Option<String>,
 }
 
 const KIND_NAMES: [&str; 2] = ["input_speed", "load_torque"];
@@ -394,6 +402,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     // Parameters: declared from the configuration; validated and applied by callbacks that
     // run inside the spinner task.
     let shared_cfg = Arc::new(Mutex::new(cfg.clone()));
+    let stats = Arc::new(Mutex::new(Stats::default()));
     let running = Arc::new(AtomicBool::new(false));
     let (cmd_tx, cmd_rx) = mpsc::channel::<Command>();
     let (param_tx, mut param_rx) = tokio::sync::mpsc::unbounded_channel::<ParamEvent>();
@@ -424,6 +433,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
         let running = running.clone();
         let cmd_tx = cmd_tx.clone();
         let param_tx = param_tx.clone();
+        let stats = stats.clone();
         options =
             options.parameter_set_action(Box::new(move |name: &str, value: &ParameterValue| {
                 if !running.load(Ordering::SeqCst) {
@@ -436,8 +446,23 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
                 } else {
                     Command::Settings(Box::new(c.settings.clone()))
                 };
+                // the real-time budget: what the new engine configuration costs at the
+                // operating point in force (docs/ros_node.md "Real-time budget")
+                let trial = (mode == TimeMode::Realtime
+                    && name.starts_with(super::params::GEARBOX_PREFIX))
+                .then(|| {
+                    let inputs = stats.lock().expect("stats lock").inputs_in_force;
+                    budget::trial_cost(&c.gearbox, inputs, budget::TRIAL_SIM_S)
+                })
+                .and_then(Result::ok);
                 let _ = cmd_tx.send(cmd);
                 let _ = param_tx.send(ParamEvent::Applied(format!("{name} = {value:?}")));
+                if let Some(cost) = trial {
+                    let text = super::params::parameter_to_yaml(value)
+                        .unwrap_or_else(|_| format!("{value:?}"));
+                    let w = budget::change_warning(&format!("{name} = {text}"), &cost);
+                    let _ = param_tx.send(ParamEvent::Budget(w));
+                }
                 Ok(())
             }));
     }
@@ -602,7 +627,6 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     let op = cfg.gearbox.operating.clone();
     let initial_speed = op.input_speed_rpm * std::f64::consts::PI / 30.0;
     let targets = Arc::new(Targets::new(initial_speed, op.load_torque_n_m));
-    let stats = Arc::new(Mutex::new(Stats::default()));
     let finished = Arc::new(AtomicBool::new(false));
     let (out_tx, out_rx) = mpsc::sync_channel::<Release>(64);
     let sim = Simulation::new(model.clone());
@@ -815,6 +839,12 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
                         cs.applied += 1;
                         log.info(&format!("parameter set: {what}"));
                     }
+                    ParamEvent::Budget(warning) => {
+                        if let Some(w) = &warning {
+                            log.warn(w);
+                        }
+                        cs.over_budget = warning;
+                    }
                     ParamEvent::Refused(name, reason) => {
                         cs.refused += 1;
                         cs.last_refusal = format!("{name}: {reason}");
@@ -826,7 +856,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
         let diag_loop = async {
             let mut tick = tokio::time::interval(Duration::from_secs(1));
             tick.tick().await;
-            let mut last: Option<(Instant, u64, f64)> = None;
+            let mut last: Option<(Instant, u64, f64, EventStats)> = None;
             loop {
                 tick.tick().await;
                 let now = Instant::now();
@@ -836,19 +866,36 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
                     g.restart_maxima();
                     copy
                 };
-                let (rtf, load) = match last {
-                    Some((t, samples, compute)) if st.sample_rate_hz > 0.0 => {
-                        let dt = now.duration_since(t).as_secs_f64();
-                        (
-                            (st.samples_total - samples) as f64 / st.sample_rate_hz / dt,
-                            (st.compute_s - compute) / dt,
-                        )
+                let (rtf, load, budget) = match &last {
+                    Some((t, samples, compute, events)) if st.sample_rate_hz > 0.0 => {
+                        let dt = now.duration_since(*t).as_secs_f64();
+                        let n = st.samples_total - samples;
+                        let sim_s = n as f64 / st.sample_rate_hz;
+                        let rtf = sim_s / dt;
+                        let load = (st.compute_s - compute) / dt;
+                        let window = BudgetWindow {
+                            real_time_factor: rtf,
+                            compute_s_per_sim_s: if sim_s > 0.0 {
+                                (st.compute_s - compute) / sim_s
+                            } else {
+                                f64::NAN
+                            },
+                            work: SolverWork::between(events, &st.event_stats, n, st.rhs_per_step),
+                            max_runqueue_wait_s: st.max_runqueue_wait_s,
+                            chunk_s: st.chunk_s,
+                        };
+                        (rtf, load, Some(window))
                     }
-                    _ => (f64::NAN, f64::NAN),
+                    _ => (f64::NAN, f64::NAN, None),
                 };
-                last = Some((now, st.samples_total, st.compute_s));
+                last = Some((now, st.samples_total, st.compute_s, st.event_stats));
                 let msg = diagnostics(
-                    &fq_name, mode, &st, rtf, load, &input_state, &config_state,
+                    &fq_name,
+                    mode,
+                    &st,
+                    Rates { rtf, load, budget },
+                    &input_state,
+                    &config_state,
                 );
                 if let Err(e) = p_diag.publish(msg) {
                     log.warn(&format!("diagnostics publish failed: {e:?}"));
@@ -974,16 +1021,29 @@ fn model_rate(model: &Model) -> f64 {
     Simulation::new(model.clone()).sample_rate_hz()
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The rates of one diagnostics window.
+struct Rates {
+    /// Simulated seconds per wall second.
+    rtf: f64,
+    /// Compute seconds of the physics thread per wall second.
+    load: f64,
+    /// The budget measurements of the window (none before the second report).
+    budget: Option<BudgetWindow>,
+}
+
 fn diagnostics(
     fq_name: &str,
     mode: TimeMode,
     st: &Stats,
-    rtf: f64,
-    load: f64,
+    rates: Rates,
     inputs: &Mutex<InputState>,
     config: &Mutex<ConfigState>,
 ) -> DiagnosticArray {
+    let Rates { rtf, load, budget } = rates;
+    let cause = budget
+        .as_ref()
+        .filter(|_| mode == TimeMode::Realtime && !st.paused && !st.waiting_for_clock)
+        .and_then(diagnose);
     let stamp = if mode == TimeMode::Realtime || st.stamp_ns == 0 {
         Time::from_nanos(
             std::time::SystemTime::now()
@@ -1007,10 +1067,10 @@ fn diagnostics(
         (DiagnosticStatus::OK, "paused".to_string())
     } else if st.waiting_for_clock {
         (DiagnosticStatus::WARN, "waiting for /clock".to_string())
-    } else if mode == TimeMode::Realtime && rtf.is_finite() && rtf < 0.95 {
+    } else if let Some(cause) = &cause {
         (
             DiagnosticStatus::WARN,
-            format!("behind real time (RTF {rtf:.3})"),
+            format!("behind real time (RTF {rtf:.3}): {cause}"),
         )
     } else if st.slips > 0 {
         (
@@ -1039,6 +1099,19 @@ fn diagnostics(
             kv("slips", st.slips),
             kv("dropped_batches", st.dropped_batches),
             kv("physics_cpu_fraction", f(load)),
+            kv(
+                "compute_s_per_sim_s",
+                f(budget.map_or(f64::NAN, |b| b.compute_s_per_sim_s)),
+            ),
+            kv(
+                "rhs_per_sample",
+                f(budget.map_or(f64::NAN, |b| b.work.rhs_per_sample)),
+            ),
+            kv(
+                "event_step_fraction",
+                f(budget.map_or(f64::NAN, |b| b.work.event_step_fraction)),
+            ),
+            kv("behind_cause", cause.as_deref().unwrap_or("")),
             kv("sim_time_s", f(st.sim_time_s)),
             kv("samples_total", st.samples_total),
             kv("sample_rate_hz", f(st.sample_rate_hz)),
@@ -1111,13 +1184,15 @@ fn diagnostics(
     drop(is);
     let cs = config.lock().expect("config state lock");
     let conf = DiagnosticStatus {
-        level: if !cs.startup_warnings.is_empty() || cs.refused > 0 {
+        level: if !cs.startup_warnings.is_empty() || cs.refused > 0 || cs.over_budget.is_some() {
             DiagnosticStatus::WARN
         } else {
             DiagnosticStatus::OK
         },
         name: format!("{fq_name}: configuration"),
-        message: if let Some(w) = cs.startup_warnings.first() {
+        message: if let Some(w) = &cs.over_budget {
+            w.clone()
+        } else if let Some(w) = cs.startup_warnings.first() {
             format!(
                 "{} configuration problems at start; first: {w}",
                 cs.startup_warnings.len()
@@ -1136,6 +1211,7 @@ fn diagnostics(
             kv("parameters_applied", cs.applied),
             kv("parameters_refused", cs.refused),
             kv("last_refusal", &cs.last_refusal),
+            kv("over_budget", cs.over_budget.as_deref().unwrap_or("")),
         ],
     };
     DiagnosticArray {

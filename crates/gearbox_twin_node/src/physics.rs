@@ -35,6 +35,7 @@ use gearbox_twin_core::model::Model;
 use gearbox_twin_core::recording::batch::{BatchMessage, BatchSettings};
 use gearbox_twin_core::recording::ground_truth::{FaultStateTracker, FeatureWindow};
 use gearbox_twin_core::simulation::{Inputs, Simulation};
+use gearbox_twin_core::solver::EventStats;
 
 use super::params::{NodeSettings, TimeMode};
 
@@ -151,6 +152,12 @@ pub struct Stats {
     pub max_release_delay_s: f64,
     /// The lead in force (`realtime.lead_s`; 0 outside realtime mode) [s].
     pub lead_s: f64,
+    /// The solver's counters since the simulation (re)started.
+    pub event_stats: EventStats,
+    /// Right-hand-side evaluations of one plain step of the method in force.
+    pub rhs_per_step: usize,
+    /// Simulated length of one chunk of the physics thread [s].
+    pub chunk_s: f64,
 }
 
 impl Stats {
@@ -619,6 +626,9 @@ impl PhysicsThread {
                 st.max_runqueue_wait_s = st.max_runqueue_wait_s.max(runqueue_wait);
                 st.nonfinite_batches += std::mem::take(&mut batcher.nonfinite);
                 st.inputs_in_force = Some(self.sim.inputs_in_force());
+                st.event_stats = self.sim.event_stats();
+                st.rhs_per_step = self.sim.tableau().evaluations_per_step();
+                st.chunk_s = chunk_n as f64 / fs;
                 if let Some(due) = wall_of(anchor_wall, anchor_sim, t) {
                     // negative while ahead of real time by up to the lead
                     let now = Instant::now();
