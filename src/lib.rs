@@ -14,4 +14,5 @@ pub use gearbox_twin_core::*;
 
 pub mod recording;
 pub mod report;
+pub mod schedule;
 pub mod studies;

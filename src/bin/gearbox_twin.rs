@@ -24,6 +24,7 @@ use gearbox_twin::recording::bag::BagOptions;
 use gearbox_twin::recording::batch::{BatchMessage, BatchSettings, Batcher};
 use gearbox_twin::recording::ground_truth::FaultStateTracker;
 use gearbox_twin::report::plot::{LineChart, Series};
+use gearbox_twin::schedule::InputChange;
 use gearbox_twin::simulation::{NullSink, OutputSink, SampleView};
 use gearbox_twin::studies;
 use gearbox_twin::{ConfigError, GearboxConfig, Model, Simulation};
@@ -84,6 +85,11 @@ enum Command {
         /// Do not write the rosbag2 (MCAP) bag `DIR/bag/` of the node's topics.
         #[arg(long)]
         no_bag: bool,
+        /// Input schedule (CSV `after_sample,input_speed_rad_s,load_torque_n_m`): targets
+        /// applied after the given samples, as the node applies what it receives; replays a
+        /// node's input history.
+        #[arg(long, value_name = "FILE")]
+        inputs: Option<PathBuf>,
     },
     /// Compare the production solver (the config's fixed-step method) with the reference mode on a smooth (rated) and an
     /// impacting (1 % load, paper unbalance) scenario.
@@ -487,14 +493,27 @@ fn run(cli: Cli) -> Result<()> {
             settle,
             csv_every,
             no_bag,
-        } => run_scenario(
-            &load_config(&cfg)?,
-            duration,
-            &out,
-            settle,
-            csv_every.max(1),
-            !no_bag,
-        ),
+            inputs,
+        } => {
+            let schedule = match inputs {
+                None => Vec::new(),
+                Some(p) => {
+                    let text = fs::read_to_string(&p)
+                        .with_context(|| format!("reading --inputs {}", p.display()))?;
+                    gearbox_twin::schedule::parse_schedule(&text)
+                        .map_err(|e| UsageError(format!("--inputs {}: {e}", p.display())))?
+                }
+            };
+            run_scenario(
+                &load_config(&cfg)?,
+                duration,
+                &out,
+                settle,
+                csv_every.max(1),
+                !no_bag,
+                &schedule,
+            )
+        }
     }
 }
 
@@ -631,6 +650,7 @@ fn run_scenario(
     settle: f64,
     every: usize,
     bag: bool,
+    schedule: &[InputChange],
 ) -> Result<()> {
     check_duration(duration)?;
     if !(settle.is_finite() && settle >= 0.0 && settle < duration) {
@@ -729,13 +749,37 @@ fn run_scenario(
     let mut next_energy_t = 0.0;
     // fault ground truth at chunk boundaries, republished on change, as the node does
     let mut fault_tracker = FaultStateTracker::default();
+    if let Some(late) = schedule
+        .iter()
+        .find(|c| c.after_sample >= total as u64 && c.after_sample > 0)
+    {
+        return Err(UsageError(format!(
+            "--inputs: after_sample {} is beyond the run ({total} samples)",
+            late.after_sample
+        ))
+        .into());
+    }
+    let mut next_change = 0;
     while done < total {
         if let (Some(rec), Some(b)) = (&mut recorder, &sink.batcher)
             && let Some(m) = fault_tracker.changed(&sim.fault_state(), |t| b.header(b.stamp_ns(t)))
         {
             rec.write_fault_state(&m)?;
         }
-        let n = chunk.min(total - done);
+        // scheduled targets take effect after their sample, as the node applies its inputs
+        // at the start of a chunk
+        while let Some(c) = schedule.get(next_change)
+            && c.after_sample == sim.sample_index()
+        {
+            sim.set_inputs(c.inputs).map_err(|e| {
+                UsageError(format!("--inputs: after sample {}: {e}", c.after_sample))
+            })?;
+            next_change += 1;
+        }
+        let until_change = schedule.get(next_change).map_or(usize::MAX, |c| {
+            (c.after_sample - sim.sample_index()) as usize
+        });
+        let n = chunk.min(total - done).min(until_change);
         sim.advance(n, &mut sink)?;
         done += n;
         if let (Some(rec), Some(b)) = (&mut recorder, &mut sink.batcher) {
