@@ -53,7 +53,8 @@ for t in cc c++ make; do
     have "${t}" || need_apt "${t} (C/C++ toolchain)" build-essential
 done
 if ! have python3; then
-    need_apt "python3 >= 3.11" python3
+    need_apt "python3 >= 3.11 (with venv and headers)" python3
+    apt+=(python3-venv python3-dev)
 else
     if ! python3 -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else 1)'; then
         missing+=("python3 >= 3.11 (found $(python3 -V 2>&1))")
