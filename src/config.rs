@@ -385,6 +385,12 @@ pub struct SolverConfig {
     /// effect without `locate_contact_events`).
     #[serde(default = "default_contact_substeps")]
     pub contact_substeps: u32,
+    /// Fixed-step methods with `locate_contact_events`: correct a step with contact events
+    /// through the rows of the switching meshes alone (the local correction, one extra
+    /// right-hand side per step with events; docs/solver.md) instead of redoing the step on
+    /// the full state around each event. Rigid models without faults; others redo the step.
+    #[serde(default = "default_true")]
+    pub local_contact_correction: bool,
 }
 
 fn default_contact_substeps() -> u32 {

@@ -700,6 +700,9 @@ pub struct Model {
     faults: crate::faults::FaultSet,
     /// Flexible shaft blocks (`model.fidelity` flexible), see [`crate::flex`].
     flex: Option<crate::flex::FlexBlocks>,
+    /// Mesh mobilities `W_ij = r_i M⁻¹ r_jᵀ` (row-major, meshes × meshes) of a model with a
+    /// diagonal mass matrix (empty with flexible shafts); see [`Model::mesh_mobility`].
+    mesh_mobility: Vec<f64>,
 }
 
 /// Time-only excitation at one instant: nominal kinematics, loads, mesh-angle basis.
@@ -1326,7 +1329,26 @@ impl Model {
             output_sign,
             max_order,
             vibration_units: Vec::new(),
+            mesh_mobility: Vec::new(),
         };
+        if model.flex.is_none() {
+            let nm = model.meshes.len();
+            let mut w = vec![0.0; nm * nm];
+            for (i, mi) in model.meshes.iter().enumerate() {
+                for (j, mj) in model.meshes.iter().enumerate() {
+                    let mut acc = 0.0;
+                    for (ci, &ki) in mi.row.coef[..mi.row.len].iter().zip(&mi.row.idx) {
+                        for (cj, &kj) in mj.row.coef[..mj.row.len].iter().zip(&mj.row.idx) {
+                            if ki == kj {
+                                acc += ci * cj * model.inv_mass[ki as usize];
+                            }
+                        }
+                    }
+                    w[i * nm + j] = acc;
+                }
+            }
+            model.mesh_mobility = w;
+        }
         model.faults = crate::faults::FaultSet::new(&config.faults, &model);
         // with virtual sensors configured, the vibration channels are theirs
         if let Some(bank) = crate::sensors::SensorBank::new(&model) {
@@ -1908,11 +1930,22 @@ impl Model {
     ) -> f64 {
         // SAFETY: the caller's contract, passed on.
         unsafe {
-            self.mesh_force(i, exc, dq, dv, mesh_out);
+            // the natural quantities as `mesh_force` computes them (same expressions, so the
+            // same bits), the terms loaded once
             let k = *exc.mesh_stiffness_n_m.get_unchecked(i);
             let delta = dq + *exc.mesh_transmission_error_m.get_unchecked(i);
             let b = *exc.mesh_backlash_m.get_unchecked(i);
             let c = self.meshes.get_unchecked(i).damping_n_s_m;
+            let (g, state) = backlash(delta, b);
+            let natural = match state {
+                ContactState::Separated => 0.0,
+                ContactState::Drive => (k * g + c * dv).max(0.0),
+                ContactState::Back => (k * g + c * dv).min(0.0),
+            };
+            *mesh_out.force_n.get_unchecked_mut(i) = natural;
+            *mesh_out.deflection_m.get_unchecked_mut(i) = delta;
+            *mesh_out.stiffness_n_m.get_unchecked_mut(i) = k;
+            *mesh_out.contact.get_unchecked_mut(i) = state;
             match branch {
                 MESH_BRANCH_DRIVE => k * (delta - b) + c * dv,
                 MESH_BRANCH_BACK => k * (delta + b) + c * dv,
@@ -2006,6 +2039,54 @@ impl Model {
             _ => -gd.max(gb),
         };
         (g, natural)
+    }
+
+    /// The mobility `W_ij = r_i M⁻¹ r_jᵀ` of meshes `i` and `j` (the acceleration of mesh
+    /// `i`'s deflection per unit force of mesh `j`, which acts on the bodies as `−r_jᵀ F_j`);
+    /// `None` with flexible shafts (no diagonal mass matrix). Local contact corrections
+    /// (`solver::EventRk`, docs/solver.md) use it.
+    pub fn mesh_mobility(&self, i: usize, j: usize) -> Option<f64> {
+        let nm = self.meshes.len();
+        self.mesh_mobility.get(i * nm + j).copied()
+    }
+
+    /// The other helix half of mesh `i` (the mesh evaluated in one pass with it, on the same
+    /// two body windows), if any.
+    pub fn mesh_partner(&self, i: usize) -> Option<usize> {
+        self.mesh_groups
+            .iter()
+            .find_map(|&(f, pair)| match (pair, i) {
+                (true, x) if x == f => Some(f + 1),
+                (true, x) if x == f + 1 => Some(f),
+                _ => None,
+            })
+    }
+
+    /// Whether the local contact correction applies: a diagonal mass matrix (no flexible
+    /// shafts) and no faults (their mesh modifiers need the whole excitation).
+    pub fn supports_local_contact_correction(&self) -> bool {
+        !self.mesh_mobility.is_empty() && self.faults.is_empty()
+    }
+
+    /// Mesh `i`'s stiffness `k(t)`, transmission error `e(t)` and backlash at the mesh-angle
+    /// basis `basis` (the same expressions as [`Model::fill_time_terms`] without faults).
+    pub fn mesh_time_terms(&self, i: usize, basis: &HarmonicBasis) -> (f64, f64, f64) {
+        let m = &self.meshes[i];
+        let k = m.mean_stiffness_n_m * (1.0 + m.stiffness.eval(basis)) * 1.0;
+        let e = m.transmission_error.eval(basis) + 0.0;
+        (k, e, m.backlash_m + 0.0)
+    }
+
+    /// Adds to `(q, v)` the response of the bodies of mesh `i` to its force impulses
+    /// `p1 = ∫ F dt` and `p2 = ∫ (t_end − t) F dt`: `q −= M⁻¹ r_iᵀ p2`, `v −= M⁻¹ r_iᵀ p1`
+    /// (the mesh force acts as `−r_iᵀ F`). Rigid models (diagonal mass matrix).
+    pub fn apply_mesh_impulse(&self, i: usize, p1: f64, p2: f64, q: &mut [f64], v: &mut [f64]) {
+        let r = &self.meshes[i].row;
+        for (c, &k) in r.coef[..r.len].iter().zip(&r.idx) {
+            let w = c * self.inv_mass[k as usize];
+            q[k as usize] -= w * p2;
+            v[k as usize] -= w * p1;
+        }
     }
 
     /// Mean-stiffness matrix (all meshes in drive contact, mean stiffness, supports).

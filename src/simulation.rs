@@ -18,7 +18,9 @@ mod stage_trig;
 
 use stage_trig::StageTrig;
 
-use crate::solver::{Dopri5, EventRk, EventStats, MERSON, Mode, RK4, SwitchedSystem, Tableau};
+use crate::solver::{
+    Dopri5, ElementTerms, EventRk, EventStats, MERSON, Mode, RK4, SwitchedSystem, Tableau,
+};
 
 /// Operating inputs.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -179,6 +181,13 @@ pub struct Simulation {
     refine_until: u64,
     /// Scratch mesh-angle basis of the contact switching functions.
     switch_basis: HarmonicBasis,
+    /// Scratch mesh-angle bases of the local contact correction.
+    local_bases: Box<LocalBases>,
+    /// Whether steps with contact events are corrected locally (`solver.local_contact_correction`
+    /// and [`Model::supports_local_contact_correction`]).
+    local_contact: bool,
+    /// The helix partner of every mesh ([`Model::mesh_partner`]).
+    partners: Vec<Option<usize>>,
     /// sin/cos of the nominal angles at the stage times ([`StageTrig`]).
     trig: StageTrig,
     dopri: Option<Dopri5>,
@@ -296,6 +305,10 @@ pub fn plan_rattle_steps(
     highest_mode_rad_s: f64,
     normal: (Tableau, usize),
 ) -> (Tableau, usize) {
+    if contact_substeps as usize <= normal.1 {
+        // no refinement (the default with the local contact correction): the normal plan
+        return normal;
+    }
     let tab = match method {
         SolverMethod::Auto => RK4,
         _ => normal.0,
@@ -337,6 +350,17 @@ pub fn steps_per_sample(
 /// (about two mesh periods at the default speed and rate).
 pub const CONTACT_HOLD_SAMPLES: u64 = 16;
 
+/// Slots of [`LocalBases`]: the local correction's nodes of one step (9) and a margin.
+const LOCAL_BASES: usize = 12;
+
+/// Mesh-angle bases at the local correction's node times within one sample interval (keyed
+/// on the time; round-robin), shared by all meshes of all groups of a step.
+struct LocalBases {
+    tau: [f64; LOCAL_BASES],
+    basis: [HarmonicBasis; LOCAL_BASES],
+    next: usize,
+}
+
 /// The output-style end evaluation of a sample interval with unsteady inputs: the
 /// excitation at the interval end's nominal state with the inputs held.
 struct EndPoint<'a> {
@@ -365,6 +389,12 @@ struct SampleRhs<'a> {
     basis: &'a mut HarmonicBasis,
     /// sin/cos of the stage angles, begun at `mesh0`, `angles0`.
     trig: &'a mut StageTrig,
+    /// Whether the local contact correction applies ([`Model::supports_local_contact_correction`]).
+    local: bool,
+    /// Mesh-angle bases of the local correction's time terms (reset per sample).
+    local_bases: &'a mut LocalBases,
+    /// The helix partner of every mesh ([`Model::mesh_partner`]).
+    partners: &'a [Option<usize>],
 }
 
 impl SampleRhs<'_> {
@@ -432,6 +462,59 @@ impl SwitchedSystem for SampleRhs<'_> {
         }
     }
 
+    fn local_supported(&self) -> bool {
+        self.local
+    }
+
+    fn element_partner(&self, i: usize) -> Option<usize> {
+        self.partners[i]
+    }
+
+    #[inline]
+    fn element_projection(&self, i: usize, x: &[f64]) -> f64 {
+        self.model.meshes()[i].row.dot(x)
+    }
+
+    #[inline]
+    fn element_mobility(&self, i: usize, j: usize) -> f64 {
+        self.model.mesh_mobility(i, j).unwrap_or(0.0)
+    }
+
+    fn element_terms(&mut self, i: usize, tau: f64) -> ElementTerms {
+        let lb = &mut *self.local_bases;
+        let slot = match lb.tau.iter().position(|&t| t == tau) {
+            Some(k) => k,
+            None => {
+                let k = lb.next;
+                lb.next = (k + 1) % LOCAL_BASES;
+                let phi = self.mesh0 + self.model.mesh_angle_ratio() * self.iv.dphi(tau);
+                lb.basis[k].set(phi, self.model.max_harmonic_order());
+                lb.tau[k] = tau;
+                k
+            }
+        };
+        let basis = &lb.basis[slot];
+        let (k, e, b) = self.model.mesh_time_terms(i, basis);
+        let m = &self.model.meshes()[i];
+        // dΦ/dt of the nominal kinematics
+        let phi_rate = self.model.mesh_angle_ratio() * (self.iv.w0 + self.iv.alpha * tau);
+        ElementTerms {
+            k,
+            e,
+            k_rate: m.mean_stiffness_n_m * m.stiffness.eval_derivative(basis) * phi_rate,
+            e_rate: m.transmission_error.eval_derivative(basis) * phi_rate,
+            b_drive: b,
+            b_back: b,
+            c: m.damping_n_s_m,
+            k_mean: m.mean_stiffness_n_m,
+        }
+    }
+
+    #[inline]
+    fn apply_element_impulse(&self, i: usize, p1: f64, p2: f64, q: &mut [f64], v: &mut [f64]) {
+        self.model.apply_mesh_impulse(i, p1, p2, q, v);
+    }
+
     fn switching(&mut self, i: usize, mode: Mode, tau: f64, q: &[f64], v: &[f64]) -> (f64, Mode) {
         if tau != self.last_tau {
             // one mesh's time-only terms, not the whole excitation (same values)
@@ -487,6 +570,13 @@ impl Simulation {
             end_angle: vec![0.0; nb],
             refine_until: 0,
             switch_basis: HarmonicBasis::new(0.0, 0),
+            local_bases: Box::new(LocalBases {
+                tau: [f64::NAN; LOCAL_BASES],
+                basis: std::array::from_fn(|_| HarmonicBasis::new(0.0, 0)),
+                next: 0,
+            }),
+            local_contact: false,
+            partners: (0..nm).map(|i| model.mesh_partner(i)).collect(),
             trig: StageTrig::new(&model),
             dopri: None,
             vibration: vec![0.0; vib_dofs.len()],
@@ -536,7 +626,14 @@ impl Simulation {
                 stepper.stats = stats;
             }
             stepper.locate = sv.locate_contact_events;
+            stepper.local = sv.local_contact_correction;
         }
+        // the rattle stepper always evaluates its stages on the start branches; the normal
+        // one does while the meshes rattle (set per sample in `advance`)
+        self.rattle_stepper.held_stages = true;
+        self.local_contact =
+            sv.local_contact_correction && self.model.supports_local_contact_correction();
+        self.partners = (0..nm).map(|i| self.model.mesh_partner(i)).collect();
         self.steps = steps;
         self.rattle_steps = rattle_steps;
         self.trig = StageTrig::new(&self.model);
@@ -821,13 +918,22 @@ impl Simulation {
                     end: None,
                     basis: &mut self.switch_basis,
                     trig: &mut self.trig,
+                    local: self.local_contact,
+                    local_bases: &mut self.local_bases,
+                    partners: &self.partners,
                 };
                 sys.trig.begin_sample(mesh0, &self.body_angle);
+                // the cached local bases are keyed on the time within this interval
+                sys.local_bases.tau = [f64::NAN; LOCAL_BASES];
                 // while the meshes rattle (contact events in the last CONTACT_HOLD_SAMPLES
                 // samples) the step is refined: the short contact pulses need it
-                let (stepper, substeps) = if self.index < self.refine_until {
+                let rattling = self.index < self.refine_until;
+                let (stepper, substeps) = if rattling && self.rattle_steps != self.steps {
                     (&mut self.rattle_stepper, self.rattle_steps)
                 } else {
+                    // no refinement: the normal step, its stages on the start branches while
+                    // the meshes rattle (a contact change then costs no wasted step)
+                    self.stepper.held_stages = rattling;
                     (&mut self.stepper, self.steps)
                 };
                 let events_before = stepper.stats.steps_with_events;

@@ -455,6 +455,497 @@ pub trait SwitchedSystem {
         q: &[f64],
         v: &[f64],
     ) -> (f64, Mode);
+    /// Whether [`EventRk`] may correct a step through the rows of its switching elements
+    /// alone (the local correction, docs/solver.md): the acceleration is `M⁻¹` times a
+    /// generalized force to which element `i` adds `−r_iᵀ F_i` with the law of
+    /// [`ElementTerms`], `M` constant. When false (the default) a step with a branch change
+    /// is redone on the full state.
+    fn local_supported(&self) -> bool {
+        false
+    }
+    /// The element that shares both bodies' windows with element `i` and switches with it
+    /// (the other helix half of a herringbone mesh), kept coupled in the local correction.
+    fn element_partner(&self, _element: usize) -> Option<usize> {
+        None
+    }
+    /// `r_i · x`: the row of element `i` applied to a state vector.
+    fn element_projection(&self, _element: usize, _x: &[f64]) -> f64 {
+        0.0
+    }
+    /// The mobility `W_ij = r_i M⁻¹ r_jᵀ` of two elements (the deflection acceleration of
+    /// element `i` per unit force of element `j`, which acts as `−r_jᵀ F_j`).
+    fn element_mobility(&self, _i: usize, _j: usize) -> f64 {
+        0.0
+    }
+    /// The time-only terms of element `i` at `tau`.
+    fn element_terms(&mut self, _element: usize, _tau: f64) -> ElementTerms {
+        ElementTerms::default()
+    }
+    /// Adds the response to force impulses of element `i` to a state: `q −= M⁻¹ r_iᵀ p2`,
+    /// `v −= M⁻¹ r_iᵀ p1`, with `p1 = ∫ ΔF dt` and `p2 = ∫ (t_end − t) ΔF dt`.
+    fn apply_element_impulse(
+        &self,
+        _element: usize,
+        _p1: f64,
+        _p2: f64,
+        _q: &mut [f64],
+        _v: &mut [f64],
+    ) {
+    }
+}
+
+/// Time-only terms of one switching element at one instant, for the local correction of
+/// [`EventRk`] ([`SwitchedSystem::element_terms`]): the element is a spring-damper along one
+/// row `r` of the state with a dead zone, `F = k (δ − b_drive) + c r·q̇` on the drive branch
+/// (δ > b_drive), `F = k (δ + b_back) + c r·q̇` on the back branch (δ < −b_back), `F = 0`
+/// between, and no tension (the force is clipped at zero where the branch formula changes
+/// sign), `δ = r·q + e(t)`. A gear mesh with backlash `b` has `b_drive = b_back = b`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ElementTerms {
+    /// Stiffness `k(t)`.
+    pub k: f64,
+    /// Offset `e(t)` of the deflection (transmission error).
+    pub e: f64,
+    /// `dk/dt` (for the interpolation of the time terms between the local nodes).
+    pub k_rate: f64,
+    /// `de/dt`.
+    pub e_rate: f64,
+    /// Drive-side clearance.
+    pub b_drive: f64,
+    /// Back-side clearance (`f64::INFINITY` for a one-sided contact).
+    pub b_back: f64,
+    /// Damping `c` (acts in contact only).
+    pub c: f64,
+    /// Mean stiffness `k̄` (scales the clip part of the switching function to metres).
+    pub k_mean: f64,
+}
+
+impl ElementTerms {
+    /// The force on `branch` (its smooth extension) at deflection `delta` and rate `rate`.
+    #[inline]
+    pub fn branch_force(&self, branch: Mode, delta: f64, rate: f64) -> f64 {
+        match branch {
+            1 => self.k * (delta - self.b_drive) + self.c * rate,
+            2 => self.k * (delta + self.b_back) + self.c * rate,
+            _ => 0.0,
+        }
+    }
+
+    /// Switching function out of `branch` (positive while the element stays on it, the
+    /// same definition as the gear mesh's, `Model::mesh_switching`) and the natural branch.
+    #[inline]
+    pub fn switching(&self, branch: Mode, delta: f64, rate: f64) -> (f64, Mode) {
+        let inv_k = 1.0 / self.k_mean;
+        let gd =
+            (delta - self.b_drive).min((self.k * (delta - self.b_drive) + self.c * rate) * inv_k);
+        let gb =
+            (-delta - self.b_back).min(-(self.k * (delta + self.b_back) + self.c * rate) * inv_k);
+        let natural = if gd > 0.0 {
+            1
+        } else if gb > 0.0 {
+            2
+        } else {
+            0
+        };
+        let g = match branch {
+            1 => gd,
+            2 => gb,
+            _ => -gd.max(gb),
+        };
+        (g, natural)
+    }
+}
+
+/// Sub-steps of the local correction per step (classic RK4 on the element impulses).
+pub const LOCAL_SUBSTEPS: usize = 4;
+/// Local time grid points per step: the sub-step ends and midpoints.
+const LOCAL_NODES: usize = 2 * LOCAL_SUBSTEPS + 1;
+/// Located local switches per group and step before the rest is integrated without
+/// location.
+const MAX_LOCAL_SPLITS: usize = 32;
+/// Elements of one local group: a switching element and its partner
+/// ([`SwitchedSystem::element_partner`], the other helix half of a herringbone mesh).
+pub const MAX_GROUP: usize = 2;
+
+/// A per-element quantity of a group.
+type Gv = [f64; MAX_GROUP];
+/// `(k(t), e(t))` of each element of a group at one instant.
+type Kt = [[f64; 2]; MAX_GROUP];
+
+/// One group of the local correction (fixed size: no allocation).
+#[derive(Debug, Clone, Default)]
+struct Group {
+    /// Element indices.
+    idx: [usize; MAX_GROUP],
+    len: usize,
+    /// Mobility `W_ab = r_a M⁻¹ r_bᵀ` within the group.
+    w: [[f64; MAX_GROUP]; MAX_GROUP],
+    /// Row projections of the held step's ends: `r·q0, r·v0, r·a0, r·q1, r·v1, r·a1`.
+    ends: [[f64; 6]; MAX_GROUP],
+    /// The constant terms of each element (clearances, damping, mean stiffness).
+    consts: [ElementTerms; MAX_GROUP],
+    /// Held (pre-event) branch and current local branch of each element.
+    held: [Mode; MAX_GROUP],
+    branch: [Mode; MAX_GROUP],
+    /// `(k, e)` and their rates at the local nodes (cached; `node_valid` flags).
+    terms: [Kt; LOCAL_NODES],
+    rates: [Kt; LOCAL_NODES],
+    node_valid: [bool; LOCAL_NODES],
+    /// Impulses `P1 = ∫ΔF`, `P2 = ∫ P1` (so `ζ = −W P2`, `ζ̇ = −W P1`).
+    p1: Gv,
+    p2: Gv,
+}
+
+/// One part `[s0, s1]` (fractions of the step) of the local integration: the impulses and
+/// their derivatives at both ends, for the cubic Hermite interpolant of the part.
+struct Part {
+    s0: f64,
+    s1: f64,
+    p: (Gv, Gv),
+    d0: Gv,
+    p_end: (Gv, Gv),
+    d1: Gv,
+}
+
+/// Cubic Hermite basis at `s ∈ [0, 1]` of an interval of length `h`:
+/// `(h00, h10 h, h01, h11 h)`.
+#[inline]
+fn hermite(s: f64, h: f64) -> [f64; 4] {
+    let s1 = 1.0 - s;
+    [
+        (1.0 + 2.0 * s) * s1 * s1,
+        s * s1 * s1 * h,
+        s * s * (3.0 - 2.0 * s),
+        -s * s * s1 * h,
+    ]
+}
+
+// the loops run over parallel per-element arrays of the group
+#[allow(clippy::needless_range_loop)]
+impl Group {
+    /// The time terms of the group at the fraction `s` of the step `[ta, ta + h]`: evaluated
+    /// (and cached) at the local nodes, between them the cubic Hermite of the node values and
+    /// rates (nodes `h / 8` apart: for a harmonic of the mesh frequency at `ωh = 0.88` the
+    /// interpolation error is about `(ωh/8)⁴/384 ≈ 4e-7` of its amplitude).
+    fn terms_at<S: SwitchedSystem>(&mut self, sys: &mut S, ta: f64, h: f64, s: f64) -> Kt {
+        let scaled = s * (LOCAL_NODES - 1) as f64;
+        if scaled >= (LOCAL_NODES - 1) as f64 {
+            self.fill_node(sys, ta, h, LOCAL_NODES - 1);
+            return self.terms[LOCAL_NODES - 1];
+        }
+        let node = scaled as usize;
+        self.fill_node(sys, ta, h, node);
+        if node as f64 == scaled {
+            return self.terms[node];
+        }
+        self.fill_node(sys, ta, h, node + 1);
+        let dh = h / (LOCAL_NODES - 1) as f64;
+        let [h00, h10, h01, h11] = hermite(scaled - node as f64, dh);
+        let mut t = [[0.0; 2]; MAX_GROUP];
+        let (a, b) = (&self.terms[node], &self.terms[node + 1]);
+        let (ra, rb) = (&self.rates[node], &self.rates[node + 1]);
+        for x in 0..self.len {
+            for c in 0..2 {
+                t[x][c] = h00 * a[x][c] + h10 * ra[x][c] + h01 * b[x][c] + h11 * rb[x][c];
+            }
+        }
+        t
+    }
+
+    /// Evaluates the time terms at local node `node` unless cached.
+    fn fill_node<S: SwitchedSystem>(&mut self, sys: &mut S, ta: f64, h: f64, node: usize) {
+        if self.node_valid[node] {
+            return;
+        }
+        let s = node as f64 / (LOCAL_NODES - 1) as f64;
+        let tau = if node == LOCAL_NODES - 1 {
+            ta + h
+        } else {
+            ta + s * h
+        };
+        for x in 0..self.len {
+            let et = sys.element_terms(self.idx[x], tau);
+            self.terms[node][x] = [et.k, et.e];
+            self.rates[node][x] = [et.k_rate, et.e_rate];
+        }
+        self.node_valid[node] = true;
+    }
+
+    /// The terms of element `x` with `(k, e)` from `kt`.
+    #[inline(always)]
+    fn et(&self, kt: &Kt, x: usize) -> ElementTerms {
+        let mut t = self.consts[x];
+        (t.k, t.e) = (kt[x][0], kt[x][1]);
+        t
+    }
+
+    /// Deflection and rate of element `x` at `s` with the impulses `p1, p2`: the held step's
+    /// (Hermite of its row projections, plus `e(t)`) and the correction `−W P`.
+    #[inline]
+    fn deflection(&self, t: &ElementTerms, x: usize, s: f64, h: f64, p1: &Gv, p2: &Gv) -> [f64; 4] {
+        let [h00, h10, h01, h11] = hermite(s, h);
+        let e = &self.ends[x];
+        let dq = h00 * e[0] + h10 * e[1] + h01 * e[3] + h11 * e[4] + t.e;
+        let dv = h00 * e[1] + h10 * e[2] + h01 * e[4] + h11 * e[5];
+        let (mut z, mut zd) = (0.0, 0.0);
+        for y in 0..self.len {
+            z -= self.w[x][y] * p2[y];
+            zd -= self.w[x][y] * p1[y];
+        }
+        [dq, dv, z, zd]
+    }
+
+    /// Switching function of element `x` out of its current local branch at `s`, and the
+    /// natural branch there.
+    #[inline]
+    fn switching(&self, kt: &Kt, x: usize, s: f64, h: f64, p1: &Gv, p2: &Gv) -> (f64, Mode) {
+        let t = self.et(kt, x);
+        let [dq, dv, z, zd] = self.deflection(&t, x, s, h, p1, p2);
+        t.switching(self.branch[x], dq + z, dv + zd)
+    }
+
+    /// `P1' = ΔF` of every element at `s` (the local branches held).
+    #[inline]
+    fn derivative(&self, kt: &Kt, s: f64, h: f64, p1: &Gv, p2: &Gv) -> Gv {
+        let mut d = [0.0; MAX_GROUP];
+        for (x, dx) in d.iter_mut().enumerate().take(self.len) {
+            let t = self.et(kt, x);
+            let [dq, dv, z, zd] = self.deflection(&t, x, s, h, p1, p2);
+            *dx = t.branch_force(self.branch[x], dq + z, dv + zd)
+                - t.branch_force(self.held[x], dq, dv);
+        }
+        d
+    }
+
+    /// Classic RK4 on `(P1, P2)` from `s0` (the impulses in `p1, p2`) to `s1`, the local
+    /// branches held; returns the impulses at `s1`.
+    fn rk4<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        h: f64,
+        s0: f64,
+        s1: f64,
+    ) -> (Gv, Gv) {
+        let n = self.len;
+        let hl = (s1 - s0) * h;
+        let sm = 0.5 * (s0 + s1);
+        let (p1, p2) = (self.p1, self.p2);
+        let t0 = self.terms_at(sys, ta, h, s0);
+        let tm = self.terms_at(sys, ta, h, sm);
+        let t1 = self.terms_at(sys, ta, h, s1);
+        let k1 = self.derivative(&t0, s0, h, &p1, &p2);
+        let (mut a1, mut a2) = (p1, p2);
+        for x in 0..n {
+            a1[x] = p1[x] + 0.5 * hl * k1[x];
+            a2[x] = p2[x] + 0.5 * hl * p1[x];
+        }
+        let k2 = self.derivative(&tm, sm, h, &a1, &a2);
+        let (mut b1, mut b2) = (p1, p2);
+        for x in 0..n {
+            b1[x] = p1[x] + 0.5 * hl * k2[x];
+            b2[x] = p2[x] + 0.5 * hl * a1[x];
+        }
+        let k3 = self.derivative(&tm, sm, h, &b1, &b2);
+        let (mut c1, mut c2) = (p1, p2);
+        for x in 0..n {
+            c1[x] = p1[x] + hl * k3[x];
+            c2[x] = p2[x] + hl * b1[x];
+        }
+        let k4 = self.derivative(&t1, s1, h, &c1, &c2);
+        let (mut o1, mut o2) = (p1, p2);
+        for x in 0..n {
+            o1[x] = p1[x] + hl / 6.0 * (k1[x] + 2.0 * k2[x] + 2.0 * k3[x] + k4[x]);
+            o2[x] = p2[x] + hl / 6.0 * (p1[x] + 2.0 * a1[x] + 2.0 * b1[x] + c1[x]);
+        }
+        (o1, o2)
+    }
+
+    /// The switching time of element `x` in `part` (its function `g_end ≤ 0` at the part's
+    /// end), at most `limit`, by regula falsi with the Illinois modification on the part's
+    /// cubic Hermite interpolant of the impulses, to [`EVENT_TIME_TOLERANCE`] of the step.
+    /// `fresh`: the element switched at the part's start (its function is zero there to
+    /// round-off; the root sought is a later one).
+    #[allow(clippy::too_many_arguments)]
+    fn locate<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        h: f64,
+        x: usize,
+        part: &Part,
+        g_end: f64,
+        limit: f64,
+        fresh: bool,
+    ) -> f64 {
+        let len = part.s1 - part.s0;
+        let hp = len * h;
+        let eval = |gr: &mut Group, sys: &mut S, s: f64| {
+            let u = (s - part.s0) / len;
+            let [h00, h10, h01, h11] = hermite(u, hp);
+            let (mut p1, mut p2) = (part.p.0, part.p.1);
+            for y in 0..gr.len {
+                p1[y] =
+                    h00 * part.p.0[y] + h10 * part.d0[y] + h01 * part.p_end.0[y] + h11 * part.d1[y];
+                p2[y] = h00 * part.p.1[y]
+                    + h10 * part.p.0[y]
+                    + h01 * part.p_end.1[y]
+                    + h11 * part.p_end.0[y];
+            }
+            let kt = gr.terms_at(sys, ta, h, s);
+            gr.switching(&kt, x, s, h, &p1, &p2).0
+        };
+        let t0 = self.terms_at(sys, ta, h, part.s0);
+        let (mut lo, mut glo) = (
+            part.s0,
+            self.switching(&t0, x, part.s0, h, &part.p.0, &part.p.1).0,
+        );
+        let (mut hi, mut ghi) = (part.s1, g_end);
+        if limit < part.s1 {
+            let g = eval(self, sys, limit);
+            if g > 0.0 {
+                return f64::INFINITY;
+            }
+            (hi, ghi) = (limit, g);
+        }
+        if glo <= 0.0 {
+            if !fresh {
+                return part.s0;
+            }
+            glo = f64::MIN_POSITIVE;
+        }
+        let mut side = 0i8;
+        for _ in 0..60 {
+            if hi - lo <= EVENT_TIME_TOLERANCE || ghi == 0.0 {
+                break;
+            }
+            let mut s = hi - ghi * (hi - lo) / (ghi - glo);
+            if !(s > lo && s < hi) {
+                s = 0.5 * (lo + hi);
+            }
+            let g = eval(self, sys, s);
+            if g > 0.0 {
+                (lo, glo) = (s, g);
+                if side == -1 {
+                    ghi *= 0.5;
+                }
+                side = -1;
+            } else {
+                (hi, ghi) = (s, g);
+                if side == 1 {
+                    glo *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        hi
+    }
+
+    /// Integrates the group's local equations over the step (`ta`, `h`) with the switches
+    /// located; leaves the impulses in `p1, p2`.
+    fn integrate<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        h: f64,
+        stats: &mut EventStats,
+        events: (&mut [f64; MAX_SPLITS_PER_STEP], &mut usize),
+    ) {
+        let n = self.len;
+        let (event_times, event_count) = events;
+        let mut splits = 0;
+        // elements switched at the current part start: not switched back there (the state
+        // integrated to a located switch sits on its surface to round-off)
+        let mut fresh = [false; MAX_GROUP];
+        for j in 0..LOCAL_SUBSTEPS {
+            let mut s0 = j as f64 / LOCAL_SUBSTEPS as f64;
+            let s1 = (j + 1) as f64 / LOCAL_SUBSTEPS as f64;
+            loop {
+                // elements already past their surface at the start of this part switch now
+                let t0 = self.terms_at(sys, ta, h, s0);
+                for x in 0..n {
+                    let (g, nat) = self.switching(&t0, x, s0, h, &self.p1, &self.p2);
+                    if !fresh[x] && g <= 0.0 && nat != self.branch[x] {
+                        self.branch[x] = nat;
+                    }
+                }
+                // before the first switch every ΔF is zero: nothing to integrate
+                let quiet = (0..n).all(|x| {
+                    self.p1[x] == 0.0 && self.p2[x] == 0.0 && self.branch[x] == self.held[x]
+                });
+                let (p1, p2) = if quiet {
+                    (self.p1, self.p2)
+                } else {
+                    self.rk4(sys, ta, h, s0, s1)
+                };
+                if splits == MAX_LOCAL_SPLITS {
+                    stats.exhausted += 1;
+                    (self.p1, self.p2) = (p1, p2);
+                    break;
+                }
+                // switching functions at the part's end on the held local branches
+                let t1 = self.terms_at(sys, ta, h, s1);
+                let mut any = false;
+                let mut g_end = [0.0; MAX_GROUP];
+                let mut target = self.branch;
+                for x in 0..n {
+                    let (g, nat) = self.switching(&t1, x, s1, h, &p1, &p2);
+                    g_end[x] = g;
+                    if g <= 0.0 && nat != self.branch[x] {
+                        any = true;
+                        target[x] = nat;
+                    }
+                }
+                if !any {
+                    (self.p1, self.p2) = (p1, p2);
+                    fresh = [false; MAX_GROUP];
+                    break;
+                }
+                // the earliest switch on the part's interpolant
+                let d0 = self.derivative(&t0, s0, h, &self.p1, &self.p2);
+                let d1 = self.derivative(&t1, s1, h, &p1, &p2);
+                let part = Part {
+                    s0,
+                    s1,
+                    p: (self.p1, self.p2),
+                    d0,
+                    p_end: (p1, p2),
+                    d1,
+                };
+                let mut best = s1;
+                let mut root = [f64::INFINITY; MAX_GROUP];
+                for x in 0..n {
+                    if target[x] == self.branch[x] {
+                        continue;
+                    }
+                    let r = self.locate(sys, ta, h, x, &part, g_end[x], best, fresh[x]);
+                    root[x] = r;
+                    best = best.min(r);
+                }
+                // integrate to the switch on the old local branches, then switch
+                if best > s0 && !quiet {
+                    (self.p1, self.p2) = self.rk4(sys, ta, h, s0, best);
+                }
+                for x in 0..n {
+                    fresh[x] = root[x] <= best + SIMULTANEOUS_EVENT_FRACTION;
+                    if fresh[x] {
+                        self.branch[x] = target[x];
+                        stats.switches += 1;
+                    }
+                }
+                stats.splits += 1;
+                if *event_count < MAX_SPLITS_PER_STEP {
+                    event_times[*event_count] = ta + best * h;
+                    *event_count += 1;
+                }
+                splits += 1;
+                if best >= s1 {
+                    break;
+                }
+                s0 = best;
+            }
+        }
+    }
 }
 
 /// Largest number of located events (splits) in one step; past it the rest of the step
@@ -477,10 +968,16 @@ pub struct EventStats {
     pub splits: u64,
     /// Element switches applied at located times.
     pub switches: u64,
-    /// Steps that hit [`MAX_SPLITS_PER_STEP`].
+    /// Steps that hit [`MAX_SPLITS_PER_STEP`] (or the local correction's split limit).
     pub exhausted: u64,
     /// Right-hand-side evaluations spent on event handling (beyond the plain step's).
     pub extra_rhs: u64,
+    /// Steps with events corrected locally through the switching elements' rows.
+    pub local_corrections: u64,
+    /// Elements integrated in those corrections (switching ones and coupled neighbours).
+    pub local_elements: u64,
+    /// Steps with events redone on the full state (the local correction not applicable).
+    pub full_resteps: u64,
 }
 
 impl EventStats {
@@ -493,6 +990,9 @@ impl EventStats {
             switches: self.switches + other.switches,
             exhausted: self.exhausted + other.exhausted,
             extra_rhs: self.extra_rhs + other.extra_rhs,
+            local_corrections: self.local_corrections + other.local_corrections,
+            local_elements: self.local_elements + other.local_elements,
+            full_resteps: self.full_resteps + other.full_resteps,
         }
     }
 }
@@ -503,13 +1003,29 @@ impl EventStats {
 /// Each step is first taken exactly as [`FixedRk::step_into`] does, followed by the natural end
 /// evaluation (which the caller needs anyway). When no element's branch differs between the
 /// step's start and end, that is the result: the trajectory is the plain fixed-step one, bit for
-/// bit. Otherwise the step is rolled back and redone with the branches frozen at the start
-/// (every stage on the pre-event branch), the earliest switching time is located on the
-/// cubic Hermite interpolant of that frozen step (regula falsi with the Illinois
-/// modification on the switching functions), the step is integrated to the event on the
-/// pre-event branches, the switching elements are put on their new branches, and the
-/// remainder is integrated in the same way (further events located again), up to
-/// [`MAX_SPLITS_PER_STEP`] splits. No allocation after construction.
+/// bit. While [`EventRk::held_stages`] is set (the caller sets it while the elements rattle)
+/// the stages are evaluated on the start branches instead, with the natural branch of every
+/// element watched at every stage (equal to the plain step, bit for bit, when nothing
+/// switches), so a change costs no wasted step.
+///
+/// A step with a branch change is handled in one of two ways (docs/solver.md):
+/// - **local correction** ([`EventRk::local`], where [`SwitchedSystem::local_supported`]):
+///   the step on the start branches stands for the whole state, and the effect of the force
+///   changes of the switching elements (and their coupled neighbours in contact) is
+///   integrated in the few coordinates of their rows: the impulses `P1 = ∫ΔF`, `P2 = ∫P1`
+///   obey `P1' = ΔF(t, δ_held(t) − W P2, r·q̇_held(t) − W P1)` (`W` the elements' mobility,
+///   `δ_held` the cubic Hermite of the held step's row projections), integrated by
+///   [`LOCAL_SUBSTEPS`] RK4 sub-steps with the switches located; the state then receives
+///   `q −= M⁻¹ Rᵀ P2`, `v −= M⁻¹ Rᵀ P1`. Cost: one right-hand side (the natural end
+///   evaluation) plus scalar work per switching element;
+/// - **full re-step**: the step is redone with the branches frozen at the start (every stage
+///   on the pre-event branch), the earliest switching time is located on the cubic Hermite
+///   interpolant of that frozen step (regula falsi with the Illinois modification on the
+///   switching functions), the step is integrated to the event on the pre-event branches,
+///   the switching elements are put on their new branches, and the remainder is integrated
+///   in the same way, up to [`MAX_SPLITS_PER_STEP`] splits.
+///
+/// No allocation after construction.
 #[derive(Debug, Clone)]
 pub struct EventRk {
     stages: FixedRk,
@@ -525,10 +1041,19 @@ pub struct EventRk {
     g_hi: Vec<f64>,
     root: Vec<f64>,
     target: Vec<Mode>,
+    /// Elements whose natural branch left the held one at some stage of the held step.
+    changed: Vec<bool>,
+    group: Box<Group>,
     event_times: [f64; MAX_SPLITS_PER_STEP],
     event_count: usize,
     /// Whether branch changes are located (false: the plain fixed step).
     pub locate: bool,
+    /// Whether steps with branch changes are corrected locally where the system supports
+    /// it (else, and where it does not, they are redone on the full state).
+    pub local: bool,
+    /// Whether the stages are evaluated on the start branches with every stage's natural
+    /// branches watched (set while the elements rattle; no effect without `locate`).
+    pub held_stages: bool,
     /// Counters.
     pub stats: EventStats,
 }
@@ -551,9 +1076,13 @@ impl EventRk {
             g_hi: vec![0.0; elements],
             root: vec![0.0; elements],
             target: vec![0; elements],
+            changed: vec![false; elements],
+            group: Box::default(),
             event_times: [0.0; MAX_SPLITS_PER_STEP],
             event_count: 0,
             locate: true,
+            local: true,
+            held_stages: false,
             stats: EventStats::default(),
         }
     }
@@ -590,8 +1119,88 @@ impl EventRk {
         std::mem::swap(q, &mut self.q0);
         std::mem::swap(v, &mut self.v0);
         std::mem::swap(a, &mut self.a0);
+        if self.locate && self.held_stages {
+            // stages on the start branches, every stage's natural branches watched
+            self.frozen.copy_from_slice(modes);
+            self.changed.fill(false);
+            let changed = self.held_step(sys, tau, h, tau_end, q, v, a);
+            if !changed {
+                // nothing switched: the plain step, bit for bit (the held equations on the
+                // natural branches are the natural ones)
+                if !sys.end_is_stage() {
+                    sys.rhs_end(tau_end, q, v, a);
+                    self.stats.extra_rhs += 1;
+                }
+                sys.modes(modes);
+                return;
+            }
+        } else {
+            self.stages.step_into(
+                &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| sys.rhs(s, x, y, z),
+                tau,
+                tau + h,
+                h,
+                (&self.q0, &self.v0, &self.a0),
+                q,
+                v,
+            );
+            sys.rhs_end(tau_end, q, v, a);
+            sys.modes(&mut self.end_modes);
+            if !self.locate || self.end_modes[..] == modes[..] {
+                modes.copy_from_slice(&self.end_modes);
+                return;
+            }
+            // the first event after a quiet stretch (typically the impact after the longest
+            // free flight, with the largest force) is redone on the full state: there the
+            // local correction's dropped coupling would act over a whole unrefined step
+        }
+        self.stats.steps_with_events += 1;
+        if self.held_stages && self.local && sys.local_supported() {
+            self.local_correct(sys, tau, tau_end, q, v, a);
+            sys.rhs_end(tau_end, q, v, a);
+            self.stats.extra_rhs += 1;
+            sys.modes(modes);
+            return;
+        }
+        self.stats.full_resteps += 1;
+        let natural_end = self.resolve(sys, tau, tau_end, q, v, a, modes);
+        if !(natural_end && sys.end_is_stage()) {
+            sys.rhs_end(tau_end, q, v, a);
+            self.stats.extra_rhs += 1;
+        }
+        sys.modes(modes);
+    }
+
+    /// The step from the start in `q0, v0, a0` on the held branches `frozen` into `q, v`,
+    /// with `a` the held right-hand side at the end (stage-type, at `tau_end`); marks in
+    /// `changed` every element whose natural branch differs from the held one at a stage or
+    /// at the end, and returns whether any does.
+    #[allow(clippy::too_many_arguments)]
+    fn held_step<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        tau: f64,
+        h: f64,
+        tau_end: f64,
+        q: &mut [f64],
+        v: &mut [f64],
+        a: &mut [f64],
+    ) -> bool {
+        let (frozen, changed, seen) = (&self.frozen, &mut self.changed, &mut self.end_modes);
+        let mut watch = |sys: &mut S| {
+            sys.modes(seen);
+            let mut any = false;
+            for ((c, s), f) in changed.iter_mut().zip(seen.iter()).zip(frozen) {
+                *c |= s != f;
+                any |= *c;
+            }
+            any
+        };
         self.stages.step_into(
-            &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| sys.rhs(s, x, y, z),
+            &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| {
+                sys.rhs_frozen(s, x, y, z, frozen);
+                watch(sys);
+            },
             tau,
             tau + h,
             h,
@@ -599,19 +1208,8 @@ impl EventRk {
             q,
             v,
         );
-        sys.rhs_end(tau_end, q, v, a);
-        sys.modes(&mut self.end_modes);
-        if !self.locate || self.end_modes[..] == modes[..] {
-            modes.copy_from_slice(&self.end_modes);
-            return;
-        }
-        self.stats.steps_with_events += 1;
-        let natural_end = self.resolve(sys, tau, tau_end, q, v, a, modes);
-        if !(natural_end && sys.end_is_stage()) {
-            sys.rhs_end(tau_end, q, v, a);
-            self.stats.extra_rhs += 1;
-        }
-        sys.modes(modes);
+        sys.rhs_frozen(tau_end, q, v, a, frozen);
+        watch(sys)
     }
 
     /// Redoes the step from the start state in `q0, v0, a0` (branches `modes`) to `tb` with
@@ -699,6 +1297,73 @@ impl EventRk {
             splits += 1;
             t = ts;
         }
+    }
+
+    /// The local correction of a held step `[ta, tb]` (start in `q0, v0, a0`, end in `q, v`
+    /// with the held right-hand side `a`): every element marked in `changed` is integrated
+    /// with its partner as a [`Group`] in the coordinates of their rows, and the response to
+    /// their force impulses is added to `q, v`.
+    #[allow(clippy::too_many_arguments)]
+    fn local_correct<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        tb: f64,
+        q: &mut [f64],
+        v: &mut [f64],
+        a: &[f64],
+    ) {
+        let m = self.frozen.len();
+        let h = tb - ta;
+        let gr = &mut *self.group;
+        let done = &mut self.next;
+        done.fill(0);
+        let mut elements = 0;
+        for i in 0..m {
+            if !self.changed[i] || done[i] != 0 {
+                continue;
+            }
+            gr.idx[0] = i;
+            gr.len = 1;
+            if let Some(j) = sys.element_partner(i) {
+                gr.idx[1] = j;
+                gr.len = 2;
+            }
+            for x in 0..gr.len {
+                let e = gr.idx[x];
+                done[e] = 1;
+                gr.ends[x] = [
+                    sys.element_projection(e, &self.q0),
+                    sys.element_projection(e, &self.v0),
+                    sys.element_projection(e, &self.a0),
+                    sys.element_projection(e, q),
+                    sys.element_projection(e, v),
+                    sys.element_projection(e, a),
+                ];
+                for y in 0..gr.len {
+                    gr.w[x][y] = sys.element_mobility(e, gr.idx[y]);
+                }
+                gr.consts[x] = sys.element_terms(e, ta);
+                gr.held[x] = self.frozen[e];
+                gr.branch[x] = self.frozen[e];
+                gr.p1[x] = 0.0;
+                gr.p2[x] = 0.0;
+            }
+            gr.node_valid = [false; LOCAL_NODES];
+            gr.integrate(
+                sys,
+                ta,
+                h,
+                &mut self.stats,
+                (&mut self.event_times, &mut self.event_count),
+            );
+            for x in 0..gr.len {
+                sys.apply_element_impulse(gr.idx[x], gr.p1[x], gr.p2[x], q, v);
+            }
+            elements += gr.len;
+        }
+        self.stats.local_corrections += 1;
+        self.stats.local_elements += elements as u64;
     }
 
     /// Interpolates the frozen step `[ta, tb]` (start in `q0, v0, a0`, end in `q1, v1, a1`)
@@ -1071,6 +1736,50 @@ mod event_tests {
         }
     }
 
+    /// [`Bouncer`] with the interface of the local correction: one element on the row
+    /// `r = [1]`, mobility `1/m`, clearance 0 on the drive side and none on the back side.
+    struct LocalBouncer(Bouncer);
+
+    impl SwitchedSystem for LocalBouncer {
+        fn rhs(&mut self, t: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
+            self.0.rhs(t, q, v, a)
+        }
+        fn rhs_frozen(&mut self, t: f64, q: &[f64], v: &[f64], a: &mut [f64], frozen: &[Mode]) {
+            self.0.rhs_frozen(t, q, v, a, frozen)
+        }
+        fn modes(&self, out: &mut [Mode]) {
+            self.0.modes(out)
+        }
+        fn switching(&mut self, i: usize, mode: Mode, t: f64, q: &[f64], v: &[f64]) -> (f64, Mode) {
+            self.0.switching(i, mode, t, q, v)
+        }
+        fn local_supported(&self) -> bool {
+            true
+        }
+        fn element_projection(&self, _i: usize, x: &[f64]) -> f64 {
+            x[0]
+        }
+        fn element_mobility(&self, _i: usize, _j: usize) -> f64 {
+            1.0 / self.0.m
+        }
+        fn element_terms(&mut self, _i: usize, _tau: f64) -> ElementTerms {
+            ElementTerms {
+                k: self.0.k,
+                e: 0.0,
+                k_rate: 0.0,
+                e_rate: 0.0,
+                b_drive: 0.0,
+                b_back: f64::INFINITY,
+                c: self.0.c,
+                k_mean: self.0.k,
+            }
+        }
+        fn apply_element_impulse(&self, _i: usize, p1: f64, p2: f64, q: &mut [f64], v: &mut [f64]) {
+            q[0] -= p2 / self.0.m;
+            v[0] -= p1 / self.0.m;
+        }
+    }
+
     /// Analytical solution: flight from q0 < 0 at speed v0 > 0 reaches q = 0 at
     /// t_c = −q0 / v0; in contact q̈ + 2ζω q̇ + ω² q = 0 from (0, v0), so
     /// q = (v0/ω_d) e^{−ζωs} sin ω_d s; the force k q + c q̇ vanishes (the teeth let go) at
@@ -1104,9 +1813,22 @@ mod event_tests {
             m: 1.0,
             last_force: 0.0,
         };
+        run_system(&mut b, tab, locate, false, steps, t_end)
+    }
+
+    /// [`run`] on any form of the bouncer, the stages held on the start branches or not.
+    fn run_system<S: SwitchedSystem>(
+        b: &mut S,
+        tab: Tableau,
+        locate: bool,
+        held_stages: bool,
+        steps: usize,
+        t_end: f64,
+    ) -> (f64, f64, Vec<f64>) {
         let h = t_end / steps as f64;
         let mut rk = EventRk::new(1, 1, tab);
         rk.locate = locate;
+        rk.held_stages = held_stages;
         let (mut q, mut v, mut a) = (vec![-1.234e-4], vec![0.1], vec![0.0]);
         let mut modes = [0];
         b.rhs(0.0, &q, &v, &mut a);
@@ -1114,7 +1836,7 @@ mod event_tests {
         let mut events = Vec::new();
         for k in 0..steps {
             let tau = k as f64 * h;
-            rk.step(&mut b, tau, h, tau + h, &mut q, &mut v, &mut a, &mut modes);
+            rk.step(b, tau, h, tau + h, &mut q, &mut v, &mut a, &mut modes);
             events.extend(rk.last_event_times());
         }
         (q[0], v[0], events)
@@ -1169,6 +1891,63 @@ mod event_tests {
                 "{}: plain {pq1:e} located {eq1:e}",
                 tab.name
             );
+        }
+    }
+
+    /// The local correction (the held step plus the contact force integrated through the
+    /// element's row, here the whole 1-DOF state) against the analytical impact of
+    /// [`exact`]: the located contact and release times, and fourth-order convergence of the
+    /// exit state, with the stages held or not, under both methods.
+    #[test]
+    fn local_correction_matches_the_analytical_impact() {
+        let mk = || {
+            LocalBouncer(Bouncer {
+                k: 1e6,
+                c: 40.0,
+                m: 1.0,
+                last_force: 0.0,
+            })
+        };
+        let (q0, v0) = (-1.234e-4, 0.1);
+        let ex = exact(&mk().0, q0, v0);
+        let t_end = 5e-3;
+        let q_exact = |t: f64| ex.q_release + ex.v_release * (t - ex.t_release);
+        for tab in [RK4, MERSON] {
+            for held in [false, true] {
+                let n1 = 60;
+                let run = |steps: usize| run_system(&mut mk(), tab, true, held, steps, t_end);
+                let (q1, v1, times) = run(n1);
+                assert_eq!(times.len(), 2, "{} {held}: {times:?}", tab.name);
+                assert!((times[0] - ex.t_contact).abs() < 1e-9, "{times:?}");
+                assert!(
+                    (times[1] - ex.t_release).abs() < 1e-8,
+                    "{times:?} vs {}",
+                    ex.t_release
+                );
+                let (q2, v2, _) = run(2 * n1);
+                let (e1, e2) = ((q1 - q_exact(t_end)).abs(), (q2 - q_exact(t_end)).abs());
+                assert!((e1 / e2).log2() > 3.5, "{} {held}: {e1:e} {e2:e}", tab.name);
+                assert!(
+                    (v1 - ex.v_release).abs() < 1e-6 * v0,
+                    "{v1} vs {}",
+                    ex.v_release
+                );
+                assert!(
+                    (v2 - ex.v_release).abs() < 1e-7 * v0,
+                    "{v2} vs {}",
+                    ex.v_release
+                );
+                // the step without location loses the order and is less accurate
+                let (p1, _, _) = run_system(&mut mk(), tab, false, held, n1, t_end);
+                let (p2, _, _) = run_system(&mut mk(), tab, false, held, 2 * n1, t_end);
+                let (ep1, ep2) = ((p1 - q_exact(t_end)).abs(), (p2 - q_exact(t_end)).abs());
+                assert!(
+                    (ep1 / ep2).log2() < 2.5,
+                    "{} {held}: {ep1:e} {ep2:e}",
+                    tab.name
+                );
+                assert!(ep1 > 10.0 * e1, "{} {held}: {ep1:e} {e1:e}", tab.name);
+            }
         }
     }
 }

@@ -3,7 +3,9 @@
 //! (Dormand–Prince 5(4), rtol 1e-9): issue 3's accuracy criteria, on a shortened window so
 //! the suite stays fast (`gearbox_twin convergence --duration 0.1` runs the full study).
 
-use gearbox_twin::analysis::convergence::{compare, impacting_scenario};
+use gearbox_twin::analysis::convergence::{
+    back_flank_scenario, compare, compare_impacting, compare_statistics, impacting_scenario,
+};
 use gearbox_twin::{GearboxConfig, Inputs, Model, SampleView, Simulation};
 
 #[test]
@@ -117,3 +119,58 @@ fn without_contact_events_the_trajectory_is_the_plain_rk4_one_bit_for_bit() {
         assert_eq!(differ, 0, "ramp {ramp}: {differ} values differ");
     }
 }
+
+/// The default (events located, steps with events corrected locally through the switching
+/// meshes' rows, RK4 at 4 steps per sample while the teeth rattle) on the paper's larger
+/// transmission errors (config/paper/te_20um.yaml and te_50um.yaml: 10 % load, Fig. 9),
+/// where the teeth separate and impact: the impacting criteria of issue 3 against the
+/// Dormand–Prince reference (rtol 1e-9), on a short window so the suite stays fast
+/// (`gearbox_twin convergence --as-impacting --config config/paper/te_50um.yaml` runs it).
+#[test]
+fn larger_transmission_errors_meet_the_impacting_criteria() {
+    for name in ["te_20um", "te_50um"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("config/paper/{name}.yaml"));
+        let cfg = gearbox_twin::studies::cli::read_config(Some(&path)).unwrap();
+        assert!(cfg.solver.locate_contact_events && cfg.solver.local_contact_correction);
+        let r = compare_impacting(&cfg, 1e-9, 0.05, 0.05).unwrap();
+        // the case impacts (the teeth separate for part of the time)
+        assert!(r.contact_loss_fraction > 0.01, "{name}: no impacts: {r:?}");
+        let m = r.impact;
+        for (what, e) in [
+            ("peak", m.peak),
+            ("rms", m.rms),
+            ("contact loss", m.contact_loss),
+            ("harmonic", m.harmonic),
+        ] {
+            assert!(e < 0.02, "{name}: {what} {e}: {r:?}");
+        }
+    }
+}
+
+/// With back-flank contact (1 % load with the paper's unbalance, 50 µm transmission error,
+/// 40 µm backlash on both meshes) the motion is chaotic: the reference disagrees with itself
+/// pointwise (issue 13). The criteria there are long-window statistics, each compared with the
+/// reference's own spread (a tenth of the tolerance, a 1 nm initial perturbation) as the
+/// floor: force percentiles, RMS, contact-loss and back-flank fractions, impact rate and
+/// spectral envelope (`gearbox_twin convergence --statistics` on the case runs it).
+#[test]
+fn back_flank_rattle_statistics_agree_with_the_reference_within_its_spread() {
+    let cfg = back_flank_scenario(&GearboxConfig::embedded_default()).unwrap();
+    let r = compare_statistics(&cfg, 1e-8, 0.05, 0.15).unwrap();
+    // the regime is the intended one: back-flank contact and contact loss
+    assert!(r.reference.back_flank_fraction > 0.01, "{r:?}");
+    assert!(r.reference.contact_loss_fraction > 0.1, "{r:?}");
+    let (d, s) = (r.difference.entries(), r.reference_spread.entries());
+    for ((name, e), (_, floor)) in d.iter().zip(s.iter()) {
+        // within twice the reference's own spread, or within 2 % where the spread is smaller
+        assert!(
+            *e <= (2.0 * floor).max(STAT_TOLERANCE),
+            "{name}: {e} against the spread {floor}: {r:?}"
+        );
+    }
+}
+
+/// The accuracy to which [`back_flank_rattle_statistics_agree_with_the_reference_within_its_spread`]
+/// holds each statistic where the reference's own spread is smaller (docs/solver.md).
+const STAT_TOLERANCE: f64 = 0.02;

@@ -316,3 +316,335 @@ pub fn impacting_scenario(base: &GearboxConfig) -> Result<GearboxConfig, ConfigE
     c.set_path("unbalance.ring.multiple_of_permissible", "10")?;
     Ok(c)
 }
+
+/// Long-window statistics of the mesh forces of one run, for the chaotic (rattling,
+/// back-flank) regime where pointwise comparison means nothing: every mesh's samples pooled.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ForceStatistics {
+    /// Percentiles [`STAT_PERCENTILES`] of the mesh force over all meshes and samples [N].
+    pub percentiles_n: Vec<f64>,
+    /// RMS mesh force [N].
+    pub rms_n: f64,
+    /// Fraction of mesh samples with the teeth apart.
+    pub contact_loss_fraction: f64,
+    /// Fraction of mesh samples in back-flank contact.
+    pub back_flank_fraction: f64,
+    /// Contact onsets (separated → drive or back flank, sample to sample) per mesh and
+    /// second [1/s].
+    pub impact_rate_hz: f64,
+    /// RMS of the mesh force in the spectral bands of [`spectral_bands_hz`] (mean over the
+    /// meshes of the band power of the Welch-averaged spectrum, square-rooted) [N].
+    pub band_rms_n: Vec<f64>,
+}
+
+/// The percentiles of [`ForceStatistics::percentiles_n`].
+pub const STAT_PERCENTILES: [f64; 9] = [0.0001, 0.001, 0.01, 0.1, 0.5, 0.9, 0.99, 0.999, 0.9999];
+
+/// The spectral bands of [`ForceStatistics::band_rms_n`] for mesh frequency `fm`: half-open
+/// `[lo, hi)` bands of width `fm / 2` (the mesh harmonics, their sidebands and the
+/// sub-harmonics of rattling each in their own band) up to the Nyquist frequency `fs / 2`
+/// (the last band cut there).
+pub fn spectral_bands_hz(fm: f64, fs: f64) -> Vec<(f64, f64)> {
+    let mut b = Vec::new();
+    let mut lo = 0.0;
+    while lo < 0.5 * fs && b.len() < 64 {
+        let hi = (lo + 0.5 * fm).min(0.5 * fs);
+        b.push((lo, hi));
+        lo = hi;
+    }
+    b
+}
+
+fn statistics(
+    r: &Record,
+    contact: &[Vec<crate::mesh::ContactState>],
+    fs: f64,
+    fm: f64,
+) -> ForceStatistics {
+    use crate::mesh::ContactState;
+    let mut all: Vec<f64> = r.force.iter().flatten().copied().collect();
+    all.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        if all.is_empty() {
+            0.0
+        } else {
+            all[((p * all.len() as f64).ceil() as usize).clamp(1, all.len()) - 1]
+        }
+    };
+    let total = all.len().max(1) as f64;
+    let rms_n = (all.iter().map(|x| x * x).sum::<f64>() / total).sqrt();
+    let (mut sep, mut back, mut onsets) = (0usize, 0usize, 0usize);
+    for c in contact {
+        for (k, s) in c.iter().enumerate() {
+            match s {
+                ContactState::Separated => sep += 1,
+                ContactState::Back => back += 1,
+                ContactState::Drive => {}
+            }
+            if k > 0 && c[k - 1] == ContactState::Separated && *s != ContactState::Separated {
+                onsets += 1;
+            }
+        }
+    }
+    let duration = r.n as f64 / fs;
+    let bands = spectral_bands_hz(fm, fs);
+    let mut band_power = vec![0.0; bands.len()];
+    let segment = 4096.min(r.n as usize).max(16);
+    for f in &r.force {
+        let s = crate::analysis::spectrum::averaged_spectrum(f, fs, segment);
+        for (fr, a) in s.frequency_hz.iter().zip(&s.amplitude) {
+            if let Some(b) = bands.iter().position(|(lo, hi)| fr >= lo && fr < hi) {
+                // a one-sided amplitude a carries the power a²/2 (the DC bin a²)
+                band_power[b] += if *fr == 0.0 { a * a } else { 0.5 * a * a };
+            }
+        }
+    }
+    let nm = r.force.len().max(1) as f64;
+    ForceStatistics {
+        percentiles_n: STAT_PERCENTILES.iter().map(|&p| q(p)).collect(),
+        rms_n,
+        contact_loss_fraction: sep as f64 / total,
+        back_flank_fraction: back as f64 / total,
+        impact_rate_hz: onsets as f64 / nm / duration.max(1e-300),
+        band_rms_n: band_power.iter().map(|p| (p / nm).sqrt()).collect(),
+    }
+}
+
+/// The relative differences of two [`ForceStatistics`]: each percentile relative to the
+/// reference's force range (p99.99 − p0.01: percentiles of a distribution that straddles zero
+/// are not scaled by themselves), RMS, fractions and impact rate relative to themselves, the
+/// spectral bands relative to the total RMS.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct StatisticsDifference {
+    /// Worst percentile difference / force range.
+    pub percentiles: f64,
+    /// RMS force.
+    pub rms: f64,
+    /// Contact-loss fraction.
+    pub contact_loss: f64,
+    /// Back-flank fraction (absolute difference when the reference has none).
+    pub back_flank: f64,
+    /// Impact rate.
+    pub impact_rate: f64,
+    /// Worst band RMS difference / total RMS.
+    pub spectral_envelope: f64,
+}
+
+impl StatisticsDifference {
+    /// `a` against the reference `r`.
+    pub fn of(a: &ForceStatistics, r: &ForceStatistics) -> StatisticsDifference {
+        let range = (r.percentiles_n[STAT_PERCENTILES.len() - 1] - r.percentiles_n[0])
+            .abs()
+            .max(1e-300);
+        let pct = a
+            .percentiles_n
+            .iter()
+            .zip(&r.percentiles_n)
+            .map(|(x, y)| (x - y).abs() / range)
+            .fold(0.0, f64::max);
+        let band = a
+            .band_rms_n
+            .iter()
+            .zip(&r.band_rms_n)
+            .map(|(x, y)| (x - y).abs() / r.rms_n.max(1e-300))
+            .fold(0.0, f64::max);
+        let frac = |x: f64, y: f64| if y > 0.0 { rel(x, y) } else { (x - y).abs() };
+        StatisticsDifference {
+            percentiles: pct,
+            rms: rel(a.rms_n, r.rms_n),
+            contact_loss: frac(a.contact_loss_fraction, r.contact_loss_fraction),
+            back_flank: frac(a.back_flank_fraction, r.back_flank_fraction),
+            impact_rate: frac(a.impact_rate_hz, r.impact_rate_hz),
+            spectral_envelope: band,
+        }
+    }
+
+    /// The larger of each entry.
+    pub fn max(&self, o: &StatisticsDifference) -> StatisticsDifference {
+        StatisticsDifference {
+            percentiles: self.percentiles.max(o.percentiles),
+            rms: self.rms.max(o.rms),
+            contact_loss: self.contact_loss.max(o.contact_loss),
+            back_flank: self.back_flank.max(o.back_flank),
+            impact_rate: self.impact_rate.max(o.impact_rate),
+            spectral_envelope: self.spectral_envelope.max(o.spectral_envelope),
+        }
+    }
+
+    /// The entries as `(name, value)`.
+    pub fn entries(&self) -> [(&'static str, f64); 6] {
+        [
+            ("percentiles", self.percentiles),
+            ("rms", self.rms),
+            ("contact_loss", self.contact_loss),
+            ("back_flank", self.back_flank),
+            ("impact_rate", self.impact_rate),
+            ("spectral_envelope", self.spectral_envelope),
+        ]
+    }
+}
+
+/// The statistical comparison of the chaotic regime ([`compare_statistics`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct StatisticsReport {
+    /// Compared window [s] (after the settle).
+    pub duration_s: f64,
+    /// Reference tolerance (the second reference runs at a tenth of it).
+    pub reference_tolerance: f64,
+    /// The production run's statistics.
+    pub production: ForceStatistics,
+    /// The reference's.
+    pub reference: ForceStatistics,
+    /// Production against reference.
+    pub difference: StatisticsDifference,
+    /// The reference's own spread: the larger, entry by entry, of the reference at a tenth of
+    /// the tolerance and of the reference from an initial state perturbed by
+    /// [`PERTURBATION_M`], each against the reference.
+    pub reference_spread: StatisticsDifference,
+}
+
+/// Displacement added to every translational DOF of the settled state for the perturbed
+/// reference run of [`compare_statistics`] [m] (1 nm: far below any physical tolerance, far
+/// above the integration error, so that it samples the chaotic spread).
+pub const PERTURBATION_M: f64 = 1e-9;
+
+fn record_stats(
+    cfg: &GearboxConfig,
+    settle_s: f64,
+    dur_s: f64,
+    perturb: bool,
+) -> Result<ForceStatistics, SimError> {
+    let model = Model::new(cfg).expect("validated config");
+    let nm = model.meshes().len();
+    let labels = model.dof_labels().to_vec();
+    let mut sim = Simulation::new(model);
+    let fs = sim.sample_rate_hz();
+    sim.advance((settle_s * fs).round() as usize, &mut |_: &SampleView<
+        '_,
+    >| {})?;
+    if perturb {
+        let v = sim.view();
+        let mut q = v.displacement.to_vec();
+        let vel = v.velocity.to_vec();
+        for (x, l) in q.iter_mut().zip(&labels) {
+            if !l.contains(".r") {
+                *x += PERTURBATION_M;
+            }
+        }
+        sim.set_state(&q, &vel);
+    }
+    let mut r = Record {
+        force: vec![Vec::new(); nm],
+        accel: Vec::new(),
+        separated: vec![0; nm],
+        n: 0,
+    };
+    let mut contact = vec![Vec::new(); nm];
+    sim.advance((dur_s * fs).round() as usize, &mut |s: &SampleView<'_>| {
+        for (i, f) in s.mesh_force_n.iter().enumerate() {
+            r.force[i].push(*f);
+            contact[i].push(s.contact[i]);
+        }
+        r.n += 1;
+    })?;
+    let fm = cfg.gears.sun_teeth as f64 * cfg.operating.input_speed_rpm / 60.0;
+    Ok(statistics(&r, &contact, fs, fm))
+}
+
+/// Long-window statistical comparison of the config's production solver with the reference
+/// (at `tol`) over `dur_s` after `settle_s`, with the reference's own spread (tolerance
+/// `tol / 10`, and a [`PERTURBATION_M`] initial perturbation) as the floor: the criteria for
+/// the chaotic regime (back-flank contact), where trajectories diverge (docs/solver.md).
+pub fn compare_statistics(
+    cfg: &GearboxConfig,
+    tol: f64,
+    settle_s: f64,
+    dur_s: f64,
+) -> Result<StatisticsReport, SimError> {
+    let production = record_stats(
+        &with_method(cfg, false, cfg.solver.substeps, tol),
+        settle_s,
+        dur_s,
+        false,
+    )?;
+    let reference = record_stats(
+        &with_method(cfg, true, cfg.solver.substeps, tol),
+        settle_s,
+        dur_s,
+        false,
+    )?;
+    let tight = record_stats(
+        &with_method(cfg, true, cfg.solver.substeps, tol / 10.0),
+        settle_s,
+        dur_s,
+        false,
+    )?;
+    let perturbed = record_stats(
+        &with_method(cfg, true, cfg.solver.substeps, tol),
+        settle_s,
+        dur_s,
+        true,
+    )?;
+    let spread = StatisticsDifference::of(&tight, &reference)
+        .max(&StatisticsDifference::of(&perturbed, &reference));
+    Ok(StatisticsReport {
+        duration_s: dur_s,
+        reference_tolerance: tol,
+        difference: StatisticsDifference::of(&production, &reference),
+        production,
+        reference,
+        reference_spread: spread,
+    })
+}
+
+/// The back-flank scenario of issue 13: `base` at 1 % of its load with the paper's Table 5
+/// unbalance case 1, 50 µm transmission error and 40 µm backlash on both meshes.
+pub fn back_flank_scenario(base: &GearboxConfig) -> Result<GearboxConfig, ConfigError> {
+    let mut c = impacting_scenario(base)?;
+    for m in ["sun_planet", "ring_planet"] {
+        c.set_path(
+            &format!("meshes.{m}.transmission_error.0.amplitude"),
+            "50e-6",
+        )?;
+        c.set_path(&format!("meshes.{m}.backlash_m"), "40e-6")?;
+    }
+    Ok(c)
+}
+
+/// The impacting criteria on one config ([`compare`]'s impacting statistics without the
+/// smooth scenario and without changing the config): production against the reference at
+/// `tol`, and the reference at `tol / 100` against it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ImpactReport {
+    /// Compared window [s] (after the settle).
+    pub duration_s: f64,
+    /// Production against reference.
+    pub impact: ImpactMetrics,
+    /// The reference at a hundredth of the tolerance against the reference.
+    pub reference_spread: ImpactMetrics,
+    /// Reference contact-loss fraction (max over meshes).
+    pub contact_loss_fraction: f64,
+}
+
+/// [`ImpactReport`] of `cfg` over `dur_s` after `settle_s`.
+pub fn compare_impacting(
+    cfg: &GearboxConfig,
+    tol: f64,
+    settle_s: f64,
+    dur_s: f64,
+) -> Result<ImpactReport, SimError> {
+    let sub = cfg.solver.substeps;
+    let p = record(&with_method(cfg, false, sub, tol), settle_s, dur_s)?;
+    let r = record(&with_method(cfg, true, sub, tol), settle_s, dur_s)?;
+    let r2 = record(&with_method(cfg, true, sub, tol / 100.0), settle_s, dur_s)?;
+    let fs = cfg.solver.sample_rate_hz;
+    let fm = cfg.gears.sun_teeth as f64 * cfg.operating.input_speed_rpm / 60.0;
+    Ok(ImpactReport {
+        duration_s: dur_s,
+        impact: impact_metrics(&p, &r, fs, fm),
+        reference_spread: impact_metrics(&r2, &r, fs, fm),
+        contact_loss_fraction: (0..r.force.len())
+            .map(|i| r.separated[i] as f64 / r.n as f64)
+            .fold(0.0, f64::max),
+    })
+}

@@ -99,6 +99,16 @@ enum Command {
         /// Reference relative tolerance.
         #[arg(long, default_value_t = 1e-9)]
         tolerance: f64,
+        /// Instead, the long-window statistics of the chaotic regime (force percentiles,
+        /// contact-loss and back-flank fractions, RMS, spectral envelope, impact rate) of the
+        /// config itself against the reference, with the reference's own spread (a tenth of
+        /// the tolerance, a 1 nm initial perturbation) as the floor (docs/solver.md).
+        #[arg(long)]
+        statistics: bool,
+        /// Instead, the impacting criteria (peak, p99, RMS, contact loss, harmonics) on the
+        /// config itself (e.g. config/paper/te_50um.yaml), with the reference's spread.
+        #[arg(long)]
+        as_impacting: bool,
     },
     /// Rotor modes (frequency, damping, whirl) of a Timoshenko shaft line at given speeds.
     ShaftModes {
@@ -454,10 +464,28 @@ fn run(cli: Cli) -> Result<()> {
             substeps,
             duration,
             tolerance,
+            statistics,
+            as_impacting,
         } => {
             check_duration(duration)?;
-            let base = load_config(&cfg)?;
+            let mut base = load_config(&cfg)?;
             let sub = substeps.unwrap_or(base.solver.substeps);
+            if statistics {
+                base.solver.substeps = sub;
+                let r = gearbox_twin::analysis::convergence::compare_statistics(
+                    &base, tolerance, 0.05, duration,
+                )?;
+                outln!("{}", serde_json::to_string_pretty(&r)?);
+                return Ok(());
+            }
+            if as_impacting {
+                base.solver.substeps = sub;
+                let r = gearbox_twin::analysis::convergence::compare_impacting(
+                    &base, tolerance, 0.05, duration,
+                )?;
+                outln!("{}", serde_json::to_string_pretty(&r)?);
+                return Ok(());
+            }
             let imp = gearbox_twin::analysis::convergence::impacting_scenario(&base)
                 .map_err(|e| UsageError(e.to_string()))?;
             let r = gearbox_twin::analysis::convergence::compare(
@@ -543,6 +571,12 @@ fn bench(cfg: &GearboxConfig, duration: f64, json: bool) -> Result<()> {
             "mesh_switches": ev.switches,
             "steps_at_split_limit": ev.exhausted,
             "extra_rhs_evaluations": ev.extra_rhs,
+            "local_corrections": ev.local_corrections,
+            "local_elements": ev.local_elements,
+            "full_resteps": ev.full_resteps,
+            // per output sample, over the whole run (warm-up included)
+            "events_per_sample": ev.splits as f64 / sim.sample_index().max(1) as f64,
+            "extra_rhs_per_sample": ev.extra_rhs as f64 / sim.sample_index().max(1) as f64,
         },
     });
     if json {
