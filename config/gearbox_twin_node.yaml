@@ -48,10 +48,12 @@ gearbox_twin:
     gearbox:
       solver:
         # The live node keeps a fixed cost per step so that it keeps pace at any load:
-        # contact-event location (the offline default) splits the steps where the teeth rattle
-        # and costs about 6x at 1 % load (docs/solver.md), which would put the node behind real
-        # time there. Settable at run time (ros2 param set) for accurate light-load impacts
-        # where the machine can afford it.
+        # contact-event location (the offline default, since issue 13 with the local
+        # correction) still costs about 6x at 1 % load (180k instructions per sample against
+        # 27.6k; RTF 0.77 on a 2-vCPU AMD EPYC, docs/solver.md), which would put the node
+        # behind real time there. Settable at run time (ros2 param set) for accurate
+        # light-load impacts; the node then warns with the expected real-time factor and
+        # reports the cause in /diagnostics (docs/ros_node.md "Real-time budget").
         locate_contact_events: false
       operating:
         input_speed_rpm: 9000.0      # [rpm] at start (paper Table 4)

@@ -15,7 +15,7 @@ import pytest
 
 from node_helpers import Collector, diag_values, level_of, reliable_qos, spin_for, spin_until, node_rig
 
-from test_node_params import call, pvalue
+from test_node_params import set_param
 
 
 @pytest.fixture(scope="module")
@@ -46,17 +46,6 @@ def rig(ros_venv, private_netns):
         yield r
 
 
-def set_param(r, name, value):
-    from rcl_interfaces.msg import Parameter
-    from rcl_interfaces.srv import SetParameters
-
-    req = SetParameters.Request()
-    p = Parameter()
-    p.name, p.value = name, pvalue(value)
-    req.parameters = [p]
-    return call(r, r.set, req, timeout=20.0).results[0]
-
-
 def latest(r, suffix):
     for m in reversed(r.diag.msgs):
         vals, st = diag_values(m, suffix)
@@ -67,7 +56,7 @@ def latest(r, suffix):
 
 def test_an_expensive_change_is_announced_reported_and_keeps_data_continuous(rig):
     assert spin_until(rig.node, lambda: rig.batches >= 10, 20.0), "no vibration data"
-    r = set_param(rig, "gearbox.solver.substeps", 80)
+    r = set_param(rig, "gearbox.solver.substeps", 80, timeout=20.0)
     assert r.successful, r.reason
 
     def warned():
@@ -104,7 +93,7 @@ def test_an_expensive_change_is_announced_reported_and_keeps_data_continuous(rig
     assert rig.gaps == gaps_before == 0
 
     # back to the default: the trial keeps pace, the configuration warning clears
-    r = set_param(rig, "gearbox.solver.substeps", 1)
+    r = set_param(rig, "gearbox.solver.substeps", 1, timeout=20.0)
     assert r.successful, r.reason
 
     def cleared():

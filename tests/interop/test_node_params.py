@@ -55,7 +55,7 @@ def pvalue(v):
     return pv
 
 
-def set_param(r, name, value):
+def set_param(r, name, value, timeout=10.0):
     from rcl_interfaces.msg import Parameter
     from rcl_interfaces.srv import SetParameters
 
@@ -63,7 +63,7 @@ def set_param(r, name, value):
     p = Parameter()
     p.name, p.value = name, pvalue(value)
     req.parameters = [p]
-    res = call(r, r.set, req)
+    res = call(r, r.set, req, timeout)
     assert len(res.results) == 1
     return res.results[0]
 
