@@ -23,6 +23,12 @@ use gearbox_twin_core::solver::EventStats;
 /// about a tenth of a second at rated load.
 pub const TRIAL_SIM_S: f64 = 0.03;
 
+/// Wall time after which a trial stops early and reports what it measured [s].
+pub const MAX_TRIAL_WALL_S: f64 = 0.25;
+
+/// Samples a trial advances between two looks at its wall time.
+const TRIAL_CHUNK_SAMPLES: usize = 256;
+
 /// Below this real-time factor the node reports that it is behind real time.
 pub const BEHIND_RTF: f64 = 0.95;
 
@@ -76,8 +82,9 @@ impl SolverWork {
 }
 
 /// Runs `cfg` for `sim_s` of simulated time from its static start at `inputs` (the operating
-/// point in force; the config's own when `None`) and measures what it costs. The model build
-/// is not timed. Errors: the config does not build, or the simulation fails.
+/// point in force; the config's own when `None`) and measures what it costs; a trial that
+/// takes longer than [`MAX_TRIAL_WALL_S`] stops early and reports what it measured. The model
+/// build is not timed. Errors: the config does not build, or the simulation fails.
 pub fn trial_cost(
     cfg: &GearboxConfig,
     inputs: Option<Inputs>,
@@ -90,11 +97,19 @@ pub fn trial_cost(
     }
     let model = Model::new(&cfg).map_err(|e| e.to_string())?;
     let mut sim = Simulation::new(model);
-    let n = (sim_s * sim.sample_rate_hz()).ceil().max(1.0) as usize;
+    let total = (sim_s * sim.sample_rate_hz()).ceil().max(1.0) as usize;
+    let chunk = TRIAL_CHUNK_SAMPLES.min(total);
     let before = sim.event_stats();
     let rhs_per_step = sim.tableau().evaluations_per_step();
     let t0 = Instant::now();
-    sim.advance(n, &mut NullSink).map_err(|e| e.to_string())?;
+    // in chunks, so that a very expensive change is measured on less simulated time and
+    // the caller (the parameter service) is not held for long
+    let mut n = 0;
+    while n < total && (n == 0 || t0.elapsed().as_secs_f64() < MAX_TRIAL_WALL_S) {
+        let k = chunk.min(total - n);
+        sim.advance(k, &mut NullSink).map_err(|e| e.to_string())?;
+        n += k;
+    }
     let wall = t0.elapsed().as_secs_f64().max(1e-9);
     let simulated = n as f64 / sim.sample_rate_hz();
     let work = SolverWork::between(&before, &sim.event_stats(), n as u64, rhs_per_step);
@@ -158,7 +173,7 @@ pub fn change_warning(change: &str, cost: &TrialCost) -> Option<String> {
         format!(
             "{change}: expected real-time factor {:.2} ({:.2} s of compute per simulated second, \
              {:.1} right-hand-side evaluations per sample, contact events in {:.0} % of the \
-             steps; a {:.0} ms trial at the operating point in force): the node will fall \
+             steps; a trial of up to {:.0} ms at the operating point in force): the node will fall \
              behind real time and says so in /diagnostics",
             cost.real_time_factor,
             cost.compute_s_per_sim_s,
