@@ -1,12 +1,9 @@
 //! The `gearbox_twin` command-line contract (issue 3): names, JSON keys and exit codes.
 
-use std::process::Command;
+mod common;
 
 fn gt(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gearbox_twin"))
-        .args(args)
-        .output()
-        .expect("runs")
+    common::gearbox_twin(args)
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! The flexible gearbox (issue 7): member shafts as finite-element shaft lines, reduced by
 //! Craig–Bampton or unreduced, inside the engine.
 
-use std::process::Command;
+mod common;
 
 use gearbox_twin::analysis::{modal, spectrum};
 use gearbox_twin::geometry::CharacteristicFrequencies;
@@ -212,10 +212,7 @@ fn fidelity_is_validated() {
 }
 
 fn gt(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gearbox_twin"))
-        .args(args)
-        .output()
-        .expect("runs")
+    common::gearbox_twin(args)
 }
 
 #[test]
