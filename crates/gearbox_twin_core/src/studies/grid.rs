@@ -154,18 +154,10 @@ pub fn apply_overrides(
         path::set(&mut root, p, new.clone())?;
     }
     let (p, v) = match overrides {
-        [(p, v)] => (p.clone(), yaml_text(v)),
+        [(p, v)] => (p.clone(), path::value_text(v)),
         _ => ("(overrides)".to_string(), String::new()),
     };
     GearboxConfig::from_tree(root, &p, &v)
-}
-
-fn yaml_text(v: &Value) -> String {
-    path::value_text(v)
-}
-
-fn parse_value(p: &str, text: &str) -> Result<Value, ConfigError> {
-    path::parse_value(p, text)
 }
 
 /// The cartesian product of axes over a base config. Point `i` is decoded in mixed radix
@@ -216,7 +208,7 @@ impl Grid {
                 .values
                 .iter()
                 .map(|t| {
-                    parse_value(&a.path, t).map_err(|e| StudyError::BadSet {
+                    path::parse_value(&a.path, t).map_err(|e| StudyError::BadSet {
                         spec: format!("{}={t}", a.path),
                         reason: e.to_string(),
                     })
@@ -396,7 +388,7 @@ pub fn load_config_text(text: &str) -> Result<GearboxConfig, StudyError> {
                 if val.as_str() != Some("default") {
                     return Err(ConfigError::Parse(format!(
                         "override file: `base` must be `default` (the embedded config), got {}",
-                        yaml_text(val)
+                        path::value_text(val)
                     ))
                     .into());
                 }
