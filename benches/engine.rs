@@ -9,7 +9,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
-use gearbox_twin::model::{Excitation, MeshOutputs};
+use gearbox_twin::model::{Excitation, Healthy, MeshOutputs, NominalPoint};
 use gearbox_twin::simulation::NullSink;
 use gearbox_twin::{GearboxConfig, Model, Simulation};
 
@@ -23,15 +23,14 @@ fn settled(cfg: &GearboxConfig) -> (Model, Simulation, Vec<f64>, Vec<f64>, Excit
     let q = sim.view().displacement.to_vec();
     let v = sim.view().velocity.to_vec();
     let mut exc = model.new_excitation();
-    model.excitation_into(
-        &mut exc,
-        0.0,
-        942.48,
-        0.0,
-        9840.0,
-        0.3,
-        &vec![0.0; model.bodies().len()],
-    );
+    let at = NominalPoint {
+        time_s: 0.0,
+        sun_speed_rad_s: 942.48,
+        sun_accel_rad_s2: 0.0,
+        load_torque_n_m: 9840.0,
+        mesh_angle_rad: 0.3,
+    };
+    model.excitation_into(&mut exc, &at, &vec![0.0; model.bodies().len()], &Healthy);
     (model, sim, q, v, exc)
 }
 

@@ -3,7 +3,7 @@
 //! (Dormand–Prince 5(4), rtol 1e-9): issue 3's accuracy criteria, on a shortened window so
 //! the suite stays fast (`gearbox_twin convergence --duration 0.1` runs the full study).
 
-use gearbox_twin::analysis::convergence::{
+use gearbox_twin::convergence::{
     back_flank_scenario, compare, compare_impacting, compare_statistics, impacting_scenario,
 };
 use gearbox_twin::{GearboxConfig, Inputs, Model, SampleView, Simulation};

@@ -25,6 +25,7 @@ use gearbox_twin::recording::batch::{BatchMessage, BatchSettings, Batcher};
 use gearbox_twin::recording::ground_truth::FaultStateTracker;
 use gearbox_twin::report::plot::{LineChart, Series};
 use gearbox_twin::schedule::InputChange;
+use gearbox_twin::sensors::VibrationChannels;
 use gearbox_twin::simulation::{NullSink, OutputSink, SampleView};
 use gearbox_twin::studies;
 use gearbox_twin::{ConfigError, GearboxConfig, Model, Simulation};
@@ -487,7 +488,7 @@ fn run(cli: Cli) -> Result<()> {
             let sub = substeps.unwrap_or(base.solver.substeps);
             if statistics {
                 base.solver.substeps = sub;
-                let r = gearbox_twin::analysis::convergence::compare_statistics(
+                let r = gearbox_twin::convergence::compare_statistics(
                     &base, tolerance, 0.05, duration,
                 )?;
                 outln!("{}", serde_json::to_string_pretty(&r)?);
@@ -495,17 +496,15 @@ fn run(cli: Cli) -> Result<()> {
             }
             if as_impacting {
                 base.solver.substeps = sub;
-                let r = gearbox_twin::analysis::convergence::compare_impacting(
-                    &base, tolerance, 0.05, duration,
-                )?;
+                let r =
+                    gearbox_twin::convergence::compare_impacting(&base, tolerance, 0.05, duration)?;
                 outln!("{}", serde_json::to_string_pretty(&r)?);
                 return Ok(());
             }
-            let imp = gearbox_twin::analysis::convergence::impacting_scenario(&base)
+            let imp = gearbox_twin::convergence::impacting_scenario(&base)
                 .map_err(|e| UsageError(e.to_string()))?;
-            let r = gearbox_twin::analysis::convergence::compare(
-                &base, &imp, sub, tolerance, 0.05, duration,
-            )?;
+            let r =
+                gearbox_twin::convergence::compare(&base, &imp, sub, tolerance, 0.05, duration)?;
             outln!("{}", serde_json::to_string_pretty(&r)?);
             Ok(())
         }
@@ -707,11 +706,12 @@ fn run_scenario(
     ];
     header.extend(model.mesh_names().iter().map(|m| format!("{m}_force_n")));
     header.extend(model.mesh_names().iter().map(|m| format!("{m}_contact")));
+    let channels = VibrationChannels::of(&model);
     header.extend(
-        model
-            .vibration_channel_names()
+        channels
+            .names
             .iter()
-            .zip(model.vibration_units())
+            .zip(&channels.units)
             .map(|(c, u)| match u.as_str() {
                 "m/s^2" => format!("{c}_m_s2"),
                 "1" => c.clone(),

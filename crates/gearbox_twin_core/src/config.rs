@@ -14,7 +14,10 @@ use std::fmt;
 
 use crate::geometry::Arrangement;
 
+pub mod faults;
+pub mod fidelity;
 pub mod path;
+pub mod sensors;
 
 /// The embedded default configuration (YAML text).
 pub const DEFAULT_YAML: &str = include_str!("../../../config/default_gearbox.yaml");
@@ -125,13 +128,13 @@ pub struct GearboxConfig {
     pub outputs: OutputsConfig,
     /// Injected faults (empty = healthy gearbox); see [`crate::faults`].
     #[serde(default)]
-    pub faults: Vec<crate::faults::FaultConfig>,
+    pub faults: Vec<faults::FaultConfig>,
     /// Virtual sensors (housing accelerometers, tachometers); see [`crate::sensors`].
     #[serde(default)]
-    pub sensors: crate::sensors::SensorsConfig,
+    pub sensors: sensors::SensorsConfig,
     /// Model fidelity (rigid or flexible shafts) and the member shafts; see [`crate::flex`].
     #[serde(default)]
-    pub model: crate::flex::ModelConfig,
+    pub model: fidelity::ModelConfig,
 }
 
 /// Gear-set geometry (paper Table 3).
@@ -783,9 +786,9 @@ impl GearboxConfig {
                 "must hold at least one sample and be <= 100 s",
             ));
         }
-        crate::faults::validate(self)?;
-        crate::sensors::validate(self)?;
-        crate::flex::validate(self)?;
+        faults::validate(self)?;
+        sensors::validate(self)?;
+        fidelity::validate(self)?;
         Ok(())
     }
 }

@@ -17,6 +17,7 @@
 
 pub mod analysis;
 pub mod config;
+pub mod convergence;
 pub mod faults;
 pub mod flex;
 pub mod geometry;
@@ -26,10 +27,12 @@ pub mod messages;
 pub mod model;
 pub mod outputs;
 pub mod recording;
+pub mod sample;
 pub mod sensors;
 pub mod shaft;
 pub mod simulation;
 pub mod solver;
+pub mod structure;
 pub mod studies;
 
 pub use config::{ConfigError, GearboxConfig};

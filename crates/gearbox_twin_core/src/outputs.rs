@@ -3,7 +3,7 @@
 use crate::config::Dof;
 use crate::mesh::backlash;
 use crate::model::{Half, MeshKind, Model};
-use crate::simulation::{OutputSink, SampleView};
+use crate::sample::{OutputSink, SampleView};
 
 /// Energies at one instant [J].
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]

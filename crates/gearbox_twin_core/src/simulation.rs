@@ -8,11 +8,12 @@
 //! force, so mesh phase and frequency follow run-ups and coast-downs.
 
 use crate::config::{ConfigError, GearboxConfig, SolverMethod};
-use crate::faults::FaultState;
+use crate::faults::{FaultSet, FaultState};
 use crate::geometry::wrap_tau;
-use crate::mesh::{ContactState, HarmonicBasis};
-use crate::model::{Excitation, MeshOutputs, Model, mesh_branch};
+use crate::mesh::HarmonicBasis;
+use crate::model::{Excitation, ExcitationHooks, MeshOutputs, Model, NominalPoint, mesh_branch};
 use crate::outputs::Energies;
+pub use crate::sample::{Inputs, NullSink, OutputSink, SampleView};
 use crate::sensors::{SensorBank, SensorChannel};
 mod stage_trig;
 
@@ -21,15 +22,6 @@ use stage_trig::StageTrig;
 use crate::solver::{
     Dopri5, ElementTerms, EventRk, EventStats, MERSON, Mode, RK4, SwitchedSystem, Tableau,
 };
-
-/// Operating inputs.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct Inputs {
-    /// Input (sun) speed [rad/s], ≥ 0.
-    pub input_speed_rad_s: f64,
-    /// Load torque on the output [N m]; positive resists the drive.
-    pub load_torque_n_m: f64,
-}
 
 /// Why an input was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -85,61 +77,6 @@ pub enum SimError {
         /// Reason.
         reason: String,
     },
-}
-
-/// One output sample, borrowed from the simulation.
-#[derive(Debug, Clone, Copy)]
-pub struct SampleView<'a> {
-    /// Running sample index since start or reset (the first advanced sample is 1; index 0 is
-    /// the initial state).
-    pub index: u64,
-    /// Simulated time [s].
-    pub time_s: f64,
-    /// Inputs in force at this instant.
-    pub inputs: Inputs,
-    /// Mesh force per mesh [N].
-    pub mesh_force_n: &'a [f64],
-    /// Mesh deflection per mesh (including transmission error) [m].
-    pub mesh_deflection_m: &'a [f64],
-    /// Mesh stiffness per mesh [N/m].
-    pub mesh_stiffness_n_m: &'a [f64],
-    /// Contact state per mesh.
-    pub contact: &'a [ContactState],
-    /// Vibration channels [m/s²].
-    pub vibration: &'a [f64],
-    /// Absolute spin angle per body (wrapped to [0, 2π)) [rad].
-    pub spin_angle_rad: &'a [f64],
-    /// Absolute spin speed per body [rad/s].
-    pub spin_speed_rad_s: &'a [f64],
-    /// Displacements (state order) [m, rad].
-    pub displacement: &'a [f64],
-    /// Velocities [m/s, rad/s].
-    pub velocity: &'a [f64],
-    /// Accelerations [m/s², rad/s²].
-    pub acceleration: &'a [f64],
-    /// Mesh angle Φ (wrapped) [rad].
-    pub mesh_angle_rad: f64,
-    /// Virtual sensor channels ([`Simulation::sensor_channels`] order); empty when the
-    /// config has no sensors.
-    pub sensors: &'a [f64],
-}
-
-/// Receives samples.
-pub trait OutputSink {
-    /// Called once per sample, in order.
-    fn sample(&mut self, s: &SampleView<'_>);
-}
-
-/// A sink that drops everything (benchmarks).
-pub struct NullSink;
-impl OutputSink for NullSink {
-    fn sample(&mut self, _s: &SampleView<'_>) {}
-}
-
-impl<F: FnMut(&SampleView<'_>)> OutputSink for F {
-    fn sample(&mut self, s: &SampleView<'_>) {
-        self(s)
-    }
 }
 
 /// The running simulation.
@@ -199,6 +136,8 @@ pub struct Simulation {
     /// twist and get a looser limit (×100, in rad).
     runaway_scale: Vec<f64>,
     sensors: Option<Box<SensorBank>>,
+    /// The configured faults, prepared for the model ([`FaultSet::new`]).
+    faults: FaultSet,
 }
 
 /// Linear ramp of the inputs over one sample interval.
@@ -217,44 +156,45 @@ impl Interval {
     }
 }
 
-/// The excitation at `tau` into the interval that starts at `time0` with mesh angle `mesh0`
-/// and body angles `angles0`; `angles` is scratch for the stage's body angles. With `trig`
-/// (begun at `mesh0`, `angles0` by [`StageTrig::begin_sample`]) the sin/cos of the stage
-/// angles come by angle addition from the sample start, else from `sin_cos` of the angles
-/// (the same to round-off).
-#[allow(clippy::too_many_arguments)]
+/// The excitation at `tau` into the interval `start` with the modifiers `hooks` (the faults);
+/// `angles` is scratch for the stage's body angles. With `trig` (begun at the start's mesh
+/// and body angles by [`StageTrig::begin_sample`]) the sin/cos of the stage angles come by
+/// angle addition from the sample start, else from `sin_cos` of the angles (the same to
+/// round-off).
 fn excitation_at(
     model: &Model,
+    hooks: &impl ExcitationHooks,
     exc: &mut Excitation,
     angles: &mut [f64],
-    iv: &Interval,
-    time0: f64,
-    mesh0: f64,
-    angles0: &[f64],
+    start: &IntervalStart<'_>,
     tau: f64,
     trig: Option<&mut StageTrig>,
 ) {
+    let iv = &start.iv;
     let dphi = iv.dphi(tau);
-    for ((a, a0), b) in angles.iter_mut().zip(angles0).zip(model.bodies()) {
+    for ((a, a0), b) in angles.iter_mut().zip(start.angles).zip(model.bodies()) {
         *a = a0 + b.frame_speed_ratio * dphi;
     }
-    let (t, w, load) = (time0 + tau, iv.w0 + iv.alpha * tau, iv.t0 + iv.tdot * tau);
-    let mesh = mesh0 + model.mesh_angle_ratio() * dphi;
+    let at = NominalPoint {
+        time_s: start.time_s + tau,
+        sun_speed_rad_s: iv.w0 + iv.alpha * tau,
+        sun_accel_rad_s2: iv.alpha,
+        load_torque_n_m: iv.t0 + iv.tdot * tau,
+        mesh_angle_rad: start.mesh_angle + model.mesh_angle_ratio() * dphi,
+    };
     match trig {
         Some(tr) => {
             tr.stage(dphi);
             model.excitation_into_with_sin_cos(
                 exc,
-                t,
-                w,
-                iv.alpha,
-                load,
-                (mesh, tr.mesh()),
+                &at,
+                tr.mesh(),
                 angles,
                 |bi| tr.body(bi),
+                hooks,
             );
         }
-        None => model.excitation_into(exc, t, w, iv.alpha, load, mesh, angles),
+        None => model.excitation_into(exc, &at, angles, hooks),
     }
 }
 
@@ -361,9 +301,11 @@ struct LocalBases {
     next: usize,
 }
 
-/// The output-style end evaluation of a sample interval with unsteady inputs: the
-/// excitation at the interval end's nominal state with the inputs held.
-struct EndPoint<'a> {
+/// The nominal state at the start of a linear input ramp: the ramp, the time, the mesh angle
+/// and the body angles. The output-style end evaluation of a sample interval with unsteady
+/// inputs is one too: the interval end's nominal state with the inputs held.
+#[derive(Clone, Copy)]
+struct IntervalStart<'a> {
     iv: Interval,
     time_s: f64,
     mesh_angle: f64,
@@ -376,15 +318,13 @@ struct EndPoint<'a> {
 /// or Merson's two at h/3, share theirs).
 struct SampleRhs<'a> {
     model: &'a Model,
+    faults: &'a FaultSet,
     exc: &'a mut Excitation,
     angles: &'a mut [f64],
-    iv: Interval,
-    t0: f64,
-    mesh0: f64,
-    angles0: &'a [f64],
+    start: IntervalStart<'a>,
     last_tau: f64,
     out: &'a mut MeshOutputs,
-    end: Option<EndPoint<'a>>,
+    end: Option<IntervalStart<'a>>,
     /// Scratch mesh-angle basis of the switching functions.
     basis: &'a mut HarmonicBasis,
     /// sin/cos of the stage angles, begun at `mesh0`, `angles0`.
@@ -403,12 +343,10 @@ impl SampleRhs<'_> {
         if tau != self.last_tau {
             excitation_at(
                 self.model,
+                self.faults,
                 self.exc,
                 self.angles,
-                &self.iv,
-                self.t0,
-                self.mesh0,
-                self.angles0,
+                &self.start,
                 tau,
                 Some(self.trig),
             );
@@ -427,17 +365,7 @@ impl SwitchedSystem for SampleRhs<'_> {
     fn rhs_end(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
         match &self.end {
             Some(e) => {
-                excitation_at(
-                    self.model,
-                    self.exc,
-                    self.angles,
-                    &e.iv,
-                    e.time_s,
-                    e.mesh_angle,
-                    e.angles,
-                    0.0,
-                    None,
-                );
+                excitation_at(self.model, self.faults, self.exc, self.angles, e, 0.0, None);
                 self.last_tau = f64::NAN;
                 self.model.accelerations(self.exc, q, v, a, self.out);
             }
@@ -487,7 +415,8 @@ impl SwitchedSystem for SampleRhs<'_> {
             None => {
                 let k = lb.next;
                 lb.next = (k + 1) % LOCAL_BASES;
-                let phi = self.mesh0 + self.model.mesh_angle_ratio() * self.iv.dphi(tau);
+                let phi =
+                    self.start.mesh_angle + self.model.mesh_angle_ratio() * self.start.iv.dphi(tau);
                 lb.basis[k].set(phi, self.model.max_harmonic_order());
                 lb.tau[k] = tau;
                 k
@@ -497,7 +426,8 @@ impl SwitchedSystem for SampleRhs<'_> {
         let (k, e, b) = self.model.mesh_time_terms(i, basis);
         let m = &self.model.meshes()[i];
         // dΦ/dt of the nominal kinematics
-        let phi_rate = self.model.mesh_angle_ratio() * (self.iv.w0 + self.iv.alpha * tau);
+        let phi_rate =
+            self.model.mesh_angle_ratio() * (self.start.iv.w0 + self.start.iv.alpha * tau);
         ElementTerms {
             k,
             e,
@@ -518,12 +448,12 @@ impl SwitchedSystem for SampleRhs<'_> {
     fn switching(&mut self, i: usize, mode: Mode, tau: f64, q: &[f64], v: &[f64]) -> (f64, Mode) {
         if tau != self.last_tau {
             // one mesh's time-only terms, not the whole excitation (same values)
-            let phi = self.mesh0 + self.model.mesh_angle_ratio() * self.iv.dphi(tau);
-            if let Some(r) = self
-                .model
-                .mesh_switching_at_angle(i, phi, self.basis, q, v, mode)
-            {
-                return r;
+            let phi =
+                self.start.mesh_angle + self.model.mesh_angle_ratio() * self.start.iv.dphi(tau);
+            if self.faults.is_empty() {
+                return self
+                    .model
+                    .mesh_switching_at_angle(i, phi, self.basis, q, v, mode);
             }
         }
         self.excitation(tau);
@@ -538,7 +468,7 @@ impl Simulation {
         let n = model.dof_count();
         let nm = model.meshes().len();
         let nb = model.bodies().len();
-        let vib_dofs: Vec<usize> = model.vibration_dofs().collect();
+        let vib_dofs: Vec<usize> = model.acceleration_dofs().collect();
         let exc = model.new_excitation();
         let mut sim = Simulation {
             q: vec![0.0; n],
@@ -589,6 +519,7 @@ impl Simulation {
                 .map(|l| if l.ends_with(".rz") { 100.0 } else { 1.0 })
                 .collect(),
             sensors: SensorBank::new(&model).map(Box::new),
+            faults: FaultSet::new(&model.config().faults, &model),
             model,
         };
         sim.plan_steps();
@@ -631,8 +562,9 @@ impl Simulation {
         // the rattle stepper always evaluates its stages on the start branches; the normal
         // one does while the meshes rattle (set per sample in `advance`)
         self.rattle_stepper.held_stages = true;
-        self.local_contact =
-            sv.local_contact_correction && self.model.supports_local_contact_correction();
+        self.local_contact = sv.local_contact_correction
+            && self.model.supports_local_contact_correction()
+            && self.faults.is_empty();
         self.partners = (0..nm).map(|i| self.model.mesh_partner(i)).collect();
         self.steps = steps;
         self.rattle_steps = rattle_steps;
@@ -789,6 +721,7 @@ impl Simulation {
             Some(b) if b.config() == &model.config().sensors => b.refresh(&model),
             _ => self.sensors = SensorBank::new(&model).map(Box::new),
         }
+        self.faults = FaultSet::new(&model.config().faults, &model);
         self.model = model;
         self.plan_steps();
         if method_changed {
@@ -807,14 +740,18 @@ impl Simulation {
             t0: self.torque,
             tdot: 0.0,
         };
+        let start = IntervalStart {
+            iv,
+            time_s: t,
+            mesh_angle: self.mesh_angle,
+            angles: &self.body_angle,
+        };
         excitation_at(
             &self.model,
+            &self.faults,
             &mut self.exc,
             &mut self.stage_angle,
-            &iv,
-            t,
-            self.mesh_angle,
-            &self.body_angle,
+            &start,
             0.0,
             None,
         );
@@ -886,13 +823,19 @@ impl Simulation {
             let (t0, mesh0) = (self.time_s, self.mesh_angle);
             if let Some(d) = self.dopri.as_mut() {
                 let (model, exc, scratch) = (&self.model, &mut self.exc, &mut self.scratch_mesh);
+                let faults = &self.faults;
                 let angles = &mut self.stage_angle;
-                let angles0 = &self.body_angle;
+                let start = IntervalStart {
+                    iv,
+                    time_s: t0,
+                    mesh_angle: mesh0,
+                    angles: &self.body_angle,
+                };
                 // RK45's stages do not share times; the cache still saves the FSAL repeat
                 let mut last_tau = f64::NAN;
                 let mut f = |tau: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
                     if tau != last_tau {
-                        excitation_at(model, exc, angles, &iv, t0, mesh0, angles0, tau, None);
+                        excitation_at(model, faults, exc, angles, &start, tau, None);
                         last_tau = tau;
                     }
                     model.accelerations(exc, q, v, a, scratch);
@@ -907,12 +850,15 @@ impl Simulation {
             } else {
                 let mut sys = SampleRhs {
                     model: &self.model,
+                    faults: &self.faults,
                     exc: &mut self.exc,
                     angles: &mut self.stage_angle,
-                    iv,
-                    t0,
-                    mesh0,
-                    angles0: &self.body_angle,
+                    start: IntervalStart {
+                        iv,
+                        time_s: t0,
+                        mesh_angle: mesh0,
+                        angles: &self.body_angle,
+                    },
                     last_tau: f64::NAN,
                     out: &mut self.mesh_out,
                     end: None,
@@ -951,7 +897,7 @@ impl Simulation {
                     if last && !steady {
                         // the sample's output evaluation is at the interval end's nominal
                         // state with steady inputs (as `evaluate_end_at`)
-                        sys.end = Some(EndPoint {
+                        sys.end = Some(IntervalStart {
                             iv: Interval {
                                 w0: speed_end,
                                 alpha: 0.0,
@@ -1094,7 +1040,7 @@ impl Simulation {
 
     /// Ground truth: the configured faults and their state now.
     pub fn fault_state(&self) -> FaultState {
-        self.model.faults().state(self.time_s)
+        self.faults.state(self.time_s)
     }
 
     /// Energies at the current instant.

@@ -740,7 +740,9 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
         "{fq_name} up: time_mode {}, {} Hz, {} vibration channels, {} meshes, {} planets",
         mode.name(),
         model_rate(&model),
-        model.vibration_channel_names().len(),
+        gearbox_twin_core::sensors::VibrationChannels::of(&model)
+            .names
+            .len(),
         model.mesh_names().len(),
         model.planet_names().len()
     ));

@@ -14,7 +14,8 @@ use crate::messages::sensor_msgs::JointState;
 use crate::messages::std_msgs::Header;
 use crate::model::Model;
 use crate::outputs::{self, LoadSharingAccumulator};
-use crate::simulation::{OutputSink, SampleView};
+use crate::sample::{OutputSink, SampleView};
+use crate::sensors::VibrationChannels;
 
 use super::ground_truth::{FeatureAccumulator, FeatureWindow};
 
@@ -114,12 +115,13 @@ impl<O: From<BatchMessage>> Batcher<O> {
     pub fn new(model: &Arc<Model>, fs: f64, s: &BatchSettings, epoch_ns: i64) -> Batcher<O> {
         let mesh_dec = ((fs / s.mesh_force_rate_hz).round() as u64).max(1);
         let mesh_rate = fs / mesh_dec as f64;
+        let channels = VibrationChannels::of(model);
         Batcher {
             fs,
             frame_id: s.frame_id.clone(),
-            channel_names: model.vibration_channel_names().to_vec(),
-            frame_ids: model.vibration_frame_ids().to_vec(),
-            units: model.vibration_units().to_vec(),
+            channel_names: channels.names,
+            frame_ids: channels.frame_ids,
+            units: channels.units,
             mesh_names: model.mesh_names().to_vec(),
             body_names: model.body_names().to_vec(),
             epoch_ns,

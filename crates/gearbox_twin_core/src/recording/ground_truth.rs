@@ -11,8 +11,8 @@ use crate::indicators;
 use crate::messages::gearbox_twin_msgs::{ConditionFeatures, Fault, FaultState};
 use crate::messages::std_msgs::Header;
 use crate::model::Model;
+use crate::sample::SampleView;
 use crate::sensors::{ChannelKind, SensorBank};
-use crate::simulation::SampleView;
 
 /// One window of acceleration samples for the `features` topic.
 #[derive(Debug, Clone)]

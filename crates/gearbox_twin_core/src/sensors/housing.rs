@@ -6,7 +6,7 @@ use std::f64::consts::{PI, TAU};
 
 use crate::geometry::Arrangement;
 use crate::model::{MeshKind, Model, Row};
-use crate::simulation::SampleView;
+use crate::sample::SampleView;
 
 use super::HousingConfig;
 

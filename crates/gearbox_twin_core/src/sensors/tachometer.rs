@@ -5,7 +5,7 @@ use std::f64::consts::{PI, TAU};
 
 use crate::geometry::Arrangement;
 use crate::model::{BodyKind, Model};
-use crate::simulation::SampleView;
+use crate::sample::SampleView;
 
 use super::{Shaft, TachSignal, TachometerConfig};
 

@@ -230,11 +230,12 @@ impl StageTrig {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{Interval, excitation_at};
+    use super::super::{Interval, IntervalStart, excitation_at};
     use super::*;
     use crate::config::GearboxConfig;
     use crate::geometry::Arrangement;
     use crate::geometry::wrap_tau;
+    use crate::model::Healthy;
 
     /// The excitation with the stage sin/cos by angle addition and the carried start values
     /// ([`StageTrig`]) equals the direct one (`sin_cos` of every stage angle, the definition)
@@ -297,28 +298,29 @@ mod tests {
                 } else {
                     vec![0.0, dt / 3.0, dt / 2.0, dt]
                 };
-                let t0 = k as f64 * dt;
+                let start = IntervalStart {
+                    iv,
+                    time_s: k as f64 * dt,
+                    mesh_angle: mesh,
+                    angles: &angles,
+                };
                 trig.begin_sample(mesh, &angles);
                 for tau in taus {
                     excitation_at(
                         &model,
+                        &Healthy,
                         &mut via,
                         &mut scratch,
-                        &iv,
-                        t0,
-                        mesh,
-                        &angles,
+                        &start,
                         tau,
                         Some(&mut trig),
                     );
                     excitation_at(
                         &model,
+                        &Healthy,
                         &mut direct,
                         &mut scratch,
-                        &iv,
-                        t0,
-                        mesh,
-                        &angles,
+                        &start,
                         tau,
                         None,
                     );

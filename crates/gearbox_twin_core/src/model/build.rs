@@ -1,0 +1,735 @@
+//! Building a [`Model`] from a config, in named stages: the gear set, the bodies and their
+//! DOFs, the meshes, the supports, the inertial couplings, and the evaluation layout.
+
+use super::*;
+use crate::config::{BodyConfig, BodyUnbalance, GearsConfig, UnbalanceConfig};
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// The gear set of a config: its specification, geometry and speed ratios.
+struct GearSet {
+    spec: GearSetSpec,
+    geo: GearSetGeometry,
+    ratios: SpeedRatios,
+    star: bool,
+}
+
+impl GearSet {
+    /// The gear set, refused when a transverse contact ratio is below 1.
+    fn of(config: &GearboxConfig) -> Result<GearSet, ConfigError> {
+        let g = &config.gears;
+        let spur = g.gear_type == GearType::Spur;
+        let spec = GearSetSpec {
+            sun_teeth: g.sun_teeth,
+            planet_teeth: g.planet_teeth,
+            ring_teeth: g.ring_teeth,
+            normal_module_m: g.normal_module_m,
+            normal_pressure_angle_rad: g.normal_pressure_angle_deg.to_radians(),
+            helix_angle_rad: if spur {
+                0.0
+            } else {
+                g.helix_angle_deg.to_radians()
+            },
+            face_width_m: g.face_width_m,
+            addendum_coefficient: g.addendum_coefficient,
+        };
+        let geo = GearSetGeometry::new(&spec);
+        for (p, eps) in [
+            ("sun_planet", geo.contact_ratio_sun_planet),
+            ("ring_planet", geo.contact_ratio_ring_planet),
+        ] {
+            if !(eps.is_finite() && eps >= 1.0) {
+                return Err(ConfigError::Invalid {
+                    path: "gears".into(),
+                    value: format!("{p} transverse contact ratio {eps:.3}"),
+                    rule: "must be >= 1 for continuous meshing".into(),
+                });
+            }
+        }
+        Ok(GearSet {
+            spec,
+            geo,
+            ratios: SpeedRatios::new(g.arrangement, g.sun_teeth, g.planet_teeth, g.ring_teeth),
+            star: g.arrangement == Arrangement::Star,
+        })
+    }
+}
+
+/// The unbalance `m e` of a body [kg m]: the configured value, else its multiple of the
+/// permissible unbalance of the balance grade at the body's maximum speed.
+fn unbalance_kg_m(u: &UnbalanceConfig, b: &BodyUnbalance, mass: f64, ratio: f64) -> f64 {
+    let g_m_s = u.balance_grade_mm_s * 1e-3;
+    let w_max = u.max_sun_speed_rpm * PI / 30.0;
+    b.mass_eccentricity_kg_m.unwrap_or_else(|| {
+        let w = (w_max * ratio).abs();
+        if w > 0.0 {
+            b.multiple_of_permissible * mass * g_m_s / w
+        } else {
+            0.0
+        }
+    })
+}
+
+/// A body of kind `kind` named `name` from its config `bc`, centred at `centre`, turning at
+/// `(frame, absolute)` speed ratios, with the unbalance `(m e [kg m], phase [rad])`; its DOFs
+/// are assigned later ([`assign_dofs`]).
+fn body(
+    name: String,
+    kind: BodyKind,
+    bc: &BodyConfig,
+    centre: [f64; 3],
+    (frame_ratio, abs_ratio): (f64, f64),
+    (unbalance, phase): (f64, f64),
+) -> Body {
+    Body {
+        name,
+        kind,
+        mass_kg: bc.mass_kg,
+        polar_inertia_kg_m2: bc.polar_inertia_kg_m2,
+        diametral_inertia_kg_m2: bc.diametral_inertia_kg_m2,
+        centre_m: centre,
+        dof_index: [None; 6],
+        frame_speed_ratio: frame_ratio,
+        absolute_speed_ratio: abs_ratio,
+        unbalance_kg_m: unbalance,
+        unbalance_phase_rad: phase,
+        unbalance_phase_sin_cos: phase.sin_cos(),
+    }
+}
+
+/// The bodies in state order: sun, planets, ring and (planetary arrangement) carrier.
+fn build_bodies(config: &GearboxConfig, gs: &GearSet) -> Vec<Body> {
+    let (g, u, bc, r) = (&config.gears, &config.unbalance, &config.bodies, &gs.ratios);
+    let mut bodies = Vec::new();
+    bodies.push(body(
+        "sun".into(),
+        BodyKind::Sun,
+        &bc.sun,
+        [0.0; 3],
+        (r.sun - r.carrier, r.sun),
+        (
+            unbalance_kg_m(u, &u.sun, bc.sun.mass_kg, r.sun),
+            u.sun.phase_deg.to_radians(),
+        ),
+    ));
+    let a = gs.geo.centre_distance_m;
+    for (i, ang) in g.planet_angles_deg.iter().enumerate() {
+        let psi = ang.to_radians();
+        bodies.push(body(
+            format!("planet{}", i + 1),
+            BodyKind::Planet(i),
+            &bc.planet,
+            [a * psi.cos(), a * psi.sin(), 0.0],
+            (r.planet, r.planet + r.carrier),
+            (
+                unbalance_kg_m(u, &u.planets[i], bc.planet.mass_kg, r.planet),
+                u.planets[i].phase_deg.to_radians(),
+            ),
+        ));
+    }
+    bodies.push(body(
+        "ring".into(),
+        BodyKind::Ring,
+        &bc.ring,
+        [0.0; 3],
+        (r.ring - r.carrier, r.ring),
+        (
+            unbalance_kg_m(u, &u.ring, bc.ring.mass_kg, r.ring),
+            u.ring.phase_deg.to_radians(),
+        ),
+    ));
+    if !gs.star {
+        bodies.push(body(
+            "carrier".into(),
+            BodyKind::Carrier,
+            &bc.carrier,
+            [0.0; 3],
+            (0.0, r.carrier),
+            (0.0, 0.0),
+        ));
+    }
+    bodies
+}
+
+/// Assigns the state indices of the bodies' active DOFs (in body order, `x y z rx ry rz`
+/// within a body); returns the DOF labels and the mass or inertia of each.
+fn assign_dofs(
+    config: &GearboxConfig,
+    bodies: &mut [Body],
+    star: bool,
+) -> Result<(Vec<String>, Vec<f64>), ConfigError> {
+    let bc = &config.bodies;
+    let global_dofs = bc.dof_set.dofs();
+    let mut dof_labels = Vec::new();
+    let mut mass = Vec::new();
+    for b in bodies.iter_mut() {
+        let cfg_dofs = match b.kind {
+            BodyKind::Sun => &bc.sun.dofs,
+            BodyKind::Planet(_) => &bc.planet.dofs,
+            BodyKind::Ring => &bc.ring.dofs,
+            BodyKind::Carrier => &bc.carrier.dofs,
+        };
+        let mut active = cfg_dofs.clone().unwrap_or_else(|| global_dofs.clone());
+        // the held member of a planetary arrangement (the ring) does not turn
+        if !star && b.kind == BodyKind::Ring {
+            active.retain(|d| *d != Dof::Rz);
+        }
+        for d in Dof::ALL {
+            if active.contains(&d) {
+                b.dof_index[d.index()] = Some(mass.len());
+                dof_labels.push(format!("{}.{}", b.name, d.name()));
+                mass.push(b.inertia_for(d));
+            }
+        }
+    }
+    if mass.is_empty() {
+        return Err(ConfigError::Invalid {
+            path: "bodies.dof_set".into(),
+            value: "no DOF".into(),
+            rule: "the model needs at least one DOF".into(),
+        });
+    }
+    Ok((dof_labels, mass))
+}
+
+/// Writes the deflection rows of elements on the bodies.
+struct RowWriter<'a> {
+    bodies: &'a [Body],
+}
+
+impl RowWriter<'_> {
+    /// Adds the displacement of material point `p` of body `bi` along `d` (times `sign`).
+    fn add_point(&self, row: &mut Row, bi: usize, p: [f64; 3], d: [f64; 3], sign: f64) {
+        let b = &self.bodies[bi];
+        let r = sub(p, b.centre_m);
+        let m = cross(r, d);
+        for (k, coef) in [d[0], d[1], d[2], m[0], m[1], m[2]].into_iter().enumerate() {
+            if let Some(ix) = b.dof_index[k] {
+                row.add(ix, sign * coef);
+            }
+        }
+    }
+
+    /// Adds the rotation of body `bi` about the axis `d` (times `sign`).
+    fn add_rotation(&self, row: &mut Row, bi: usize, d: [f64; 3], sign: f64) {
+        let b = &self.bodies[bi];
+        for (k, coef) in d.iter().enumerate() {
+            if let Some(ix) = b.dof_index[3 + k] {
+                row.add(ix, sign * coef);
+            }
+        }
+    }
+}
+
+/// The body index of the sun, the ring and (planetary arrangement) the carrier.
+fn central_bodies(bodies: &[Body]) -> (usize, usize, Option<usize>) {
+    let body_index = |k: BodyKind| bodies.iter().position(|b| b.kind == k);
+    (
+        body_index(BodyKind::Sun).expect("sun"),
+        body_index(BodyKind::Ring).expect("ring"),
+        body_index(BodyKind::Carrier),
+    )
+}
+
+/// The helix halves `(half, axial position of its pitch point, hand)` of every mesh.
+fn helix_halves(g: &GearsConfig) -> Vec<(Half, f64, f64)> {
+    match g.gear_type {
+        GearType::Spur | GearType::Helical => vec![(Half::Single, 0.0, 1.0)],
+        GearType::Herringbone => {
+            let zh = 0.5 * (g.face_width_m + g.herringbone_gap_m);
+            vec![(Half::Left, zh, 1.0), (Half::Right, -zh, -1.0)]
+        }
+    }
+}
+
+/// The mesh name: `sun_planet3`, or `ring_planet3_left` for a helix half.
+fn mesh_name(kind: MeshKind, half: Half, planet: usize) -> String {
+    let central = match kind {
+        MeshKind::SunPlanet => "sun",
+        MeshKind::RingPlanet => "ring",
+    };
+    match half {
+        Half::Single => format!("{central}_planet{}", planet + 1),
+        Half::Left => format!("{central}_planet{}_left", planet + 1),
+        Half::Right => format!("{central}_planet{}_right", planet + 1),
+    }
+}
+
+/// The transverse direction of the line of action of a mesh (force on the planet at its
+/// pitch point, before the `cos β_b` factor) and the axial component, for the planet's
+/// radial and tangential unit vectors `er`, `et`, the transverse pressure angle `alpha` and
+/// the half's `hand · sin β_b`.
+fn transverse_normal(
+    kind: MeshKind,
+    alpha: f64,
+    er: [f64; 3],
+    et: [f64; 3],
+    hand_sb: f64,
+) -> ([f64; 2], f64) {
+    match kind {
+        // force on the planet at the sun-side pitch point
+        MeshKind::SunPlanet => (
+            [
+                alpha.cos() * et[0] + alpha.sin() * er[0],
+                alpha.cos() * et[1] + alpha.sin() * er[1],
+            ],
+            hand_sb,
+        ),
+        // force on the planet at the ring-side pitch point
+        MeshKind::RingPlanet => (
+            [
+                alpha.cos() * et[0] - alpha.sin() * er[0],
+                alpha.cos() * et[1] - alpha.sin() * er[1],
+            ],
+            -hand_sb,
+        ),
+    }
+}
+
+/// The mesh elements: per planet its sun and ring mesh, per helix half (docs/model.md §4).
+fn build_meshes(config: &GearboxConfig, gs: &GearSet, rows: &RowWriter<'_>) -> Vec<MeshElement> {
+    let (g, bc, geo) = (&config.gears, &config.bodies, &gs.geo);
+    let (sun_i, ring_i, _) = central_bodies(rows.bodies);
+    let spec = &gs.spec;
+    let add_point = |row: &mut Row, bi, p, d, sign| rows.add_point(row, bi, p, d, sign);
+    let alpha = geo.transverse_pressure_angle_rad;
+    let beta_b = geo.base_helix_angle_rad;
+    let (cb, sb) = (beta_b.cos(), beta_b.sin());
+    let halves = helix_halves(g);
+    let zs = g.sun_teeth as f64;
+    let zp = g.planet_teeth as f64;
+    // sun–ring phase within a planet (standard gears, pitch-point reference):
+    // γ_rs = (Z_p − 1)/2 mesh periods (docs/model.md §4).
+    let gamma_rs = PI * (zp - 1.0);
+    let tan_beta = spec.helix_angle_rad.tan();
+    let mt = geo.transverse_module_m;
+    let rb = [
+        geo.base_radius_sun_m,
+        geo.base_radius_planet_m,
+        geo.base_radius_ring_m,
+    ];
+    let m_eq = |i_a: f64, r_a: f64, i_b: f64, r_b: f64| {
+        let (ma, mb) = (i_a / (r_a * r_a), i_b / (r_b * r_b));
+        ma * mb / (ma + mb)
+    };
+    let me_sp = m_eq(
+        bc.sun.polar_inertia_kg_m2,
+        rb[0],
+        bc.planet.polar_inertia_kg_m2,
+        rb[1],
+    );
+    let me_rp = m_eq(
+        bc.ring.polar_inertia_kg_m2,
+        rb[2],
+        bc.planet.polar_inertia_kg_m2,
+        rb[1],
+    );
+    let mut meshes = Vec::new();
+    for (pi, ang) in g.planet_angles_deg.iter().enumerate() {
+        let psi = ang.to_radians();
+        let planet_bi = 1 + pi;
+        let er = [psi.cos(), psi.sin(), 0.0];
+        let et = [-psi.sin(), psi.cos(), 0.0];
+        for (kind, mcfg, central_bi, radius, me) in [
+            (
+                MeshKind::SunPlanet,
+                &config.meshes.sun_planet,
+                sun_i,
+                geo.pitch_radius_sun_m,
+                me_sp,
+            ),
+            (
+                MeshKind::RingPlanet,
+                &config.meshes.ring_planet,
+                ring_i,
+                geo.pitch_radius_ring_m,
+                me_rp,
+            ),
+        ] {
+            for &(half, zh, hand) in &halves {
+                let (n_t, axial) = transverse_normal(kind, alpha, er, et, hand * sb);
+                let n = [cb * n_t[0], cb * n_t[1], axial];
+                let p = [radius * er[0], radius * er[1], zh];
+                let mut row = Row::default();
+                add_point(&mut row, central_bi, p, n, 1.0);
+                add_point(&mut row, planet_bi, p, n, -1.0);
+                let k0 = mcfg.mean_stiffness_n_m.unwrap_or_else(|| {
+                    mcfg.iso_stiffness_n_mm_um * 1e9 * g.face_width_m / (cb * cb)
+                });
+                // mesh phase: planet position, sun–ring offset, helix half offset
+                let half_phase = 2.0 * zh * tan_beta / mt;
+                let gamma = -zs * (psi - g.planet_angles_deg[0].to_radians())
+                    + if kind == MeshKind::RingPlanet {
+                        gamma_rs
+                    } else {
+                        0.0
+                    }
+                    + half_phase;
+                let gamma = gamma.rem_euclid(2.0 * PI);
+                let name = mesh_name(kind, half, pi);
+                meshes.push(MeshElement {
+                    name,
+                    kind,
+                    planet: pi,
+                    half,
+                    row,
+                    mean_stiffness_n_m: k0,
+                    stiffness: PhasedSeries::new(&mcfg.stiffness_harmonics, 1.0, gamma),
+                    transmission_error: PhasedSeries::new(&mcfg.transmission_error, 1.0, gamma),
+                    damping_n_s_m: 2.0 * mcfg.damping_ratio * (k0 * me).sqrt(),
+                    backlash_m: mcfg.backlash_m,
+                    normal: n,
+                    point_m: p,
+                    phase_rad: gamma,
+                });
+            }
+        }
+    }
+    meshes
+}
+
+/// The support elements under construction and their rows.
+struct SupportList<'a> {
+    rows: &'a RowWriter<'a>,
+    supports: Vec<Support>,
+    support_rows: Vec<SupportRow>,
+}
+
+impl SupportList<'_> {
+    /// Adds support `name` of body `bi` (to the housing, or to body `other`) with the spring
+    /// and damper rows of `sc` along the unit axes `frame` of its x, y, z (and the tilts about
+    /// x, y). A support never has an `rz` row: the input shaft holds the sun in rotation, the
+    /// ring turns (star) or is held (planetary: not a DOF), and the planets spin on their
+    /// bearings.
+    fn add(
+        &mut self,
+        name: String,
+        bi: usize,
+        other: Option<usize>,
+        sc: &SupportConfig,
+        frame: [[f64; 3]; 3],
+    ) {
+        const LABELS: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+        let b = &self.rows.bodies[bi];
+        let p = [
+            b.centre_m[0],
+            b.centre_m[1],
+            b.centre_m[2] + sc.axial_position_m,
+        ];
+        let first = self.support_rows.len();
+        let mut row_labels = Vec::new();
+        for k in 0..6 {
+            if k == 5 {
+                continue;
+            }
+            let kk = sc.stiffness[k];
+            let mut row = Row::default();
+            let axis = frame[k % 3];
+            if k < 3 {
+                self.rows.add_point(&mut row, bi, p, axis, 1.0);
+                if let Some(o) = other {
+                    self.rows.add_point(&mut row, o, p, axis, -1.0);
+                }
+            } else {
+                self.rows.add_rotation(&mut row, bi, axis, 1.0);
+                if let Some(o) = other {
+                    self.rows.add_rotation(&mut row, o, axis, -1.0);
+                }
+            }
+            let c = match &sc.damping {
+                Some(c) => c[k],
+                None => {
+                    let d = Dof::ALL[k];
+                    2.0 * sc.damping_ratio * (kk * b.inertia_for(d)).sqrt()
+                }
+            };
+            if row.len == 0 || (kk == 0.0 && c == 0.0) {
+                continue;
+            }
+            self.support_rows.push(SupportRow {
+                row,
+                stiffness: kk,
+                damping: c,
+            });
+            row_labels.push(LABELS[k]);
+        }
+        if self.support_rows.len() > first {
+            self.supports.push(Support {
+                name,
+                first_row: first,
+                row_count: self.support_rows.len() - first,
+                row_labels,
+            });
+        }
+    }
+}
+
+/// The support elements and their rows: the sun, ring and carrier supports, the planet
+/// bearings and the input shaft.
+fn build_supports(config: &GearboxConfig, rows: &RowWriter<'_>) -> (Vec<Support>, Vec<SupportRow>) {
+    let (g, bodies) = (&config.gears, rows.bodies);
+    let (sun_i, ring_i, carrier_i) = central_bodies(bodies);
+    let mut list = SupportList {
+        rows,
+        supports: Vec::new(),
+        support_rows: Vec::new(),
+    };
+    let global = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let s = &config.supports;
+    list.add("sun_support".into(), sun_i, None, &s.sun, global);
+    // the ring's rz is never a support row: in star it turns (output), in planetary it
+    // is held (not a DOF)
+    list.add("ring_support".into(), ring_i, None, &s.ring, global);
+    if let Some(ci) = carrier_i {
+        list.add("carrier_support".into(), ci, None, &s.carrier, global);
+    }
+    for (pi, ang) in g.planet_angles_deg.iter().enumerate() {
+        let psi = ang.to_radians();
+        let local = [
+            [psi.cos(), psi.sin(), 0.0],
+            [-psi.sin(), psi.cos(), 0.0],
+            [0.0, 0.0, 1.0],
+        ];
+        for (side, sc) in [
+            ("left", &s.planet_bearing_left),
+            ("right", &s.planet_bearing_right),
+        ] {
+            list.add(
+                format!("planet{}_bearing_{side}", pi + 1),
+                1 + pi,
+                carrier_i,
+                sc,
+                local,
+            );
+        }
+    }
+    // input shaft: torsional spring between the drive (nominal angle) and the sun
+    if bodies[sun_i].dof_index[5].is_some() {
+        let mut row = Row::default();
+        rows.add_rotation(&mut row, sun_i, [0.0, 0.0, 1.0], 1.0);
+        let k = s.input_shaft_torsional_stiffness_n_m_rad;
+        let first = list.support_rows.len();
+        list.support_rows.push(SupportRow {
+            row,
+            stiffness: k,
+            damping: 2.0
+                * s.input_shaft_damping_ratio
+                * (k * bodies[sun_i].polar_inertia_kg_m2).sqrt(),
+        });
+        list.supports.push(Support {
+            name: "input_shaft".into(),
+            first_row: first,
+            row_count: 1,
+            row_labels: vec!["rz"],
+        });
+    }
+
+    (list.supports, list.support_rows)
+}
+
+/// The inertial couplings of the bodies.
+struct InertialTerms {
+    /// (tilt x index, tilt y index, I_p, absolute speed ratio) for gyroscopic coupling.
+    gyro: Vec<(usize, usize, f64, f64)>,
+    /// (x index, y index) pairs for carrier-frame Coriolis/centripetal terms.
+    frame_xy: Vec<(usize, usize)>,
+    /// Spin DOF index and frame ratio per body.
+    spin: Vec<(Option<usize>, f64)>,
+    /// The output member's spin DOF and the sign of the load torque on it.
+    output_spin: Option<usize>,
+    output_sign: f64,
+}
+
+impl InertialTerms {
+    fn of(bodies: &[Body], gs: &GearSet) -> InertialTerms {
+        let (_, ring_i, carrier_i) = central_bodies(bodies);
+        let mut gyro = Vec::new();
+        let mut frame_xy = Vec::new();
+        let mut spin = Vec::new();
+        for b in bodies {
+            if let (Some(ix), Some(iy)) = (b.dof_index[3], b.dof_index[4]) {
+                gyro.push((ix, iy, b.polar_inertia_kg_m2, b.absolute_speed_ratio));
+            }
+            if !gs.star
+                && let (Some(ix), Some(iy)) = (b.dof_index[0], b.dof_index[1])
+            {
+                frame_xy.push((ix, iy));
+            }
+            spin.push((b.dof_index[5], b.frame_speed_ratio));
+        }
+        let (output_spin, output_sign) = if gs.star {
+            // ring turns opposite to the sun: a resisting load is a positive torque
+            (bodies[ring_i].dof_index[5], -gs.ratios.ring.signum())
+        } else {
+            let ci = carrier_i.expect("carrier");
+            (bodies[ci].dof_index[5], -gs.ratios.carrier.signum())
+        };
+        InertialTerms {
+            gyro,
+            frame_xy,
+            spin,
+            output_spin,
+            output_sign,
+        }
+    }
+}
+
+/// The member-acceleration channels `(name, frame, state index)`: the ring's (the
+/// housing-mounted member's) translations.
+fn acceleration_channels(bodies: &[Body]) -> Vec<(String, String, usize)> {
+    let (_, ring_i, _) = central_bodies(bodies);
+    let mut channels = Vec::new();
+    for (k, axis) in [(0usize, "x"), (1, "y"), (2, "z")] {
+        if let Some(ix) = bodies[ring_i].dof_index[k] {
+            channels.push((format!("ring_acc_{axis}"), "ring".to_string(), ix));
+        }
+    }
+    channels
+}
+
+/// The meshes in evaluation groups `(first, pair)`: the two helix halves of a herringbone
+/// mesh share their windows.
+fn mesh_groups(segments: &[SegmentRow]) -> Vec<(usize, bool)> {
+    let mut groups = Vec::new();
+    let mut i = 0;
+    while i < segments.len() {
+        let pair = i + 1 < segments.len() && segments[i].start == segments[i + 1].start;
+        groups.push((i, pair));
+        i += 1 + pair as usize;
+    }
+    groups
+}
+
+/// The mesh mobilities `W_ij = r_i M⁻¹ r_jᵀ` (row-major, meshes × meshes) for a diagonal
+/// inverse mass `inv_mass`.
+fn mesh_mobility(meshes: &[MeshElement], inv_mass: &[f64]) -> Vec<f64> {
+    let nm = meshes.len();
+    let mut w = vec![0.0; nm * nm];
+    for (i, mi) in meshes.iter().enumerate() {
+        for (j, mj) in meshes.iter().enumerate() {
+            let mut acc = 0.0;
+            for (ci, &ki) in mi.row.coef[..mi.row.len].iter().zip(&mi.row.idx) {
+                for (cj, &kj) in mj.row.coef[..mj.row.len].iter().zip(&mj.row.idx) {
+                    if ki == kj {
+                        acc += ci * cj * inv_mass[ki as usize];
+                    }
+                }
+            }
+            w[i * nm + j] = acc;
+        }
+    }
+    w
+}
+
+impl Model {
+    /// Builds the model from a config (validated here again).
+    pub fn new(config: &GearboxConfig) -> Result<Model, ConfigError> {
+        config.validate()?;
+        let gs = GearSet::of(config)?;
+        let mut bodies = build_bodies(config, &gs);
+        let (mut dof_labels, mut mass) = assign_dofs(config, &mut bodies, gs.star)?;
+        let n_dof = mass.len();
+        // flexible shafts (crate::flex): extra coordinates after all bodies' DOFs
+        let mut flex = crate::flex::FlexBlocks::build(config, &bodies, mass.len())?;
+        if let Some(f) = &flex {
+            for e in &f.extra {
+                dof_labels.push(e.label.clone());
+                mass.push(e.mass);
+            }
+        }
+        let rows = RowWriter { bodies: &bodies };
+        let meshes = build_meshes(config, &gs, &rows);
+        let (mut supports, mut support_rows) = build_supports(config, &rows);
+        let max_order = meshes
+            .iter()
+            .map(|m| m.stiffness.max_order.max(m.transmission_error.max_order))
+            .max()
+            .unwrap_or(0)
+            .min(MAX_HARMONICS);
+        let mut inertial = InertialTerms::of(&bodies, &gs);
+        let vibration_channels = acceleration_channels(&bodies);
+        if let Some(f) = &flex {
+            f.replace_supports(
+                &bodies,
+                &mut supports,
+                &mut support_rows,
+                &mut inertial.gyro,
+            );
+        }
+        // the shaft bearings are evaluated inside the flexible blocks
+        let matrix_rows = match flex.as_mut() {
+            Some(f) => f.fold_supports(&support_rows),
+            None => support_rows.clone(),
+        };
+        let n_state = mass.len();
+        assert!(
+            inertial
+                .gyro
+                .iter()
+                .all(|&(ix, iy, _, _)| ix < n_state && iy < n_state),
+            "gyroscopic DOFs inside the state"
+        );
+        let mut inv_mass: Vec<f64> = mass.iter().map(|m| 1.0 / m).collect();
+        if let Some(f) = &flex {
+            f.unit_inverse_mass(&mut inv_mass);
+        }
+        // every mesh couples two bodies, whose DOFs are contiguous: two windows hold it
+        let mesh_segments: Vec<SegmentRow> = meshes
+            .iter()
+            .map(|m| SegmentRow::new(&m.row, n_dof.max(SEGMENT_WIDTH)).expect("two bodies"))
+            .collect();
+        let mesh_groups = mesh_groups(&mesh_segments);
+        // the windows lie inside the (padded) body DOFs, which precede any flexible extras
+        let mesh_window_end = mesh_segments.iter().map(SegmentRow::end).max().unwrap_or(0);
+        assert!(mesh_window_end <= n_state.max(SEGMENT_WIDTH));
+        let mesh_mobility = if flex.is_none() {
+            mesh_mobility(&meshes, &inv_mass)
+        } else {
+            Vec::new()
+        };
+        let n_planets = config.gears.planet_angles_deg.len();
+        Ok(Model {
+            flex,
+            config: config.clone(),
+            geometry: gs.geo,
+            ratios: gs.ratios,
+            vibration_names: vibration_channels.iter().map(|c| c.0.clone()).collect(),
+            vibration_frames: vibration_channels.iter().map(|c| c.1.clone()).collect(),
+            vibration_channels,
+            body_names: bodies.iter().map(|b| b.name.clone()).collect(),
+            planet_names: (1..=n_planets).map(|i| format!("planet{i}")).collect(),
+            mesh_names: meshes.iter().map(|m| m.name.clone()).collect(),
+            support_names: supports.iter().map(|s| s.name.clone()).collect(),
+            bodies,
+            dof_labels,
+            inv_mass,
+            mass,
+            mesh_series: MeshSeriesTable::new(&meshes, max_order),
+            meshes,
+            mesh_segments,
+            mesh_groups,
+            mesh_window_end,
+            // all state DOFs (the rows not folded into flexible blocks)
+            support_matrix: SupportMatrix::new(&matrix_rows, n_state),
+            support_rows,
+            supports,
+            gyro: inertial.gyro,
+            frame_xy: inertial.frame_xy,
+            spin: inertial.spin,
+            output_spin: inertial.output_spin,
+            output_sign: inertial.output_sign,
+            max_order,
+            mesh_mobility,
+        })
+    }
+}

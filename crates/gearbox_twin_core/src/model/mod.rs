@@ -1,0 +1,288 @@
+//! System assembly: bodies, DOF map, mesh and support elements, and the equations of motion.
+//!
+//! See `docs/model.md` for the derivation. In short, every body `B` has up to six DOFs
+//! `q_B = [x, y, z, rx, ry, rz]` (translations of its centre and small rotations, in the
+//! carrier frame; `rz` is the vibratory spin about the nominal rigid-body rotation). Every
+//! elastic element (mesh, bearing, shaft) is a spring along a direction `d` between two
+//! material points; its deflection is a linear functional of the state,
+//! `δ = Σ_B s_B [d·u_B + (r_B × d)·θ_B]`, stored as a sparse [`Row`]. The equations of
+//! motion are `M q̈ + G(Ω) q̇ + Σ_supports (k r rᵀ q + c r rᵀ q̇) + Σ_meshes F_m r_m = f(t)`.
+//!
+//! The model is immutable after construction; the mutable state lives in
+//! [`crate::simulation::Simulation`].
+
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::PI;
+
+use crate::config::{ConfigError, Dof, GearType, GearboxConfig, SupportConfig};
+use crate::geometry::{Arrangement, GearSetGeometry, GearSetSpec, SpeedRatios};
+use crate::mesh::{ContactState, HarmonicBasis, MAX_HARMONICS, PhasedSeries, backlash};
+pub use crate::structure::{
+    Body, BodyKind, Half, MeshElement, MeshKind, ROW_CAPACITY, Row, SEGMENT_WIDTH, SegmentRow,
+    Support, SupportMatrix, SupportPair, SupportRow,
+};
+
+mod build;
+mod dynamics;
+mod excitation;
+mod linear;
+mod series;
+#[cfg(test)]
+mod tests;
+
+pub use excitation::{ExcitationHooks, Healthy, NominalPoint};
+
+use series::MeshSeriesTable;
+
+/// The assembled model.
+#[derive(Debug, Clone)]
+pub struct Model {
+    config: GearboxConfig,
+    geometry: GearSetGeometry,
+    ratios: SpeedRatios,
+    bodies: Vec<Body>,
+    dof_labels: Vec<String>,
+    /// Inverse mass/inertia per DOF.
+    inv_mass: Vec<f64>,
+    mass: Vec<f64>,
+    meshes: Vec<MeshElement>,
+    mesh_names: Vec<String>,
+    support_rows: Vec<SupportRow>,
+    /// The mesh rows as contiguous windows (of a state padded to at least SEGMENT_WIDTH).
+    mesh_segments: Vec<SegmentRow>,
+    /// The meshes in evaluation groups `(first, pair)`: a pair (the two helix halves of a
+    /// herringbone mesh) shares its windows (checked at construction).
+    mesh_groups: Vec<(usize, bool)>,
+    /// One past the last state index any mesh window covers (≤ the padded state length).
+    mesh_window_end: usize,
+    /// The meshes' time-varying series by harmonic order (structure of arrays, see
+    /// [`MeshSeriesTable`]).
+    mesh_series: MeshSeriesTable,
+    /// The support rows assembled into K and C.
+    support_matrix: SupportMatrix,
+    supports: Vec<Support>,
+    support_names: Vec<String>,
+    body_names: Vec<String>,
+    planet_names: Vec<String>,
+    /// (tilt x index, tilt y index, I_p, absolute speed ratio) for gyroscopic coupling.
+    gyro: Vec<(usize, usize, f64, f64)>,
+    /// (x index, y index) pairs for carrier-frame Coriolis/centripetal terms.
+    frame_xy: Vec<(usize, usize)>,
+    /// Spin DOF index and frame ratio per body (for nominal inertial torque, joint states).
+    spin: Vec<(Option<usize>, f64)>,
+    output_spin: Option<usize>,
+    output_sign: f64,
+    max_order: usize,
+    vibration_channels: Vec<(String, String, usize)>,
+    vibration_names: Vec<String>,
+    vibration_frames: Vec<String>,
+    /// Flexible shaft blocks (`model.fidelity` flexible), see [`crate::flex`].
+    flex: Option<crate::flex::FlexBlocks>,
+    /// Mesh mobilities `W_ij = r_i M⁻¹ r_jᵀ` (row-major, meshes × meshes) of a model with a
+    /// diagonal mass matrix (empty with flexible shafts); see [`Model::mesh_mobility`].
+    mesh_mobility: Vec<f64>,
+}
+
+/// Time-only excitation at one instant: nominal kinematics, loads, mesh-angle basis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Excitation {
+    /// Time [s].
+    pub time_s: f64,
+    /// Nominal sun speed [rad/s].
+    pub sun_speed_rad_s: f64,
+    /// Nominal sun acceleration [rad/s²].
+    pub sun_accel_rad_s2: f64,
+    /// Load torque [N m].
+    pub load_torque_n_m: f64,
+    /// Mesh angle Φ (wrapped) [rad].
+    pub mesh_angle_rad: f64,
+    /// sin/cos of jΦ.
+    pub basis: HarmonicBasis,
+    /// Nominal spin angle of each body relative to the carrier frame (wrapped) [rad].
+    pub body_angle_rad: Vec<f64>,
+    /// Unbalance force of each body in the frame `[f_x, f_y]` [N] (see [`Model::fill_time_terms`]).
+    pub unbalance_force_n: Vec<[f64; 2]>,
+    /// Per-mesh multiplicative stiffness factor (1 = healthy); set by fault models.
+    pub mesh_stiffness_factor: Vec<f64>,
+    /// Per-mesh additional transmission error [m] (0 = healthy); set by fault models.
+    pub mesh_extra_te_m: Vec<f64>,
+    /// Per-mesh backlash change [m] (0 = healthy); set by fault models.
+    pub mesh_backlash_change_m: Vec<f64>,
+    /// Extra generalized force per DOF [N, N m] (fault unbalance); used only when
+    /// `extra_force_active`.
+    pub dof_extra_force: Vec<f64>,
+    /// Whether `dof_extra_force` holds anything.
+    pub extra_force_active: bool,
+    /// Mesh stiffness k(t) of each mesh, faults included [N/m] (derived by
+    /// [`Model::fill_time_terms`]).
+    pub mesh_stiffness_n_m: Vec<f64>,
+    /// Transmission error e(t) of each mesh, faults included [m] (derived).
+    pub mesh_transmission_error_m: Vec<f64>,
+    /// Backlash of each mesh, faults included [m] (derived).
+    pub mesh_backlash_m: Vec<f64>,
+    /// Time-only generalized force per DOF: load torque, unbalance and fault forces
+    /// [N, N m] (derived).
+    pub dof_force: Vec<f64>,
+}
+
+/// Mesh contact branch: no force (teeth apart, or in flank contact with the force clipped
+/// at zero).
+pub const MESH_BRANCH_OFF: u8 = 0;
+/// Mesh contact branch: compressive force on the drive flank.
+pub const MESH_BRANCH_DRIVE: u8 = 1;
+/// Mesh contact branch: compressive force on the back flank.
+pub const MESH_BRANCH_BACK: u8 = 2;
+
+/// The contact branch of a mesh from its (natural) force: [`MESH_BRANCH_DRIVE`] when
+/// positive, [`MESH_BRANCH_BACK`] when negative, [`MESH_BRANCH_OFF`] when zero.
+#[inline(always)]
+pub fn mesh_branch(force_n: f64) -> u8 {
+    (force_n > 0.0) as u8 | (((force_n < 0.0) as u8) << 1)
+}
+
+/// Per-evaluation mesh quantities written by [`Model::accelerations`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MeshOutputs {
+    /// Normal mesh force [N] (positive on the drive flank).
+    pub force_n: Vec<f64>,
+    /// Deflection δ including transmission error [m].
+    pub deflection_m: Vec<f64>,
+    /// Instantaneous stiffness k(t) [N/m].
+    pub stiffness_n_m: Vec<f64>,
+    /// Contact state.
+    pub contact: Vec<ContactState>,
+}
+
+impl MeshOutputs {
+    /// Buffers for `n` meshes.
+    pub fn new(n: usize) -> Self {
+        MeshOutputs {
+            force_n: vec![0.0; n],
+            deflection_m: vec![0.0; n],
+            stiffness_n_m: vec![0.0; n],
+            contact: vec![ContactState::Separated; n],
+        }
+    }
+}
+
+impl Model {
+    /// The flexible shaft blocks, if `model.fidelity` is flexible.
+    pub fn flex(&self) -> Option<&crate::flex::FlexBlocks> {
+        self.flex.as_ref()
+    }
+
+    /// Full mass matrix (the diagonal, with the dense flexible blocks written in).
+    pub fn mass_matrix(&self) -> DMatrix<f64> {
+        let mut m = DMatrix::from_diagonal(&DVector::from_column_slice(&self.mass));
+        if let Some(f) = &self.flex {
+            f.set_mass(&mut m);
+        }
+        m
+    }
+
+    /// The config the model was built from.
+    pub fn config(&self) -> &GearboxConfig {
+        &self.config
+    }
+    /// Derived gear geometry.
+    pub fn geometry(&self) -> &GearSetGeometry {
+        &self.geometry
+    }
+    /// Nominal speed ratios.
+    pub fn ratios(&self) -> &SpeedRatios {
+        &self.ratios
+    }
+    /// Number of DOFs in the state.
+    pub fn dof_count(&self) -> usize {
+        self.mass.len()
+    }
+    /// `body.dof` label of each state entry.
+    pub fn dof_labels(&self) -> &[String] {
+        &self.dof_labels
+    }
+    /// Bodies.
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+    /// Body names.
+    pub fn body_names(&self) -> &[String] {
+        &self.body_names
+    }
+    /// Planet names.
+    pub fn planet_names(&self) -> &[String] {
+        &self.planet_names
+    }
+    /// Planet count.
+    pub fn planet_count(&self) -> usize {
+        self.planet_names.len()
+    }
+    /// Mesh elements.
+    pub fn meshes(&self) -> &[MeshElement] {
+        &self.meshes
+    }
+    /// Mesh names.
+    pub fn mesh_names(&self) -> &[String] {
+        &self.mesh_names
+    }
+    /// Supports.
+    pub fn supports(&self) -> &[Support] {
+        &self.supports
+    }
+    /// Support rows (all supports, concatenated).
+    pub fn support_rows(&self) -> &[SupportRow] {
+        &self.support_rows
+    }
+    /// Support names.
+    pub fn support_names(&self) -> &[String] {
+        &self.support_names
+    }
+    /// Diagonal mass matrix entries (with flexible shafts: the gear bodies' rigid inertias
+    /// and the diagonal of the block mass for the extra coordinates; the full matrix is
+    /// [`Model::mass_matrix`]).
+    pub fn mass_diagonal(&self) -> &[f64] {
+        &self.mass
+    }
+    /// Names of the member-acceleration channels (the ring's accelerations), the vibration
+    /// channels of a gearbox without sensors; the published channels are
+    /// [`crate::sensors::VibrationChannels`].
+    pub fn acceleration_channel_names(&self) -> &[String] {
+        &self.vibration_names
+    }
+    /// TF frame of each member-acceleration channel.
+    pub fn acceleration_frame_ids(&self) -> &[String] {
+        &self.vibration_frames
+    }
+    /// State index of each member-acceleration channel.
+    pub fn acceleration_dofs(&self) -> impl Iterator<Item = usize> + '_ {
+        self.vibration_channels.iter().map(|c| c.2)
+    }
+    /// Index of the mesh (kind, planet, half), if present.
+    pub fn mesh_index(&self, kind: MeshKind, planet: usize, half: Half) -> Option<usize> {
+        self.meshes
+            .iter()
+            .position(|m| m.kind == kind && m.planet == planet && m.half == half)
+    }
+    /// Nominal spin DOF index and frame speed ratio of each body.
+    pub fn spin_dofs(&self) -> &[(Option<usize>, f64)] {
+        &self.spin
+    }
+    /// Highest harmonic order used by any mesh series.
+    pub fn max_harmonic_order(&self) -> usize {
+        self.max_order
+    }
+
+    /// Mean mesh force per mesh [N] that torque balance predicts for an ideal gear set
+    /// (equal sharing) at output torque `t_out`: `T / (N · halves · r_b,ring · cos β_b)`.
+    pub fn ideal_mesh_force_n(&self, load_torque_n_m: f64) -> f64 {
+        let halves = self.meshes.len() as f64 / (2.0 * self.planet_count() as f64);
+        let arm = match self.config.gears.arrangement {
+            Arrangement::Star => self.geometry.base_radius_ring_m,
+            // carrier output: T_c = N (F_sp + F_rp) a cos α cos β_b … = 2 N F r_b,s (1+Z_r/Z_s)/2
+            Arrangement::Planetary => {
+                0.5 * (self.geometry.base_radius_sun_m + self.geometry.base_radius_ring_m) * 2.0
+            }
+        };
+        load_torque_n_m
+            / (self.planet_count() as f64 * halves * arm * self.geometry.base_helix_angle_rad.cos())
+    }
+}

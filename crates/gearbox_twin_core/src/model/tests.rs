@@ -1,0 +1,203 @@
+//! Unit tests of the assembled model.
+
+use super::*;
+
+/// The element form of docs/model.md §7 evaluated row by row (the definition):
+/// `M a = f(t) − Σ_s (k r rᵀ q + c r rᵀ v) − Σ_m F_m r_m + gyroscopic`, plus in the
+/// planetary arrangement the carrier-frame terms of docs/model.md (Coriolis
+/// `2 m Ω_c (v_y, −v_x)`, centripetal `m Ω_c² (x, y)` and the centrifugal force of the
+/// planets' nominal positions `m Ω_c² c`).
+fn element_form(model: &Model, exc: &Excitation, q: &[f64], v: &[f64]) -> Vec<f64> {
+    let mut f = exc.dof_force.clone();
+    for s in model.support_rows() {
+        s.row.scatter(
+            -(s.stiffness * s.row.dot(q) + s.damping * s.row.dot(v)),
+            &mut f,
+        );
+    }
+    for (i, m) in model.meshes().iter().enumerate() {
+        let delta = m.row.dot(q) + exc.mesh_transmission_error_m[i];
+        let (g, st) = backlash(delta, exc.mesh_backlash_m[i]);
+        let raw = exc.mesh_stiffness_n_m[i] * g + m.damping_n_s_m * m.row.dot(v);
+        let force = match st {
+            ContactState::Separated => 0.0,
+            ContactState::Drive => raw.max(0.0),
+            ContactState::Back => raw.min(0.0),
+        };
+        m.row.scatter(-force, &mut f);
+    }
+    for &(ix, iy, ip, ratio) in &model.gyro {
+        let h = ip * ratio * exc.sun_speed_rad_s;
+        f[ix] -= h * v[iy];
+        f[iy] += h * v[ix];
+    }
+    let wc = model.ratios().carrier * exc.sun_speed_rad_s;
+    if model.config().gears.arrangement == Arrangement::Planetary {
+        for b in model.bodies() {
+            if let (Some(ix), Some(iy)) = (b.dof_index[0], b.dof_index[1]) {
+                let m = b.mass_kg;
+                f[ix] += m * (2.0 * wc * v[iy] + wc * wc * q[ix]);
+                f[iy] += m * (-2.0 * wc * v[ix] + wc * wc * q[iy]);
+                if let BodyKind::Planet(_) = b.kind {
+                    f[ix] += m * wc * wc * b.centre_m[0];
+                    f[iy] += m * wc * wc * b.centre_m[1];
+                }
+            }
+        }
+    }
+    f.iter()
+        .zip(model.mass_diagonal())
+        .map(|(f, m)| f / m)
+        .collect()
+}
+
+fn check(cfg: &GearboxConfig) {
+    let model = Model::new(cfg).unwrap();
+    let n = model.dof_count();
+    let mut exc = model.new_excitation();
+    let angles: Vec<f64> = (0..model.bodies().len()).map(|i| 0.3 * i as f64).collect();
+    let at = NominalPoint {
+        time_s: 0.01,
+        sun_speed_rad_s: 942.0,
+        sun_accel_rad_s2: 0.0,
+        load_torque_n_m: 9840.0,
+        mesh_angle_rad: 1.1,
+    };
+    model.excitation_into(&mut exc, &at, &angles, &Healthy);
+    // a state with every mesh state present: static deflection plus a perturbation
+    let q0 = model.static_equilibrium(9840.0, 942.0).unwrap();
+    for (scale, seed) in [(0.0, 1.0), (3e-5, 2.0), (3e-4, 3.0)] {
+        let q: Vec<f64> = (0..n)
+            .map(|i| q0[i] + scale * (seed * i as f64 * 0.77).sin())
+            .collect();
+        let v: Vec<f64> = (0..n)
+            .map(|i| 1e-2 * (seed * i as f64 * 1.3).cos())
+            .collect();
+        let mut acc = vec![0.0; n];
+        let mut out = MeshOutputs::new(model.meshes().len());
+        model.accelerations(&exc, &q, &v, &mut acc, &mut out);
+        let want = element_form(&model, &exc, &q, &v);
+        // held on their natural branches, the meshes give the natural equations bit for
+        // bit; every branch held on "no force" gives the equations without meshes, and
+        // the switching functions agree in sign with the natural branch
+        let natural: Vec<u8> = out.force_n.iter().map(|f| mesh_branch(*f)).collect();
+        let mut held = vec![0.0; n];
+        let mut out2 = MeshOutputs::new(model.meshes().len());
+        model.accelerations_frozen(&exc, &q, &v, &mut held, &mut out2, &natural);
+        assert_eq!(acc, held);
+        assert_eq!(out.force_n, out2.force_n);
+        for (i, &b) in natural.iter().enumerate() {
+            let (g, nat) = model.mesh_switching(i, &exc, &q, &v, b);
+            assert!(
+                g >= 0.0 && nat == b,
+                "mesh {i}: branch {b}, g {g}, natural {nat}"
+            );
+            // the one-mesh evaluation (exc was built at mesh angle 1.1) is the same
+            let mut basis = HarmonicBasis::new(0.0, 0);
+            let one = model.mesh_switching_at_angle(i, 1.1, &mut basis, &q, &v, b);
+            assert_eq!(one, (g, nat), "mesh {i}");
+        }
+        let off = vec![MESH_BRANCH_OFF; model.meshes().len()];
+        model.accelerations_frozen(&exc, &q, &v, &mut held, &mut out2, &off);
+        let mut free = exc.clone();
+        free.mesh_backlash_m.fill(1.0);
+        let mut without = vec![0.0; n];
+        model.accelerations(&free, &q, &v, &mut without, &mut out2);
+        assert_eq!(without, held);
+        let scale_a = want.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+        for i in 0..n {
+            assert!(
+                (acc[i] - want[i]).abs() <= 1e-11 * scale_a,
+                "{}: {} vs {}",
+                model.dof_labels()[i],
+                acc[i],
+                want[i]
+            );
+        }
+    }
+}
+
+/// The support product (diagonals plus symmetric off-diagonal pairs) equals the dense
+/// `K q + C v` of the support rows assembled entry by entry (`K = Σ k r rᵀ`, the
+/// definition in docs/model.md §7) to 1e-12 of the product's magnitude, in the star
+/// default (every support on one body) and in the planetary arrangement, where each
+/// planet bearing couples a planet to the carrier (off-diagonal blocks between bodies).
+#[test]
+fn support_product_equals_the_dense_assembled_matrices() {
+    let star = GearboxConfig::embedded_default();
+    let mut planetary = star.clone();
+    planetary.gears.arrangement = Arrangement::Planetary;
+    for (cfg, couples) in [(&star, false), (&planetary, true)] {
+        let model = Model::new(cfg).unwrap();
+        assert!(model.flex.is_none());
+        let n = model.dof_count();
+        let sm = &model.support_matrix;
+        assert_eq!(sm.dim(), n);
+        // the dense matrices from the rows, and whether some row spans two bodies
+        let mut k = DMatrix::<f64>::zeros(n, n);
+        let mut c = DMatrix::<f64>::zeros(n, n);
+        let body_of = |i: usize| {
+            model
+                .bodies()
+                .iter()
+                .position(|b| b.dof_index.contains(&Some(i)))
+                .unwrap()
+        };
+        let mut two_bodies = false;
+        for r in model.support_rows() {
+            let row = &r.row;
+            for a in 0..row.len {
+                let i = row.idx[a] as usize;
+                two_bodies |= body_of(i) != body_of(row.idx[0] as usize);
+                for b in 0..row.len {
+                    let j = row.idx[b] as usize;
+                    k[(i, j)] += r.stiffness * row.coef[a] * row.coef[b];
+                    c[(i, j)] += r.damping * row.coef[a] * row.coef[b];
+                }
+            }
+        }
+        assert_eq!(two_bodies, couples, "{:?}", cfg.gears.arrangement);
+        let (kd, cd) = sm.dense();
+        let scale_k = k.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let scale_c = c.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!((&kd - &k).amax() <= 1e-14 * scale_k);
+        assert!((&cd - &c).amax() <= 1e-14 * scale_c);
+        for seed in [1.0, 2.0, 3.0] {
+            let q = DVector::from_fn(n, |i, _| 1e-5 * (seed * i as f64 * 0.77).sin());
+            let v = DVector::from_fn(n, |i, _| 1e-2 * (seed * i as f64 * 1.3).cos());
+            let want = &k * &q + &c * &v;
+            let mag = k.abs() * q.abs() + c.abs() * v.abs();
+            let mut f = vec![0.0; n];
+            sm.apply_negative_from(&vec![0.0; n], q.as_slice(), v.as_slice(), &mut f);
+            for i in 0..n {
+                assert!(
+                    (-f[i] - want[i]).abs() <= 1e-12 * mag.max(),
+                    "{}: {} vs {}",
+                    model.dof_labels()[i],
+                    -f[i],
+                    want[i]
+                );
+            }
+        }
+    }
+}
+
+/// The assembled support matrix and the windowed mesh rows reproduce the element-by-element
+/// equations of motion to round-off, for the 42-DOF default, its planetary variant (planet
+/// bearings coupling planets and carrier) and for a 3-DOF model (one
+/// planet, torsional) whose state is shorter than a window.
+#[test]
+fn assembled_equations_equal_the_element_form() {
+    let base = GearboxConfig::embedded_default();
+    check(&base);
+    let mut planetary = base.clone();
+    planetary.gears.arrangement = Arrangement::Planetary;
+    check(&planetary);
+    let mut c = base.clone();
+    c.set_path("bodies.dof_set", "torsional").unwrap();
+    check(&c);
+    c.gears.planet_angles_deg = vec![0.0];
+    c.unbalance.planets.truncate(1);
+    assert_eq!(Model::new(&c).unwrap().dof_count(), 3);
+    check(&c);
+}
