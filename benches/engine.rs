@@ -17,7 +17,7 @@ use gearbox_twin::{GearboxConfig, Model, Simulation};
 /// excitation the simulation builds at 9000 rpm and rated load (through the same public entry
 /// point).
 fn settled(cfg: &GearboxConfig) -> (Model, Simulation, Vec<f64>, Vec<f64>, Excitation) {
-    let model = Model::new(cfg).expect("model");
+    let model = Model::from_config(cfg).expect("model");
     let mut sim = Simulation::new(model.clone());
     sim.advance(512, &mut NullSink).expect("settles");
     let q = sim.view().displacement.to_vec();

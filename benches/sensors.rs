@@ -57,12 +57,12 @@ fn bench(c: &mut Criterion) {
     let mut bare = GearboxConfig::embedded_default();
     bare.sensors.accelerometers.clear();
     bare.sensors.tachometers.clear();
-    let mut plain = Simulation::new(Model::new(&bare).unwrap());
+    let mut plain = Simulation::new(Model::from_config(&bare).unwrap());
     assert!(plain.sensor_channels().is_empty());
     g.bench_function("engine_only", |b| {
         b.iter(|| plain.advance(n, &mut NullSink).unwrap())
     });
-    let mut sens = Simulation::new(Model::new(&with_sensors()).unwrap());
+    let mut sens = Simulation::new(Model::from_config(&with_sensors()).unwrap());
     g.bench_function("engine_with_6_accel_channels_2_tachs", |b| {
         b.iter(|| sens.advance(n, &mut NullSink).unwrap())
     });

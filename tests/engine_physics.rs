@@ -48,7 +48,7 @@ fn paper_unbalance(c: &mut GearboxConfig, case: u32) {
 }
 
 fn run(cfg: &GearboxConfig, settle_s: f64, dur_s: f64) -> (Simulation, SummarySink) {
-    let model = Model::new(cfg).unwrap();
+    let model = Model::from_config(cfg).unwrap();
     let mut sim = Simulation::new(model);
     let fs = sim.sample_rate_hz();
     sim.advance((settle_s * fs) as usize, &mut |_: &SampleView<'_>| {})
@@ -98,7 +98,7 @@ fn static_load_share_is_one_and_mean_force_matches_torque_balance() {
 fn static_equilibrium_balances_the_load_torque() {
     // K q = f must hold at the solution, and the resulting mesh forces sum to the torque.
     let cfg = ideal();
-    let model = Model::new(&cfg).unwrap();
+    let model = Model::from_config(&cfg).unwrap();
     let q = model.static_equilibrium(9840.0, 942.48).unwrap();
     let sum: f64 = model
         .meshes()
@@ -130,7 +130,7 @@ fn energy_is_conserved_without_damping_and_with_constant_stiffness() {
     set(&mut cfg, "meshes.sun_planet.damping_ratio", "0");
     set(&mut cfg, "meshes.ring_planet.damping_ratio", "0");
     set(&mut cfg, "solver.substeps", "16");
-    let model = Model::new(&cfg).unwrap();
+    let model = Model::from_config(&cfg).unwrap();
     let ring_rz = model
         .dof_labels()
         .iter()
@@ -183,7 +183,7 @@ fn modes_of_equally_spaced_planets_have_the_lin_parker_multiplicities() {
     // Lin & Parker (1999, J. Vib. Acoust. 121:316) and Eritenel & Parker (2009, J. Mech. Des.
     // 131:051002): rotational modes are single, translational modes double, planet modes have
     // multiplicity N − 3.
-    let model = Model::new(&GearboxConfig::embedded_default()).unwrap();
+    let model = Model::from_config(&GearboxConfig::embedded_default()).unwrap();
     let modes = modal::modes(&model);
     assert_eq!(modes.len(), 42);
     let mut counts = [0usize; 3];
@@ -217,7 +217,7 @@ fn modes_of_equally_spaced_planets_have_the_lin_parker_multiplicities() {
     let mut p = GearboxConfig::embedded_default();
     set(&mut p, "bodies.dof_set", "planar");
     set(&mut p, "gears.gear_type", "spur");
-    let pm = modal::modes(&Model::new(&p).unwrap());
+    let pm = modal::modes(&Model::from_config(&p).unwrap());
     assert_eq!(pm.len(), 21);
     let rot = pm
         .iter()
@@ -235,7 +235,7 @@ fn modes_of_equally_spaced_planets_have_the_lin_parker_multiplicities() {
 
 /// Force signal of sun–planet 1 (left half) after settling.
 fn force_signal(cfg: &GearboxConfig, settle: f64, dur: f64) -> (Vec<f64>, f64) {
-    let model = Model::new(cfg).unwrap();
+    let model = Model::from_config(cfg).unwrap();
     let idx = model
         .mesh_index(MeshKind::SunPlanet, 0, Half::Left)
         .unwrap();
@@ -259,7 +259,7 @@ fn spectrum_peaks_at_mesh_harmonics_and_shows_unbalance_lines_and_sidebands() {
     paper_unbalance(&mut cfg, 1);
     let (x, fs) = force_signal(&cfg, 0.05, 0.2);
     let s = spectrum::amplitude_spectrum(&x, fs);
-    let model = Model::new(&cfg).unwrap();
+    let model = Model::from_config(&cfg).unwrap();
     let f =
         CharacteristicFrequencies::new(model.ratios(), 48, 5, 9000.0 * std::f64::consts::PI / 30.0);
     let (peak_f, _) = s.peak_in(500.0, 25000.0).unwrap();
@@ -329,7 +329,7 @@ fn speed_changes_are_followed_by_the_mesh_frequency() {
         "[{order: 1, amplitude: 2.0e-6, phase_deg: 0}]",
     );
     set(&mut cfg, "operating.speed_slew_rad_s2", "20000");
-    let model = Model::new(&cfg).unwrap();
+    let model = Model::from_config(&cfg).unwrap();
     let idx = model
         .mesh_index(MeshKind::SunPlanet, 0, Half::Left)
         .unwrap();
@@ -353,7 +353,7 @@ fn speed_changes_are_followed_by_the_mesh_frequency() {
 
 #[test]
 fn bad_inputs_are_refused_and_change_nothing() {
-    let mut sim = Simulation::new(Model::new(&GearboxConfig::embedded_default()).unwrap());
+    let mut sim = Simulation::new(Model::from_config(&GearboxConfig::embedded_default()).unwrap());
     let before = sim.target_inputs();
     for (w, t) in [
         (f64::NAN, 0.0),
@@ -387,7 +387,7 @@ fn runaway_state_is_reported_and_never_output() {
     set(&mut cfg, "supports.ring.damping_ratio", "0");
     set(&mut cfg, "unbalance.ring.multiple_of_permissible", "1000");
     set(&mut cfg, "solver.runaway_displacement_m", "1e-4");
-    let mut sim = Simulation::new(Model::new(&cfg).unwrap());
+    let mut sim = Simulation::new(Model::from_config(&cfg).unwrap());
     let mut max_seen: f64 = 0.0;
     let r = sim.advance(51200, &mut |s: &SampleView<'_>| {
         for &q in &s.displacement[..3] {
@@ -407,7 +407,7 @@ fn non_finite_state_is_reported_and_never_output() {
     // a NaN velocity in one DOF (as an overflow would leave it): the first sample fails,
     // the error names a DOF, and the sink never sees a sample
     let cfg = GearboxConfig::embedded_default();
-    let mut sim = Simulation::new(Model::new(&cfg).unwrap());
+    let mut sim = Simulation::new(Model::from_config(&cfg).unwrap());
     sim.advance(64, &mut gearbox_twin::simulation::NullSink)
         .unwrap();
     let q = sim.view().displacement.to_vec();

@@ -124,7 +124,7 @@ impl Run {
 }
 
 fn run(cfg: &GearboxConfig) -> Run {
-    let model = Model::new(cfg).unwrap();
+    let model = Model::from_config(cfg).unwrap();
     let mut sim = Simulation::new(model.clone());
     let fs = sim.sample_rate_hz();
     let names: Vec<String> = sim
@@ -458,7 +458,7 @@ fn fault_state_follows_onset_and_ramp_and_run_time_faults_reach_the_signal() {
     f.onset_s = 0.01;
     f.ramp_s = 0.02;
     c.faults = vec![f];
-    let mut sim = Simulation::new(Model::new(&c).unwrap());
+    let mut sim = Simulation::new(Model::from_config(&c).unwrap());
     assert!(!sim.fault_state().faults[0].active);
     let fs = sim.sample_rate_hz();
     sim.advance((0.02 * fs) as usize, &mut |_: &SampleView<'_>| {})
@@ -469,13 +469,13 @@ fn fault_state_follows_onset_and_ramp_and_run_time_faults_reach_the_signal() {
     assert!((st.faults[0].current_severity - 0.2).abs() < 1e-6);
     // run-time switch on through the config path interface
     let mut c = config(1);
-    let mut sim = Simulation::new(Model::new(&c).unwrap());
+    let mut sim = Simulation::new(Model::from_config(&c).unwrap());
     c.set_path(
         "faults",
         "[{kind: tooth_crack, member: sun, tooth: 3, severity: 0.4}]",
     )
     .unwrap();
-    sim.reconfigure(&c).unwrap();
+    sim.reconfigure(&c.validated().unwrap()).unwrap();
     let st = sim.fault_state();
     assert_eq!(st.active().count(), 1);
     assert_eq!(st.faults[0].member, "sun");
@@ -510,7 +510,7 @@ fn every_fault_kind_changes_the_dynamics() {
         format!("[{{kind: {kind}, member: {member}, severity: {sev}}}]")
     };
     let base = GearboxConfig::embedded_default();
-    let mut sim0 = Simulation::new(Model::new(&base).unwrap());
+    let mut sim0 = Simulation::new(Model::from_config(&base).unwrap());
     let mut q0 = Vec::new();
     sim0.advance(400, &mut |s: &SampleView<'_>| {
         q0.push(s.displacement.iter().sum::<f64>())
@@ -527,7 +527,7 @@ fn every_fault_kind_changes_the_dynamics() {
     ] {
         let mut c = base.clone();
         c.set_path("faults", &yaml(k, m, s)).unwrap();
-        let mut sim = Simulation::new(Model::new(&c).unwrap());
+        let mut sim = Simulation::new(Model::from_config(&c).unwrap());
         let mut q = Vec::new();
         sim.advance(400, &mut |s: &SampleView<'_>| {
             q.push(s.displacement.iter().sum::<f64>())

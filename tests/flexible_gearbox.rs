@@ -16,7 +16,7 @@ fn with(mut c: GearboxConfig, sets: &[(&str, &str)]) -> GearboxConfig {
 }
 
 fn freqs(c: &GearboxConfig) -> Vec<f64> {
-    modal::modes(&Model::new(c).unwrap())
+    modal::modes(&Model::from_config(c).unwrap())
         .iter()
         .map(|m| m.frequency_hz)
         .collect()
@@ -97,7 +97,7 @@ fn reduced_modes_below_the_cutoff_agree_with_the_full_model() {
 }
 
 fn mesh_force(c: &GearboxConfig, settle_s: f64, dur_s: f64) -> (Vec<f64>, f64, Simulation) {
-    let model = Model::new(c).unwrap();
+    let model = Model::from_config(c).unwrap();
     let idx = model
         .mesh_index(MeshKind::SunPlanet, 0, Half::Left)
         .unwrap();
@@ -184,28 +184,34 @@ fn flexible_default_run_shows_the_mesh_frequency_and_finite_outputs() {
     assert!(e.support_names.iter().any(|n| n == "planet1_bearing_left"));
 }
 
+/// The rule error of `c` with `path` set to `value` (the value's type is right; the rule is
+/// checked by `validated`).
+fn rule_error(mut c: GearboxConfig, path: &str, value: &str) -> String {
+    c.set_path(path, value).unwrap();
+    c.validated().unwrap_err().to_string()
+}
+
 #[test]
 fn fidelity_is_validated() {
-    let mut c = GearboxConfig::embedded_default();
-    let e = c.set_path("model.fidelity", "\"elastic\"").unwrap_err();
+    let c = GearboxConfig::embedded_default();
+    let e = c
+        .clone()
+        .set_path("model.fidelity", "\"elastic\"")
+        .unwrap_err();
     assert!(e.to_string().contains("model.fidelity"), "{e}");
-    let mut p = with(
+    let p = with(
         GearboxConfig::embedded_default(),
         &[("gears.arrangement", "planetary")],
     );
-    let e = p
-        .set_path("model.fidelity", "flexible_reduced")
-        .unwrap_err();
-    assert!(
-        e.to_string().contains("model.fidelity") && e.to_string().contains("star"),
-        "{e}"
+    let e = rule_error(p, "model.fidelity", "flexible_reduced");
+    assert!(e.contains("model.fidelity") && e.contains("star"), "{e}");
+    let e = rule_error(
+        c,
+        "model.shafts.planet.segments.0.outer_diameter_m",
+        "-0.06",
     );
-    let e = c
-        .set_path("model.shafts.planet.segments.0.outer_diameter_m", "-0.06")
-        .unwrap_err();
     assert!(
-        e.to_string()
-            .contains("model.shafts.planet.segments.0.outer_diameter_m"),
+        e.contains("model.shafts.planet.segments.0.outer_diameter_m"),
         "{e}"
     );
     assert!(GearboxConfig::is_structural("model.fidelity"));

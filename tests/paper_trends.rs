@@ -172,7 +172,7 @@ fn support_strain_energy_follows_the_bearing_stiffness_and_grows_with_load() {
             "ring support vs planet {p}"
         );
     }
-    let rated = run_config(&gearbox_twin::GearboxConfig::embedded_default(), &SETTINGS).unwrap();
+    let rated = run_config(&gearbox_twin::ValidConfig::embedded_default(), &SETTINGS).unwrap();
     let ratio = e(&heavy, "planet1_bearing_right") / e(&rated, "planet1_bearing_right");
     assert!((ratio - 4.0).abs() < 0.4, "E(200 %) / E(100 %) = {ratio}");
 }

@@ -12,7 +12,15 @@ use gearbox_twin::{GearboxConfig, Inputs, Model, SampleView, Simulation};
 fn production_solver_converges_to_the_reference_mode() {
     let base = GearboxConfig::embedded_default();
     let imp = impacting_scenario(&base).unwrap();
-    let r = compare(&base, &imp, base.solver.substeps, 1e-9, 0.05, 0.1).unwrap();
+    let r = compare(
+        &base.clone().validated().unwrap(),
+        &imp,
+        base.solver.substeps,
+        1e-9,
+        0.05,
+        0.1,
+    )
+    .unwrap();
     assert_eq!(
         base.solver.substeps, 1,
         "the default is one step per sample"
@@ -53,8 +61,24 @@ fn halving_the_step_reduces_the_smooth_error_by_the_fourth_order() {
     // by ~16 (at least 8 here)
     let base = GearboxConfig::embedded_default();
     let imp = impacting_scenario(&base).unwrap();
-    let a = compare(&base, &imp, 1, 1e-10, 0.01, 0.01).unwrap();
-    let b = compare(&base, &imp, 2, 1e-10, 0.01, 0.01).unwrap();
+    let a = compare(
+        &base.clone().validated().unwrap(),
+        &imp,
+        1,
+        1e-10,
+        0.01,
+        0.01,
+    )
+    .unwrap();
+    let b = compare(
+        &base.clone().validated().unwrap(),
+        &imp,
+        2,
+        1e-10,
+        0.01,
+        0.01,
+    )
+    .unwrap();
     let ratio = a.smooth_mesh_force_error / b.smooth_mesh_force_error;
     assert!(ratio > 8.0, "error ratio {ratio}: {a:?} {b:?}");
 }
@@ -67,7 +91,7 @@ fn located_contact_events_restore_the_peak_force_without_refinement() {
     let mut base = GearboxConfig::embedded_default();
     base.solver.contact_substeps = 1;
     let imp = impacting_scenario(&base).unwrap();
-    let r = compare(&base, &imp, 4, 1e-9, 0.05, 0.1).unwrap();
+    let r = compare(&base.clone().validated().unwrap(), &imp, 4, 1e-9, 0.05, 0.1).unwrap();
     assert!(r.impact_peak_error < 0.02, "{r:?}");
     assert!(r.impact_p99_error < 0.02, "{r:?}");
     assert!(r.impact_harmonic_error < 0.02, "{r:?}");
@@ -77,7 +101,7 @@ fn located_contact_events_restore_the_peak_force_without_refinement() {
 /// sample's displacements, velocities, accelerations and mesh forces, and the number of
 /// steps with contact events.
 fn trajectory(cfg: &GearboxConfig, samples: usize, ramp: bool) -> (Vec<f64>, u64) {
-    let mut sim = Simulation::new(Model::new(cfg).unwrap());
+    let mut sim = Simulation::new(Model::from_config(cfg).unwrap());
     let mut out = Vec::new();
     let mut rec = |s: &SampleView<'_>| {
         out.extend_from_slice(s.displacement);

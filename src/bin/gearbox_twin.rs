@@ -28,7 +28,7 @@ use gearbox_twin::schedule::InputChange;
 use gearbox_twin::sensors::VibrationChannels;
 use gearbox_twin::simulation::{NullSink, OutputSink, SampleView};
 use gearbox_twin::studies;
-use gearbox_twin::{ConfigError, GearboxConfig, Model, Simulation};
+use gearbox_twin::{ConfigError, Model, Simulation, ValidConfig};
 
 #[derive(Parser)]
 #[command(
@@ -259,21 +259,30 @@ macro_rules! outln {
 #[error("{0}")]
 struct UsageError(String);
 
-fn load_config(a: &ConfigArgs) -> Result<GearboxConfig> {
+fn load_config(a: &ConfigArgs) -> Result<ValidConfig> {
     // a full config or an override file of the embedded default (config/paper/*.yaml)
-    let mut cfg =
+    let cfg =
         studies::cli::read_config(a.config.as_deref()).map_err(|e| UsageError(e.to_string()))?;
+    if a.set.is_empty() {
+        return Ok(cfg);
+    }
+    // the --set values apply together (so that e.g. sun_teeth and ring_teeth may change at
+    // once), then the result is checked against every rule once
+    let mut raw = cfg.into_inner();
     for s in &a.set {
         let (path, value) = s
             .split_once('=')
             .ok_or_else(|| UsageError(format!("--set {s}: expected PATH=VALUE")))?;
-        cfg.set_path(path.trim(), value.trim())
+        raw.set_path(path.trim(), value.trim())
             .map_err(|e: ConfigError| UsageError(format!("--set {s}: {e}")))?;
     }
-    Ok(cfg)
+    raw.validated().map_err(|e| {
+        let sets: Vec<String> = a.set.iter().map(|s| format!("--set {s}")).collect();
+        UsageError(format!("{}: {e}", sets.join(" "))).into()
+    })
 }
 
-fn build_model(cfg: &GearboxConfig) -> Result<Model> {
+fn build_model(cfg: &ValidConfig) -> Result<Model> {
     Model::new(cfg).map_err(|e| UsageError(e.to_string()).into())
 }
 
@@ -484,10 +493,14 @@ fn run(cli: Cli) -> Result<()> {
             as_impacting,
         } => {
             check_duration(duration)?;
-            let mut base = load_config(&cfg)?;
+            let base = load_config(&cfg)?;
             let sub = substeps.unwrap_or(base.solver.substeps);
+            let with_sub = || {
+                base.with_path("solver.substeps", &sub.to_string())
+                    .map_err(|e| UsageError(format!("--substeps {sub}: {e}")))
+            };
             if statistics {
-                base.solver.substeps = sub;
+                let base = with_sub()?;
                 let r = gearbox_twin::convergence::compare_statistics(
                     &base, tolerance, 0.05, duration,
                 )?;
@@ -495,7 +508,7 @@ fn run(cli: Cli) -> Result<()> {
                 return Ok(());
             }
             if as_impacting {
-                base.solver.substeps = sub;
+                let base = with_sub()?;
                 let r =
                     gearbox_twin::convergence::compare_impacting(&base, tolerance, 0.05, duration)?;
                 outln!("{}", serde_json::to_string_pretty(&r)?);
@@ -560,7 +573,7 @@ fn check_duration(d: f64) -> Result<()> {
     Ok(())
 }
 
-fn bench(cfg: &GearboxConfig, duration: f64, json: bool) -> Result<()> {
+fn bench(cfg: &ValidConfig, duration: f64, json: bool) -> Result<()> {
     check_duration(duration)?;
     let model = build_model(cfg)?;
     let dof = model.dof_count();
@@ -677,7 +690,7 @@ impl<W: Write> OutputSink for RunSink<W> {
 }
 
 fn run_scenario(
-    cfg: &GearboxConfig,
+    cfg: &ValidConfig,
     duration: f64,
     out: &Path,
     settle: f64,

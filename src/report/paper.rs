@@ -13,7 +13,6 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
 
-use crate::GearboxConfig;
 use crate::model::{Half, MeshKind};
 use crate::report::plot::{LineChart, Series};
 use crate::simulation::{SampleView, Simulation};
@@ -21,6 +20,7 @@ use crate::studies::cli::spectrum_report_sized;
 use crate::studies::paper::{Scenario, scenarios};
 use crate::studies::peaks::PeakOptions;
 use crate::studies::{RunMetrics, RunSettings, run_config};
+use crate::{GearboxConfig, ValidConfig};
 
 /// PNG size of the report's figures.
 const SIZE: (u32, u32) = (900, 500);
@@ -28,7 +28,7 @@ const SIZE: (u32, u32) = (900, 500);
 /// One run of the report.
 struct Job {
     name: String,
-    cfg: GearboxConfig,
+    cfg: ValidConfig,
     settings: RunSettings,
     /// Also record the planet-1 sun–planet force for a spectrum.
     spectrum: bool,
@@ -180,8 +180,10 @@ pub fn paper_report_command(opts: &PaperReportOptions) -> Result<f64> {
                 .with_context(|| format!("{name}: {p}={v}"))?;
         }
         jobs.push(Job {
+            cfg: cfg
+                .validated()
+                .with_context(|| format!("{name}: the energy case's config"))?,
             name,
-            cfg,
             settings: RunSettings::default(),
             spectrum: false,
         });

@@ -24,16 +24,16 @@ use super::{
     StudyDescription, StudyError, StudySummary, load_config_text, merge, run_point, table_header,
     table_rows,
 };
-use crate::GearboxConfig;
+use crate::ValidConfig;
 use crate::analysis::spectrum::averaged_spectrum;
 use crate::geometry::{CharacteristicFrequencies, SpeedRatios};
 use crate::report::plot::{LineChart, Series};
 
 /// Reads a config file in either form [`load_config_text`] accepts, or the embedded default
 /// when `path` is `None`. Unreadable file → [`StudyError::Input`].
-pub fn read_config(path: Option<&Path>) -> Result<GearboxConfig, StudyError> {
+pub fn read_config(path: Option<&Path>) -> Result<ValidConfig, StudyError> {
     match path {
-        None => Ok(GearboxConfig::embedded_default()),
+        None => Ok(ValidConfig::embedded_default()),
         Some(p) => {
             let text = fs::read_to_string(p).map_err(|e| {
                 StudyError::Input(format!("cannot read config {}: {e}", p.display()))
@@ -157,7 +157,7 @@ pub fn sweep_command(opts: &SweepOptions) -> Result<SweepOutcome> {
         .iter()
         .map(|s| Axis::parse(s))
         .collect::<Result<Vec<_>, _>>()?;
-    let grid = Grid::new(base, axes)?;
+    let grid = Grid::new(base.into_inner(), axes)?;
     let shard = match &opts.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::ALL,

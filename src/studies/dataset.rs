@@ -54,7 +54,7 @@ use super::{Axis, Grid, StudyError, apply_overrides};
 use crate::faults::{FaultConfig, FaultState};
 use crate::sensors::SensorChannel;
 use crate::simulation::{SampleView, Simulation};
-use crate::{GearboxConfig, Model};
+use crate::{GearboxConfig, Model, ValidConfig};
 
 fn default_base() -> String {
     "default".into()
@@ -248,7 +248,7 @@ impl DatasetSpec {
                 values: self.seeds.iter().map(u64::to_string).collect(),
             },
         ];
-        let grid = Grid::new(base, axes)?;
+        let grid = Grid::new(base.into_inner(), axes)?;
         let all: Vec<usize> = (0..grid.len()).collect();
         grid.validate_indices(&all).map_err(|e| match e {
             StudyError::InvalidPoint {
@@ -344,13 +344,13 @@ pub struct DatasetOutcome {
 }
 
 /// Reads the spec at `path` and its base config (relative to the spec's directory).
-pub fn load_spec(path: &Path) -> Result<(DatasetSpec, GearboxConfig), StudyError> {
+pub fn load_spec(path: &Path) -> Result<(DatasetSpec, ValidConfig), StudyError> {
     let text = fs::read_to_string(path)
         .map_err(|e| StudyError::Input(format!("cannot read {}: {e}", path.display())))?;
     let spec = DatasetSpec::from_yaml_str(&text)
         .map_err(|e| StudyError::Input(format!("{}: {e}", path.display())))?;
     let base = if spec.base == "default" {
-        GearboxConfig::embedded_default()
+        ValidConfig::embedded_default()
     } else {
         let dir = path.parent().unwrap_or(Path::new("."));
         read_config(Some(&dir.join(&spec.base)))?

@@ -17,6 +17,7 @@ use crate::geometry::Arrangement;
 pub mod faults;
 pub mod fidelity;
 pub mod path;
+mod rules;
 pub mod sensors;
 
 /// The embedded default configuration (YAML text).
@@ -439,6 +440,48 @@ const STRUCTURAL_PREFIXES: &[&str] = &[
     "model",
 ];
 
+/// A config that passed every rule ([`GearboxConfig::validate`]): what a
+/// [`crate::model::Model`] is built from. It reads as a [`GearboxConfig`] (it dereferences
+/// to one) and changes only into another valid config: [`ValidConfig::with_path`], or
+/// [`ValidConfig::into_inner`] and [`GearboxConfig::validated`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct ValidConfig(GearboxConfig);
+
+impl std::ops::Deref for ValidConfig {
+    type Target = GearboxConfig;
+    fn deref(&self) -> &GearboxConfig {
+        &self.0
+    }
+}
+
+impl ValidConfig {
+    /// The embedded default, checked.
+    pub fn embedded_default() -> ValidConfig {
+        GearboxConfig::embedded_default()
+            .validated()
+            .expect("embedded default config is valid")
+    }
+
+    /// Parses YAML text and checks every rule.
+    pub fn from_yaml_str(text: &str) -> Result<ValidConfig, ConfigError> {
+        GearboxConfig::parse_yaml(text)?.validated()
+    }
+
+    /// This config with the value at a dotted path set from YAML text (as
+    /// [`GearboxConfig::set_path`]), checked against every rule once.
+    pub fn with_path(&self, dotted: &str, yaml_value: &str) -> Result<ValidConfig, ConfigError> {
+        let mut c = self.0.clone();
+        c.set_path(dotted, yaml_value)?;
+        c.validated()
+    }
+
+    /// The config itself, to change it (then [`GearboxConfig::validated`] again).
+    pub fn into_inner(self) -> GearboxConfig {
+        self.0
+    }
+}
+
 impl Default for GearboxConfig {
     fn default() -> Self {
         Self::embedded_default()
@@ -446,17 +489,16 @@ impl Default for GearboxConfig {
 }
 
 impl GearboxConfig {
-    /// The embedded default (the paper's star gearbox, 9000 rpm, 9840 N m).
+    /// The embedded default (the paper's star gearbox, 9000 rpm, 9840 N m); valid (a unit
+    /// test checks it), but not yet checked: [`ValidConfig::embedded_default`] is.
     pub fn embedded_default() -> Self {
-        Self::from_yaml_str(DEFAULT_YAML).expect("embedded default config is valid")
+        Self::parse_yaml(DEFAULT_YAML).expect("embedded default config parses")
     }
 
-    /// Parses and validates YAML text.
-    pub fn from_yaml_str(text: &str) -> Result<Self, ConfigError> {
-        let cfg: GearboxConfig =
-            serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
-        cfg.validate()?;
-        Ok(cfg)
+    /// Parses YAML text (the types and field names; the rules are checked by
+    /// [`GearboxConfig::validated`], or at once by [`ValidConfig::from_yaml_str`]).
+    pub fn parse_yaml(text: &str) -> Result<Self, ConfigError> {
+        serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))
     }
 
     /// YAML text of this config.
@@ -469,13 +511,11 @@ impl GearboxConfig {
         serde_json::to_value(self).expect("config serializes")
     }
 
-    /// A config from a dynamic tree, validated. A value of the wrong type is
+    /// A config from a dynamic tree (types checked, rules not). A value of the wrong type is
     /// [`ConfigError::Invalid`] for `path` and `value` (the override that was applied).
     pub fn from_tree(tree: path::Value, path: &str, value: &str) -> Result<Self, ConfigError> {
-        let cfg: GearboxConfig = serde_json::from_value(tree)
-            .map_err(|e| ConfigError::invalid(path, value, &format!("wrong type: {e}")))?;
-        cfg.validate()?;
-        Ok(cfg)
+        serde_json::from_value(tree)
+            .map_err(|e| ConfigError::invalid(path, value, &format!("wrong type: {e}")))
     }
 
     /// Whether a dotted path names a structural field.
@@ -496,9 +536,10 @@ impl GearboxConfig {
         path::get(&self.to_tree(), dotted).cloned()
     }
 
-    /// Sets a value by dotted path from YAML text (`"5e-5"`, `"[1, 2]"`, `"null"`), then
-    /// re-validates the whole config. On error `self` is unchanged; an unknown path names the
-    /// nearest existing one.
+    /// Sets a value by dotted path from YAML text (`"5e-5"`, `"[1, 2]"`, `"null"`), checking
+    /// its type (the rules are checked by [`GearboxConfig::validated`]; a valid config is
+    /// changed by [`ValidConfig::with_path`]). On error `self` is unchanged; an unknown path
+    /// names the nearest existing one.
     pub fn set_path(&mut self, dotted: &str, yaml_value: &str) -> Result<(), ConfigError> {
         let new = path::parse_value(dotted, yaml_value)?;
         let mut root = self.to_tree();
@@ -526,326 +567,6 @@ impl GearboxConfig {
             .find(|(pa, va)| Self::is_structural(pa) && other.get(pa.as_str()) != Some(&va))
             .map(|(pa, _)| pa.clone())
     }
-
-    /// Checks every rule; the first broken one is returned.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let g = &self.gears;
-        pos_int("gears.sun_teeth", g.sun_teeth, 6)?;
-        pos_int("gears.planet_teeth", g.planet_teeth, 6)?;
-        pos_int("gears.ring_teeth", g.ring_teeth, 12)?;
-        if g.ring_teeth != g.sun_teeth + 2 * g.planet_teeth {
-            return Err(ConfigError::invalid(
-                "gears.ring_teeth",
-                g.ring_teeth,
-                &format!(
-                    "must equal sun_teeth + 2 planet_teeth = {} (standard coaxial gear set)",
-                    g.sun_teeth + 2 * g.planet_teeth
-                ),
-            ));
-        }
-        positive("gears.normal_module_m", g.normal_module_m)?;
-        range(
-            "gears.normal_pressure_angle_deg",
-            g.normal_pressure_angle_deg,
-            10.0,
-            35.0,
-        )?;
-        range("gears.helix_angle_deg", g.helix_angle_deg, 0.0, 45.0)?;
-        if g.gear_type != GearType::Spur && g.helix_angle_deg == 0.0 {
-            return Err(ConfigError::invalid(
-                "gears.helix_angle_deg",
-                g.helix_angle_deg,
-                "must be > 0 for helical and herringbone gears",
-            ));
-        }
-        positive("gears.face_width_m", g.face_width_m)?;
-        non_negative("gears.herringbone_gap_m", g.herringbone_gap_m)?;
-        range(
-            "gears.addendum_coefficient",
-            g.addendum_coefficient,
-            0.5,
-            1.5,
-        )?;
-        let n = g.planet_angles_deg.len();
-        if !(1..=12).contains(&n) {
-            return Err(ConfigError::invalid(
-                "gears.planet_angles_deg",
-                format!("{n} planets"),
-                "must list 1 to 12 planet angles",
-            ));
-        }
-        let zsum = (g.sun_teeth + g.ring_teeth) as f64;
-        for (i, a) in g.planet_angles_deg.iter().enumerate() {
-            let p = format!("gears.planet_angles_deg.{i}");
-            finite(&p, *a)?;
-            // assembly condition: (Z_s + Z_r) ψ / 360° must be an integer for the teeth
-            // of sun and ring to engage the planet at that angle (Parker & Lin 2004)
-            let k = zsum * (a - g.planet_angles_deg[0]) / 360.0;
-            if (k - k.round()).abs() > 1e-6 {
-                return Err(ConfigError::invalid(
-                    &p,
-                    a,
-                    &format!(
-                        "planet cannot be assembled: (Z_s+Z_r)·(ψ−ψ_1)/360° = {k:.4} must be an integer"
-                    ),
-                ));
-            }
-            for (j, b) in g.planet_angles_deg.iter().enumerate().take(i) {
-                let d = (a - b).rem_euclid(360.0);
-                if d.min(360.0 - d) < 1e-6 {
-                    return Err(ConfigError::invalid(
-                        &p,
-                        a,
-                        &format!("coincides with planet {j}"),
-                    ));
-                }
-            }
-        }
-        for (name, b) in [
-            ("sun", &self.bodies.sun),
-            ("planet", &self.bodies.planet),
-            ("ring", &self.bodies.ring),
-            ("carrier", &self.bodies.carrier),
-        ] {
-            positive(&format!("bodies.{name}.mass_kg"), b.mass_kg)?;
-            positive(
-                &format!("bodies.{name}.polar_inertia_kg_m2"),
-                b.polar_inertia_kg_m2,
-            )?;
-            positive(
-                &format!("bodies.{name}.diametral_inertia_kg_m2"),
-                b.diametral_inertia_kg_m2,
-            )?;
-            if let Some(d) = &b.dofs {
-                let mut s = d.clone();
-                s.sort();
-                s.dedup();
-                if s.len() != d.len() {
-                    return Err(ConfigError::invalid(
-                        &format!("bodies.{name}.dofs"),
-                        format!("{d:?}"),
-                        "must not repeat a DOF",
-                    ));
-                }
-            }
-        }
-        let s = &self.supports;
-        for (name, sup) in [
-            ("sun", &s.sun),
-            ("ring", &s.ring),
-            ("carrier", &s.carrier),
-            ("planet_bearing_left", &s.planet_bearing_left),
-            ("planet_bearing_right", &s.planet_bearing_right),
-        ] {
-            for (i, k) in sup.stiffness.iter().enumerate() {
-                non_negative(&format!("supports.{name}.stiffness.{i}"), *k)?;
-            }
-            if let Some(c) = &sup.damping {
-                for (i, k) in c.iter().enumerate() {
-                    non_negative(&format!("supports.{name}.damping.{i}"), *k)?;
-                }
-            }
-            range(
-                &format!("supports.{name}.damping_ratio"),
-                sup.damping_ratio,
-                0.0,
-                2.0,
-            )?;
-            finite(
-                &format!("supports.{name}.axial_position_m"),
-                sup.axial_position_m,
-            )?;
-        }
-        positive(
-            "supports.input_shaft_torsional_stiffness_n_m_rad",
-            s.input_shaft_torsional_stiffness_n_m_rad,
-        )?;
-        range(
-            "supports.input_shaft_damping_ratio",
-            s.input_shaft_damping_ratio,
-            0.0,
-            2.0,
-        )?;
-        for (name, m) in [
-            ("sun_planet", &self.meshes.sun_planet),
-            ("ring_planet", &self.meshes.ring_planet),
-        ] {
-            if let Some(k) = m.mean_stiffness_n_m {
-                positive(&format!("meshes.{name}.mean_stiffness_n_m"), k)?;
-            }
-            positive(
-                &format!("meshes.{name}.iso_stiffness_n_mm_um"),
-                m.iso_stiffness_n_mm_um,
-            )?;
-            let mut eps_sum = 0.0;
-            for (i, h) in m.stiffness_harmonics.iter().enumerate() {
-                let p = format!("meshes.{name}.stiffness_harmonics.{i}");
-                harmonic(&p, h)?;
-                range(&format!("{p}.amplitude"), h.amplitude, 0.0, 0.9)?;
-                eps_sum += h.amplitude;
-            }
-            if eps_sum >= 0.95 {
-                return Err(ConfigError::invalid(
-                    &format!("meshes.{name}.stiffness_harmonics"),
-                    eps_sum,
-                    "sum of relative amplitudes must be < 0.95 so the stiffness stays positive",
-                ));
-            }
-            for (i, h) in m.transmission_error.iter().enumerate() {
-                let p = format!("meshes.{name}.transmission_error.{i}");
-                harmonic(&p, h)?;
-                range(&format!("{p}.amplitude"), h.amplitude, 0.0, 1e-3)?;
-            }
-            range(
-                &format!("meshes.{name}.backlash_m"),
-                m.backlash_m,
-                0.0,
-                2e-3,
-            )?;
-            range(
-                &format!("meshes.{name}.damping_ratio"),
-                m.damping_ratio,
-                0.0,
-                1.0,
-            )?;
-        }
-        let u = &self.unbalance;
-        positive("unbalance.balance_grade_mm_s", u.balance_grade_mm_s)?;
-        positive("unbalance.max_sun_speed_rpm", u.max_sun_speed_rpm)?;
-        if u.planets.len() != n {
-            return Err(ConfigError::invalid(
-                "unbalance.planets",
-                format!("{} entries", u.planets.len()),
-                &format!("must have one entry per planet ({n})"),
-            ));
-        }
-        let mut all = vec![("unbalance.sun".to_string(), &u.sun)];
-        all.push(("unbalance.ring".to_string(), &u.ring));
-        for (i, p) in u.planets.iter().enumerate() {
-            all.push((format!("unbalance.planets.{i}"), p));
-        }
-        for (p, b) in all {
-            if let Some(me) = b.mass_eccentricity_kg_m {
-                range(&format!("{p}.mass_eccentricity_kg_m"), me, 0.0, 1.0)?;
-            }
-            range(
-                &format!("{p}.multiple_of_permissible"),
-                b.multiple_of_permissible,
-                0.0,
-                1000.0,
-            )?;
-            finite(&format!("{p}.phase_deg"), b.phase_deg)?;
-        }
-        let o = &self.operating;
-        positive("operating.max_input_speed_rad_s", o.max_input_speed_rad_s)?;
-        positive("operating.max_load_torque_n_m", o.max_load_torque_n_m)?;
-        let w = o.input_speed_rpm * std::f64::consts::PI / 30.0;
-        range("operating.input_speed_rpm", w, 0.0, o.max_input_speed_rad_s).map_err(|_| {
-            ConfigError::invalid(
-                "operating.input_speed_rpm",
-                o.input_speed_rpm,
-                "must be >= 0 and within operating.max_input_speed_rad_s",
-            )
-        })?;
-        range(
-            "operating.load_torque_n_m",
-            o.load_torque_n_m,
-            -o.max_load_torque_n_m,
-            o.max_load_torque_n_m,
-        )?;
-        positive("operating.speed_slew_rad_s2", o.speed_slew_rad_s2)?;
-        positive("operating.torque_slew_n_m_s", o.torque_slew_n_m_s)?;
-        let sv = &self.solver;
-        range("solver.sample_rate_hz", sv.sample_rate_hz, 100.0, 1e6)?;
-        if !(1..=1000).contains(&sv.contact_substeps) {
-            return Err(ConfigError::invalid(
-                "solver.contact_substeps",
-                sv.contact_substeps,
-                "must be in 1..=1000",
-            ));
-        }
-        if !(1..=1000).contains(&sv.substeps) {
-            return Err(ConfigError::invalid(
-                "solver.substeps",
-                sv.substeps,
-                "must be in 1..=1000",
-            ));
-        }
-        range(
-            "solver.reference_tolerance",
-            sv.reference_tolerance,
-            1e-14,
-            1e-3,
-        )?;
-        positive("solver.runaway_displacement_m", sv.runaway_displacement_m)?;
-        let ls = self.outputs.load_sharing_window_s;
-        if !(ls.is_finite() && ls * sv.sample_rate_hz >= 1.0 && ls <= 100.0) {
-            return Err(ConfigError::invalid(
-                "outputs.load_sharing_window_s",
-                ls,
-                "must hold at least one sample and be <= 100 s",
-            ));
-        }
-        faults::validate(self)?;
-        sensors::validate(self)?;
-        fidelity::validate(self)?;
-        Ok(())
-    }
-}
-
-fn finite(path: &str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(path, v, "must be finite"))
-    }
-}
-
-fn positive(path: &str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(path, v, "must be finite and > 0"))
-    }
-}
-
-fn non_negative(path: &str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(path, v, "must be finite and >= 0"))
-    }
-}
-
-fn range(path: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(
-            path,
-            v,
-            &format!("must be in [{lo}, {hi}]"),
-        ))
-    }
-}
-
-fn pos_int(path: &str, v: u32, min: u32) -> Result<(), ConfigError> {
-    if v >= min {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(path, v, &format!("must be >= {min}")))
-    }
-}
-
-fn harmonic(path: &str, h: &Harmonic) -> Result<(), ConfigError> {
-    if h.order == 0 || h.order > 20 {
-        return Err(ConfigError::invalid(
-            &format!("{path}.order"),
-            h.order,
-            "must be in 1..=20",
-        ));
-    }
-    finite(&format!("{path}.phase_deg"), h.phase_deg)
 }
 
 #[cfg(test)]
@@ -855,33 +576,41 @@ mod tests {
     #[test]
     fn embedded_default_is_valid_and_round_trips() {
         let c = GearboxConfig::embedded_default();
-        let again = GearboxConfig::from_yaml_str(&c.to_yaml_string()).unwrap();
+        c.validate().unwrap();
+        let again = GearboxConfig::parse_yaml(&c.to_yaml_string()).unwrap();
         assert_eq!(c, again);
         assert_eq!(c.gears.planet_angles_deg.len(), 5);
     }
 
     #[test]
-    fn set_path_changes_value_and_rejects_bad_ones_without_change() {
-        let mut c = GearboxConfig::embedded_default();
-        c.set_path("meshes.sun_planet.backlash_m", "5e-5").unwrap();
+    fn with_path_changes_value_and_checks_every_rule() {
+        let c = ValidConfig::embedded_default()
+            .with_path("meshes.sun_planet.backlash_m", "5e-5")
+            .unwrap();
         assert_eq!(c.meshes.sun_planet.backlash_m, 5e-5);
-        let before = c.clone();
         let e = c
-            .set_path("meshes.sun_planet.backlash_m", "-1")
+            .with_path("meshes.sun_planet.backlash_m", "-1")
             .unwrap_err();
         assert!(
             matches!(e, ConfigError::Invalid { ref path, .. } if path == "meshes.sun_planet.backlash_m")
         );
-        assert_eq!(c, before);
+        // a raw config's set_path checks paths and types (unchanged on error), not the rules
+        let mut raw = c.clone().into_inner();
+        let before = raw.clone();
         assert!(matches!(
-            c.set_path("meshes.nope", "1"),
+            raw.set_path("meshes.nope", "1"),
             Err(ConfigError::UnknownPath { .. })
         ));
         assert!(matches!(
-            c.set_path("gears.sun_teeth", "\"many\""),
+            raw.set_path("gears.sun_teeth", "\"many\""),
             Err(ConfigError::Invalid { .. })
         ));
-        assert_eq!(c, before);
+        assert_eq!(raw, before);
+        raw.set_path("meshes.sun_planet.backlash_m", "-1").unwrap();
+        assert!(matches!(
+            raw.validated(),
+            Err(ConfigError::Invalid { ref path, .. }) if path == "meshes.sun_planet.backlash_m"
+        ));
     }
 
     #[test]
@@ -929,7 +658,7 @@ mod tests {
             "{e}"
         );
 
-        let e = GearboxConfig::from_yaml_str("gears: {bogus: 1}").unwrap_err();
+        let e = ValidConfig::from_yaml_str("gears: {bogus: 1}").unwrap_err();
         assert!(matches!(e, ConfigError::Parse(_)));
     }
 }

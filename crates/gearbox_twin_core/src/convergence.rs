@@ -8,9 +8,21 @@
 //!   first three mesh harmonics.
 
 use crate::analysis::spectrum::amplitude_spectrum;
-use crate::config::{ConfigError, GearboxConfig, SolverMethod};
+use crate::config::{ConfigError, GearboxConfig, SolverMethod, ValidConfig};
 use crate::model::Model;
 use crate::simulation::{SampleView, SimError, Simulation};
+
+/// Why a comparison could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConvergenceError {
+    /// A compared config (the method, substeps or tolerance set) is not valid, or its model
+    /// does not build.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A run failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
 
 /// Recorded signals of one run.
 struct Record {
@@ -20,8 +32,8 @@ struct Record {
     n: u64,
 }
 
-fn record(cfg: &GearboxConfig, settle_s: f64, dur_s: f64) -> Result<Record, SimError> {
-    let model = Model::new(cfg).expect("validated config");
+fn record(cfg: &ValidConfig, settle_s: f64, dur_s: f64) -> Result<Record, ConvergenceError> {
+    let model = Model::new(cfg)?;
     let nm = model.meshes().len();
     let nd = model.dof_count();
     let mut sim = Simulation::new(model);
@@ -176,8 +188,13 @@ fn impact_metrics(p: &Record, r: &Record, fs: f64, fm: f64) -> ImpactMetrics {
     m
 }
 
-fn with_method(cfg: &GearboxConfig, reference: bool, substeps: u32, tol: f64) -> GearboxConfig {
-    let mut c = cfg.clone();
+fn with_method(
+    cfg: &ValidConfig,
+    reference: bool,
+    substeps: u32,
+    tol: f64,
+) -> Result<ValidConfig, ConfigError> {
+    let mut c = cfg.clone().into_inner();
     c.solver.method = match (reference, cfg.solver.method) {
         (true, _) => SolverMethod::Reference,
         // a reference config compared "against itself" checks the production default
@@ -186,21 +203,21 @@ fn with_method(cfg: &GearboxConfig, reference: bool, substeps: u32, tol: f64) ->
     };
     c.solver.substeps = substeps;
     c.solver.reference_tolerance = tol;
-    c
+    c.validated()
 }
 
 /// Compares the config's fixed-step method at `substeps` with the reference at `tol` on `smooth` and `impacting`
 /// scenarios, each over `dur_s` after `settle_s`.
 pub fn compare(
-    smooth: &GearboxConfig,
-    impacting: &GearboxConfig,
+    smooth: &ValidConfig,
+    impacting: &ValidConfig,
     substeps: u32,
     tol: f64,
     settle_s: f64,
     dur_s: f64,
-) -> Result<ConvergenceReport, SimError> {
-    let p = record(&with_method(smooth, false, substeps, tol), settle_s, dur_s)?;
-    let r = record(&with_method(smooth, true, substeps, tol), settle_s, dur_s)?;
+) -> Result<ConvergenceReport, ConvergenceError> {
+    let p = record(&with_method(smooth, false, substeps, tol)?, settle_s, dur_s)?;
+    let r = record(&with_method(smooth, true, substeps, tol)?, settle_s, dur_s)?;
     let fluct_err = |a: &[Vec<f64>], b: &[Vec<f64>]| -> f64 {
         a.iter()
             .zip(b)
@@ -215,7 +232,7 @@ pub fn compare(
     };
     let smooth_f = fluct_err(&p.force, &r.force);
     let smooth_a = fluct_err(&p.accel, &r.accel);
-    let labels = Model::new(smooth).expect("validated").dof_labels().to_vec();
+    let labels = Model::new(smooth)?.dof_labels().to_vec();
     let per_dof: Vec<(f64, f64)> = (0..labels.len())
         .map(|i| {
             let m = mean(&r.accel[i]);
@@ -255,12 +272,12 @@ pub fn compare(
         .map(|i| per_dof[i].0)
         .fold(0.0, f64::max);
     let p = record(
-        &with_method(impacting, false, substeps, tol),
+        &with_method(impacting, false, substeps, tol)?,
         settle_s,
         dur_s,
     )?;
     let r = record(
-        &with_method(impacting, true, substeps, tol),
+        &with_method(impacting, true, substeps, tol)?,
         settle_s,
         dur_s,
     )?;
@@ -270,7 +287,7 @@ pub fn compare(
     // the reference against itself at a 100× tighter tolerance: how well posed each
     // statistic of the impacting (rattling) regime is
     let r2 = record(
-        &with_method(impacting, true, substeps, tol / 100.0),
+        &with_method(impacting, true, substeps, tol / 100.0)?,
         settle_s,
         dur_s,
     )?;
@@ -279,7 +296,7 @@ pub fn compare(
         .map(|i| r.separated[i] as f64 / r.n as f64)
         .fold(0.0, f64::max);
     Ok(ConvergenceReport {
-        method: with_method(smooth, false, substeps, tol).solver.method,
+        method: with_method(smooth, false, substeps, tol)?.solver.method,
         substeps,
         reference_tolerance: tol,
         duration_s: dur_s,
@@ -303,7 +320,11 @@ pub fn compare(
 
 /// The impacting scenario of issue 3: `base` at 1 % of its load with the paper's Table 5
 /// unbalance case 1 (10 × G6.3 permissible on the planets and the ring).
-pub fn impacting_scenario(base: &GearboxConfig) -> Result<GearboxConfig, ConfigError> {
+pub fn impacting_scenario(base: &GearboxConfig) -> Result<ValidConfig, ConfigError> {
+    impacting(base)?.validated()
+}
+
+fn impacting(base: &GearboxConfig) -> Result<GearboxConfig, ConfigError> {
     let mut c = base.clone();
     let load = 0.01 * c.operating.load_torque_n_m;
     c.set_path("operating.load_torque_n_m", &load.to_string())?;
@@ -509,12 +530,12 @@ pub struct StatisticsReport {
 pub const PERTURBATION_M: f64 = 1e-9;
 
 fn record_stats(
-    cfg: &GearboxConfig,
+    cfg: &ValidConfig,
     settle_s: f64,
     dur_s: f64,
     perturb: bool,
-) -> Result<ForceStatistics, SimError> {
-    let model = Model::new(cfg).expect("validated config");
+) -> Result<ForceStatistics, ConvergenceError> {
+    let model = Model::new(cfg)?;
     let nm = model.meshes().len();
     let labels = model.dof_labels().to_vec();
     let mut sim = Simulation::new(model);
@@ -556,31 +577,31 @@ fn record_stats(
 /// `tol / 10`, and a [`PERTURBATION_M`] initial perturbation) as the floor: the criteria for
 /// the chaotic regime (back-flank contact), where trajectories diverge (docs/solver.md).
 pub fn compare_statistics(
-    cfg: &GearboxConfig,
+    cfg: &ValidConfig,
     tol: f64,
     settle_s: f64,
     dur_s: f64,
-) -> Result<StatisticsReport, SimError> {
+) -> Result<StatisticsReport, ConvergenceError> {
     let production = record_stats(
-        &with_method(cfg, false, cfg.solver.substeps, tol),
+        &with_method(cfg, false, cfg.solver.substeps, tol)?,
         settle_s,
         dur_s,
         false,
     )?;
     let reference = record_stats(
-        &with_method(cfg, true, cfg.solver.substeps, tol),
+        &with_method(cfg, true, cfg.solver.substeps, tol)?,
         settle_s,
         dur_s,
         false,
     )?;
     let tight = record_stats(
-        &with_method(cfg, true, cfg.solver.substeps, tol / 10.0),
+        &with_method(cfg, true, cfg.solver.substeps, tol / 10.0)?,
         settle_s,
         dur_s,
         false,
     )?;
     let perturbed = record_stats(
-        &with_method(cfg, true, cfg.solver.substeps, tol),
+        &with_method(cfg, true, cfg.solver.substeps, tol)?,
         settle_s,
         dur_s,
         true,
@@ -599,8 +620,8 @@ pub fn compare_statistics(
 
 /// The back-flank scenario of issue 13: `base` at 1 % of its load with the paper's Table 5
 /// unbalance case 1, 50 µm transmission error and 40 µm backlash on both meshes.
-pub fn back_flank_scenario(base: &GearboxConfig) -> Result<GearboxConfig, ConfigError> {
-    let mut c = impacting_scenario(base)?;
+pub fn back_flank_scenario(base: &GearboxConfig) -> Result<ValidConfig, ConfigError> {
+    let mut c = impacting(base)?;
     for m in ["sun_planet", "ring_planet"] {
         c.set_path(
             &format!("meshes.{m}.transmission_error.0.amplitude"),
@@ -608,7 +629,7 @@ pub fn back_flank_scenario(base: &GearboxConfig) -> Result<GearboxConfig, Config
         )?;
         c.set_path(&format!("meshes.{m}.backlash_m"), "40e-6")?;
     }
-    Ok(c)
+    c.validated()
 }
 
 /// The impacting criteria on one config ([`compare`]'s impacting statistics without the
@@ -628,15 +649,15 @@ pub struct ImpactReport {
 
 /// [`ImpactReport`] of `cfg` over `dur_s` after `settle_s`.
 pub fn compare_impacting(
-    cfg: &GearboxConfig,
+    cfg: &ValidConfig,
     tol: f64,
     settle_s: f64,
     dur_s: f64,
-) -> Result<ImpactReport, SimError> {
+) -> Result<ImpactReport, ConvergenceError> {
     let sub = cfg.solver.substeps;
-    let p = record(&with_method(cfg, false, sub, tol), settle_s, dur_s)?;
-    let r = record(&with_method(cfg, true, sub, tol), settle_s, dur_s)?;
-    let r2 = record(&with_method(cfg, true, sub, tol / 100.0), settle_s, dur_s)?;
+    let p = record(&with_method(cfg, false, sub, tol)?, settle_s, dur_s)?;
+    let r = record(&with_method(cfg, true, sub, tol)?, settle_s, dur_s)?;
+    let r2 = record(&with_method(cfg, true, sub, tol / 100.0)?, settle_s, dur_s)?;
     let fs = cfg.solver.sample_rate_hz;
     let fm = cfg.gears.sun_teeth as f64 * cfg.operating.input_speed_rpm / 60.0;
     Ok(ImpactReport {

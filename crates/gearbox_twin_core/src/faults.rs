@@ -438,7 +438,7 @@ mod tests {
     #[test]
     fn cracked_sun_tooth_is_in_each_mesh_once_per_revolution() {
         let c = crack("sun", 5);
-        let model = Model::new(&c).unwrap();
+        let model = Model::from_config(&c).unwrap();
         let fs = FaultSet::new(&c.faults, &model);
         let mut exc = model.new_excitation();
         let n = 48 * 200;

@@ -997,7 +997,7 @@ mod tests {
     fn model(fidelity: &str) -> Model {
         let mut c = GearboxConfig::embedded_default();
         c.set_path("model.fidelity", fidelity).unwrap();
-        Model::new(&c).unwrap()
+        Model::from_config(&c).unwrap()
     }
 
     /// A random state of physical size: displacements ~1e-5 m, velocities ~1e-2 m/s, forces
@@ -1098,7 +1098,7 @@ mod tests {
         c.set_path("model.fidelity", "flexible_full").unwrap();
         c.set_path("model.shafts.ring.segments.0.subdivisions", "12")
             .unwrap();
-        let fine = Model::new(&c).unwrap();
+        let fine = Model::from_config(&c).unwrap();
         let fb = fine.flex().unwrap();
         assert_eq!(fb.single.len(), 1, "the fine ring is evaluated on its own");
         assert!(fb.blocks[fb.single[0]].n > LANE_CAP);

@@ -35,6 +35,6 @@ pub mod solver;
 pub mod structure;
 pub mod studies;
 
-pub use config::{ConfigError, GearboxConfig};
+pub use config::{ConfigError, GearboxConfig, ValidConfig};
 pub use model::Model;
 pub use simulation::{Inputs, OutputSink, SampleView, SimError, Simulation};

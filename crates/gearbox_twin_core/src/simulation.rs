@@ -7,7 +7,7 @@
 //! interval, and the nominal angles (mesh angle, body angles) are integrated from the speed in
 //! force, so mesh phase and frequency follow run-ups and coast-downs.
 
-use crate::config::{ConfigError, GearboxConfig, SolverMethod};
+use crate::config::{ConfigError, SolverMethod, ValidConfig};
 use crate::faults::{FaultSet, FaultState};
 use crate::geometry::wrap_tau;
 use crate::mesh::HarmonicBasis;
@@ -708,7 +708,7 @@ impl Simulation {
 
     /// Replaces the model by one built from `config`, keeping the state. Structural changes
     /// are refused; so is a config that does not validate. On error nothing changes.
-    pub fn reconfigure(&mut self, config: &GearboxConfig) -> Result<(), ConfigError> {
+    pub fn reconfigure(&mut self, config: &ValidConfig) -> Result<(), ConfigError> {
         if let Some(p) = self.model.config().structural_difference(config) {
             return Err(ConfigError::Structural(p));
         }

@@ -95,7 +95,7 @@ pub fn trial_cost(
         cfg.operating.input_speed_rpm = i.input_speed_rad_s * 30.0 / std::f64::consts::PI;
         cfg.operating.load_torque_n_m = i.load_torque_n_m;
     }
-    let model = Model::new(&cfg).map_err(|e| e.to_string())?;
+    let model = Model::from_config(&cfg).map_err(|e| e.to_string())?;
     let mut sim = Simulation::new(model);
     let total = (sim_s * sim.sample_rate_hz()).ceil().max(1.0) as usize;
     let chunk = TRIAL_CHUNK_SAMPLES.min(total);
@@ -240,7 +240,7 @@ mod tests {
         // rated load has no contact events (docs/solver.md)
         let cfg = GearboxConfig::embedded_default();
         let cost = trial_cost(&cfg, None, 0.005).unwrap();
-        let sim = Simulation::new(Model::new(&cfg).unwrap());
+        let sim = Simulation::new(Model::from_config(&cfg).unwrap());
         let plain = (sim.steps_per_sample() * sim.tableau().evaluations_per_step()) as f64;
         assert!(cost.work.rhs_per_sample >= plain, "{cost:?}");
         assert_eq!(cost.work.event_step_fraction, 0.0, "{cost:?}");

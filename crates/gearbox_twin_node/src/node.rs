@@ -294,7 +294,7 @@ fn load_config(args: &RosArgs, resolver: &NameResolver) -> (NodeConfig, Vec<Stri
         }
     }
     // Entries are validated one by one; check the whole once more.
-    if let Err(e) = Model::new(&cfg.gearbox) {
+    if let Err(e) = Model::from_config(&cfg.gearbox) {
         warnings.push(format!(
             "configuration as a whole refused ({e}); using the embedded default"
         ));
@@ -391,7 +391,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     }
 
     let (cfg, startup_warnings) = load_config(&ros_args, &resolver);
-    let model = Model::new(&cfg.gearbox).context("building the gearbox model")?;
+    let model = Model::from_config(&cfg.gearbox).context("building the gearbox model")?;
     let settings = cfg.settings.clone();
     let mode = settings.time_mode;
 

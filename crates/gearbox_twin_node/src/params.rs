@@ -360,7 +360,7 @@ impl NodeConfig {
             trial
                 .set_path(path, &text)
                 .map_err(|e| format!("{name}: {e}"))?;
-            Model::new(&trial).map_err(|e| format!("{name} = {text} refused: {e}"))?;
+            Model::from_config(&trial).map_err(|e| format!("{name} = {text} refused: {e}"))?;
             self.gearbox = trial;
             Ok(())
         } else if NodeSettings::is_setting(name) {

@@ -498,7 +498,11 @@ impl PhysicsThread {
                             batcher.out = out;
                         }
                         Command::Reconfigure(cfg) => {
-                            match self.sim.reconfigure(&cfg).and_then(|_| Model::new(&cfg)) {
+                            let built = (*cfg).validated().and_then(|cfg| {
+                                self.sim.reconfigure(&cfg)?;
+                                Ok(self.sim.model().clone())
+                            });
+                            match built {
                                 Ok(model) => {
                                     batcher.flush();
                                     self.model = Arc::new(model);
@@ -664,7 +668,7 @@ mod tests {
         std::thread::JoinHandle<()>,
     ) {
         let cfg = GearboxConfig::embedded_default();
-        let model = Model::new(&cfg).unwrap();
+        let model = Model::from_config(&cfg).unwrap();
         let sim = Simulation::new(model.clone());
         let settings = NodeSettings {
             time_mode: mode,

@@ -2,7 +2,7 @@
 //! DOFs, the meshes, the supports, the inertial couplings, and the evaluation layout.
 
 use super::*;
-use crate::config::{BodyConfig, BodyUnbalance, GearsConfig, UnbalanceConfig};
+use crate::config::{BodyConfig, BodyUnbalance, GearsConfig, UnbalanceConfig, ValidConfig};
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
@@ -632,9 +632,16 @@ fn mesh_mobility(meshes: &[MeshElement], inv_mass: &[f64]) -> Vec<f64> {
 }
 
 impl Model {
-    /// Builds the model from a config (validated here again).
-    pub fn new(config: &GearboxConfig) -> Result<Model, ConfigError> {
-        config.validate()?;
+    /// Checks a copy of `config` against every rule once ([`GearboxConfig::validated`]) and
+    /// builds the model from it ([`Model::new`]).
+    pub fn from_config(config: &GearboxConfig) -> Result<Model, ConfigError> {
+        Model::new(&config.clone().validated()?)
+    }
+
+    /// Builds the model from a valid config. Fails only on what the rules cannot see
+    /// without building: a transverse contact ratio below 1, a member without DOFs, or a
+    /// flexible shaft that cannot be assembled.
+    pub fn new(config: &ValidConfig) -> Result<Model, ConfigError> {
         let gs = GearSet::of(config)?;
         let mut bodies = build_bodies(config, &gs);
         let (mut dof_labels, mut mass) = assign_dofs(config, &mut bodies, gs.star)?;

@@ -14,7 +14,7 @@
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 
-use crate::config::{ConfigError, Dof, GearType, GearboxConfig, SupportConfig};
+use crate::config::{ConfigError, Dof, GearType, GearboxConfig, SupportConfig, ValidConfig};
 use crate::geometry::{Arrangement, GearSetGeometry, GearSetSpec, SpeedRatios};
 use crate::mesh::{ContactState, HarmonicBasis, MAX_HARMONICS, PhasedSeries, backlash};
 pub use crate::structure::{
@@ -37,7 +37,7 @@ use series::MeshSeriesTable;
 /// The assembled model.
 #[derive(Debug, Clone)]
 pub struct Model {
-    config: GearboxConfig,
+    config: ValidConfig,
     geometry: GearSetGeometry,
     ratios: SpeedRatios,
     bodies: Vec<Body>,
@@ -181,7 +181,7 @@ impl Model {
     }
 
     /// The config the model was built from.
-    pub fn config(&self) -> &GearboxConfig {
+    pub fn config(&self) -> &ValidConfig {
         &self.config
     }
     /// Derived gear geometry.

@@ -52,7 +52,7 @@ fn element_form(model: &Model, exc: &Excitation, q: &[f64], v: &[f64]) -> Vec<f6
 }
 
 fn check(cfg: &GearboxConfig) {
-    let model = Model::new(cfg).unwrap();
+    let model = Model::from_config(cfg).unwrap();
     let n = model.dof_count();
     let mut exc = model.new_excitation();
     let angles: Vec<f64> = (0..model.bodies().len()).map(|i| 0.3 * i as f64).collect();
@@ -128,7 +128,7 @@ fn support_product_equals_the_dense_assembled_matrices() {
     let mut planetary = star.clone();
     planetary.gears.arrangement = Arrangement::Planetary;
     for (cfg, couples) in [(&star, false), (&planetary, true)] {
-        let model = Model::new(cfg).unwrap();
+        let model = Model::from_config(cfg).unwrap();
         assert!(model.flex.is_none());
         let n = model.dof_count();
         let sm = &model.support_matrix;
@@ -198,6 +198,6 @@ fn assembled_equations_equal_the_element_form() {
     check(&c);
     c.gears.planet_angles_deg = vec![0.0];
     c.unbalance.planets.truncate(1);
-    assert_eq!(Model::new(&c).unwrap().dof_count(), 3);
+    assert_eq!(Model::from_config(&c).unwrap().dof_count(), 3);
     check(&c);
 }

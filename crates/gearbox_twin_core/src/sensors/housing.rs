@@ -528,7 +528,7 @@ mod tests {
             }
         };
         for cfg in [star, planetary] {
-            let mut sim = Simulation::new(Model::new(&cfg).unwrap());
+            let mut sim = Simulation::new(Model::from_config(&cfg).unwrap());
             sim.advance(300, &mut |_: &SampleView<'_>| {}).unwrap();
             let s = sim.view();
             let h0 = sim.sensor_bank().unwrap().housing().clone();

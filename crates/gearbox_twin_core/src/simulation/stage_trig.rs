@@ -261,7 +261,7 @@ mod tests {
                 p.multiple_of_permissible = 1.0 + i as f64;
                 p.phase_deg = 30.0 * i as f64;
             }
-            let model = Model::new(&cfg).unwrap();
+            let model = Model::from_config(&cfg).unwrap();
             let unbalanced = model
                 .bodies()
                 .iter()

@@ -5,7 +5,7 @@ use crate::config::path::{self, Value};
 use serde::{Deserialize, Serialize};
 
 use super::StudyError;
-use crate::config::{ConfigError, GearboxConfig};
+use crate::config::{ConfigError, GearboxConfig, ValidConfig};
 
 /// One swept parameter: a dotted config path and the values it takes, as YAML text.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -148,7 +148,7 @@ fn split_top_level(s: &str) -> Result<Vec<&str>, StudyError> {
 pub fn apply_overrides(
     base: &GearboxConfig,
     overrides: &[(String, Value)],
-) -> Result<GearboxConfig, ConfigError> {
+) -> Result<ValidConfig, ConfigError> {
     let mut root = base.to_tree();
     for (p, new) in overrides {
         path::set(&mut root, p, new.clone())?;
@@ -157,7 +157,7 @@ pub fn apply_overrides(
         [(p, v)] => (p.clone(), path::value_text(v)),
         _ => ("(overrides)".to_string(), String::new()),
     };
-    GearboxConfig::from_tree(root, &p, &v)
+    GearboxConfig::from_tree(root, &p, &v)?.validated()
 }
 
 /// The cartesian product of axes over a base config. Point `i` is decoded in mixed radix
@@ -272,7 +272,7 @@ impl Grid {
     }
 
     /// The config of point `index`.
-    pub fn config_at(&self, index: usize) -> Result<GearboxConfig, ConfigError> {
+    pub fn config_at(&self, index: usize) -> Result<ValidConfig, ConfigError> {
         let ov: Vec<(String, Value)> = self
             .coordinates(index)
             .iter()
@@ -374,11 +374,11 @@ impl Shard {
 ///
 /// Errors: YAML that parses as neither → `Config(Parse)`; an unknown override path →
 /// `UnknownParameter`; a rule broken → `Config(Invalid)`.
-pub fn load_config_text(text: &str) -> Result<GearboxConfig, StudyError> {
+pub fn load_config_text(text: &str) -> Result<ValidConfig, StudyError> {
     let v: Value = serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
     let is_override = matches!(&v, Value::Object(m) if m.contains_key("overrides"));
     if !is_override {
-        return Ok(GearboxConfig::from_yaml_str(text)?);
+        return Ok(ValidConfig::from_yaml_str(text)?);
     }
     let Value::Object(m) = v else { unreachable!() };
     for (k, val) in &m {
@@ -566,7 +566,7 @@ mod tests {
         let full = GearboxConfig::embedded_default().to_yaml_string();
         assert_eq!(
             load_config_text(&full).unwrap(),
-            GearboxConfig::embedded_default()
+            ValidConfig::embedded_default()
         );
         assert!(matches!(
             load_config_text("overrides:\n  meshes.bogus: 1\n"),

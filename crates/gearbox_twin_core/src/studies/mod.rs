@@ -19,12 +19,12 @@ pub use grid::{Axis, Grid, Shard, apply_overrides, load_config_text};
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::ConfigError;
+use crate::analysis::spectrum;
+use crate::config::{ConfigError, ValidConfig};
 use crate::geometry::CharacteristicFrequencies;
 use crate::model::{Half, MeshKind, Model};
 use crate::outputs::{Energies, SummarySink};
 use crate::simulation::{OutputSink, SampleView, SimError, Simulation};
-use crate::{GearboxConfig, analysis::spectrum};
 
 /// Bad input to a study. Every variant is a usage error: the CLI maps it to exit code 2
 /// (see [`StudyError::exit_code`]). A run whose *simulation* fails is not a `StudyError`: it
@@ -435,13 +435,17 @@ fn mean_std(sum: f64, sum2: f64, n: u64) -> MeanStd {
 ///
 /// The load-sharing window is shortened to the statistics interval when that is shorter
 /// than `outputs.load_sharing_window_s` (so a 0.1 s run still reports Eq. 28 values).
-pub fn run_config(cfg: &GearboxConfig, settings: &RunSettings) -> Result<RunMetrics, SimError> {
-    let mut cfg = cfg.clone();
+pub fn run_config(cfg: &ValidConfig, settings: &RunSettings) -> Result<RunMetrics, SimError> {
+    let mut cfg = cfg.clone().into_inner();
     cfg.outputs.load_sharing_window_s = cfg.outputs.load_sharing_window_s.min(settings.duration_s);
-    let model = Model::new(&cfg).map_err(|e| SimError::Reference {
-        time_s: 0.0,
-        reason: format!("model does not build: {e}"),
-    })?;
+    let model = cfg
+        .validated()
+        .and_then(|cfg| Model::new(&cfg))
+        .map_err(|e| SimError::Reference {
+            time_s: 0.0,
+            reason: format!("model does not build: {e}"),
+        })?;
+    let cfg = model.config().clone();
     let fs = cfg.solver.sample_rate_hz;
     let w = cfg.operating.input_speed_rpm * std::f64::consts::PI / 30.0;
     let freqs = CharacteristicFrequencies::new(

@@ -15,7 +15,7 @@
 use serde::Deserialize;
 
 use super::{RunSettings, StudyError, load_config_text};
-use crate::GearboxConfig;
+use crate::ValidConfig;
 
 /// The scenario files: (file name, text).
 pub const FILES: &[(&str, &str)] = &[
@@ -107,7 +107,7 @@ pub struct Scenario {
 
 impl Scenario {
     /// The effective config (embedded default + overrides).
-    pub fn config(&self) -> Result<GearboxConfig, StudyError> {
+    pub fn config(&self) -> Result<ValidConfig, StudyError> {
         load_config_text(self.text)
     }
 
