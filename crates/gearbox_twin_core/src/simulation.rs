@@ -7,7 +7,7 @@
 //! interval, and the nominal angles (mesh angle, body angles) are integrated from the speed in
 //! force, so mesh phase and frequency follow run-ups and coast-downs.
 
-use crate::config::{ConfigError, SolverMethod, ValidConfig};
+use crate::config::{ConfigError, OperatingConfig, SolverMethod, ValidConfig};
 use crate::faults::{FaultSet, FaultState};
 use crate::geometry::wrap_tau;
 use crate::mesh::HarmonicBasis;
@@ -15,8 +15,16 @@ use crate::model::{Excitation, ExcitationHooks, MeshOutputs, Model, NominalPoint
 use crate::outputs::Energies;
 pub use crate::sample::{Inputs, NullSink, OutputSink, SampleView};
 use crate::sensors::{SensorBank, SensorChannel};
+mod interval;
+mod plan;
 mod stage_trig;
+#[cfg(test)]
+mod tests;
 
+use interval::{
+    Interval, IntervalEnd, IntervalStart, LOCAL_BASES, LocalBases, SampleRhs, excitation_at,
+};
+pub use plan::{STABILITY_FRACTION, plan_fixed_steps, plan_rattle_steps, steps_per_sample};
 use stage_trig::StageTrig;
 
 use crate::solver::{
@@ -140,326 +148,9 @@ pub struct Simulation {
     faults: FaultSet,
 }
 
-/// Linear ramp of the inputs over one sample interval.
-#[derive(Debug, Clone, Copy)]
-struct Interval {
-    w0: f64,
-    alpha: f64,
-    t0: f64,
-    tdot: f64,
-}
-
-impl Interval {
-    #[inline]
-    fn dphi(&self, tau: f64) -> f64 {
-        self.w0 * tau + 0.5 * self.alpha * tau * tau
-    }
-}
-
-/// The excitation at `tau` into the interval `start` with the modifiers `hooks` (the faults);
-/// `angles` is scratch for the stage's body angles. With `trig` (begun at the start's mesh
-/// and body angles by [`StageTrig::begin_sample`]) the sin/cos of the stage angles come by
-/// angle addition from the sample start, else from `sin_cos` of the angles (the same to
-/// round-off).
-fn excitation_at(
-    model: &Model,
-    hooks: &impl ExcitationHooks,
-    exc: &mut Excitation,
-    angles: &mut [f64],
-    start: &IntervalStart<'_>,
-    tau: f64,
-    trig: Option<&mut StageTrig>,
-) {
-    let iv = &start.iv;
-    let dphi = iv.dphi(tau);
-    for ((a, a0), b) in angles.iter_mut().zip(start.angles).zip(model.bodies()) {
-        *a = a0 + b.frame_speed_ratio * dphi;
-    }
-    let at = NominalPoint {
-        time_s: start.time_s + tau,
-        sun_speed_rad_s: iv.w0 + iv.alpha * tau,
-        sun_accel_rad_s2: iv.alpha,
-        load_torque_n_m: iv.t0 + iv.tdot * tau,
-        mesh_angle_rad: start.mesh_angle + model.mesh_angle_ratio() * dphi,
-    };
-    match trig {
-        Some(tr) => {
-            tr.stage(dphi);
-            model.excitation_into_with_sin_cos(
-                exc,
-                &at,
-                tr.mesh(),
-                angles,
-                |bi| tr.body(bi),
-                hooks,
-            );
-        }
-        None => model.excitation_into(exc, &at, angles, hooks),
-    }
-}
-
-/// The fixed-step method and its steps per output sample for `solver.method` and
-/// `solver.substeps` on a model whose highest mode is `highest_mode_rad_s`:
-/// - `merson`, `rk4`: that method at [`steps_per_sample`];
-/// - `auto`: Kutta–Merson at `substeps`, or RK4 at twice that (as accurate on the smooth
-///   response, docs/solver.md), whichever costs fewer evaluations per sample once both are
-///   raised to their stable step (a stiff model, whose step stability sets, gets RK4);
-/// - `reference`: the adaptive method integrates; the fixed-step one is unused.
-///
-/// The samples in which the meshes rattle (after located contact events) use the method of
-/// [`plan_rattle_steps`].
-pub fn plan_fixed_steps(
-    method: SolverMethod,
-    substeps: u32,
-    sample_interval_s: f64,
-    highest_mode_rad_s: f64,
-) -> (Tableau, usize) {
-    let plan = |tab: Tableau, requested: u32| {
-        let n = steps_per_sample(&tab, requested, sample_interval_s, highest_mode_rad_s);
-        (tab, n)
-    };
-    match method {
-        SolverMethod::Merson => plan(MERSON, substeps),
-        SolverMethod::Rk4 | SolverMethod::Reference => plan(RK4, substeps),
-        SolverMethod::Auto => {
-            let m = plan(MERSON, substeps);
-            let r = plan(RK4, substeps.saturating_mul(2));
-            if r.0.evaluations_per_step() * r.1 < m.0.evaluations_per_step() * m.1 {
-                r
-            } else {
-                m
-            }
-        }
-    }
-}
-
-/// The method and steps per sample of the samples in which the meshes rattle, given the
-/// normal plan `normal = (tableau, steps)`: `solver.contact_substeps` steps (at least the
-/// normal ones) of RK4 under `auto` (the short contact pulses, a few steps long, set the step
-/// there, not the smooth response, and RK4 costs 4 evaluations per step against Merson's 5;
-/// docs/solver.md), of the configured method otherwise.
-pub fn plan_rattle_steps(
-    method: SolverMethod,
-    contact_substeps: u32,
-    sample_interval_s: f64,
-    highest_mode_rad_s: f64,
-    normal: (Tableau, usize),
-) -> (Tableau, usize) {
-    if contact_substeps as usize <= normal.1 {
-        // no refinement (the default with the local contact correction): the normal plan
-        return normal;
-    }
-    let tab = match method {
-        SolverMethod::Auto => RK4,
-        _ => normal.0,
-    };
-    let n = steps_per_sample(
-        &tab,
-        contact_substeps,
-        sample_interval_s,
-        highest_mode_rad_s,
-    );
-    (tab, n.max(normal.1))
-}
-
-/// Fraction of a method's imaginary-axis stability limit that the fixed step may use on the
-/// model's highest mode at mean mesh stiffness: the margin covers the stiffness fluctuation
-/// of the meshes (the instantaneous frequency is higher where `k(t) > k0`) and is what
-/// [`steps_per_sample`] keeps.
-pub const STABILITY_FRACTION: f64 = 0.8;
-
-/// Fixed steps per output sample: at least `requested`, and enough that `ω_max h` stays
-/// below [`STABILITY_FRACTION`] of the method's imaginary stability limit.
-pub fn steps_per_sample(
-    tableau: &Tableau,
-    requested: u32,
-    sample_interval_s: f64,
-    highest_mode_rad_s: f64,
-) -> usize {
-    let limit = STABILITY_FRACTION * tableau.imaginary_stability_limit;
-    let needed = (highest_mode_rad_s * sample_interval_s / limit).ceil();
-    let needed = if needed.is_finite() && needed >= 1.0 {
-        needed.min(1e6) as usize
-    } else {
-        1
-    };
-    needed.max(requested as usize)
-}
-
 /// Samples after one with located contact events that use `solver.contact_substeps`
 /// (about two mesh periods at the default speed and rate).
 pub const CONTACT_HOLD_SAMPLES: u64 = 16;
-
-/// Slots of [`LocalBases`]: the local correction's nodes of one step (9) and a margin.
-const LOCAL_BASES: usize = 12;
-
-/// Mesh-angle bases at the local correction's node times within one sample interval (keyed
-/// on the time; round-robin), shared by all meshes of all groups of a step.
-struct LocalBases {
-    tau: [f64; LOCAL_BASES],
-    basis: [HarmonicBasis; LOCAL_BASES],
-    next: usize,
-}
-
-/// The nominal state at the start of a linear input ramp: the ramp, the time, the mesh angle
-/// and the body angles. The output-style end evaluation of a sample interval with unsteady
-/// inputs is one too: the interval end's nominal state with the inputs held.
-#[derive(Clone, Copy)]
-struct IntervalStart<'a> {
-    iv: Interval,
-    time_s: f64,
-    mesh_angle: f64,
-    angles: &'a [f64],
-}
-
-/// The gearbox over one sample interval as a [`SwitchedSystem`] (the meshes are the
-/// switching elements, their contact branches the modes). The time-only terms are computed
-/// once per distinct stage time (stages at the same node, such as RK4's two midpoint stages
-/// or Merson's two at h/3, share theirs).
-struct SampleRhs<'a> {
-    model: &'a Model,
-    faults: &'a FaultSet,
-    exc: &'a mut Excitation,
-    angles: &'a mut [f64],
-    start: IntervalStart<'a>,
-    last_tau: f64,
-    out: &'a mut MeshOutputs,
-    end: Option<IntervalStart<'a>>,
-    /// Scratch mesh-angle basis of the switching functions.
-    basis: &'a mut HarmonicBasis,
-    /// sin/cos of the stage angles, begun at `mesh0`, `angles0`.
-    trig: &'a mut StageTrig,
-    /// Whether the local contact correction applies ([`Model::supports_local_contact_correction`]).
-    local: bool,
-    /// Mesh-angle bases of the local correction's time terms (reset per sample).
-    local_bases: &'a mut LocalBases,
-    /// The helix partner of every mesh ([`Model::mesh_partner`]).
-    partners: &'a [Option<usize>],
-}
-
-impl SampleRhs<'_> {
-    #[inline]
-    fn excitation(&mut self, tau: f64) {
-        if tau != self.last_tau {
-            excitation_at(
-                self.model,
-                self.faults,
-                self.exc,
-                self.angles,
-                &self.start,
-                tau,
-                Some(self.trig),
-            );
-            self.last_tau = tau;
-        }
-    }
-}
-
-impl SwitchedSystem for SampleRhs<'_> {
-    #[inline]
-    fn rhs(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
-        self.excitation(tau);
-        self.model.accelerations(self.exc, q, v, a, self.out);
-    }
-
-    fn rhs_end(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
-        match &self.end {
-            Some(e) => {
-                excitation_at(self.model, self.faults, self.exc, self.angles, e, 0.0, None);
-                self.last_tau = f64::NAN;
-                self.model.accelerations(self.exc, q, v, a, self.out);
-            }
-            None => self.rhs(tau, q, v, a),
-        }
-    }
-
-    fn end_is_stage(&self) -> bool {
-        self.end.is_none()
-    }
-
-    fn rhs_frozen(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64], frozen: &[Mode]) {
-        self.excitation(tau);
-        self.model
-            .accelerations_frozen(self.exc, q, v, a, self.out, frozen);
-    }
-
-    #[inline]
-    fn modes(&self, out: &mut [Mode]) {
-        for (m, f) in out.iter_mut().zip(&self.out.force_n) {
-            *m = mesh_branch(*f);
-        }
-    }
-
-    fn local_supported(&self) -> bool {
-        self.local
-    }
-
-    fn element_partner(&self, i: usize) -> Option<usize> {
-        self.partners[i]
-    }
-
-    #[inline]
-    fn element_projection(&self, i: usize, x: &[f64]) -> f64 {
-        self.model.meshes()[i].row.dot(x)
-    }
-
-    #[inline]
-    fn element_mobility(&self, i: usize, j: usize) -> f64 {
-        self.model.mesh_mobility(i, j).unwrap_or(0.0)
-    }
-
-    fn element_terms(&mut self, i: usize, tau: f64) -> ElementTerms {
-        let lb = &mut *self.local_bases;
-        let slot = match lb.tau.iter().position(|&t| t == tau) {
-            Some(k) => k,
-            None => {
-                let k = lb.next;
-                lb.next = (k + 1) % LOCAL_BASES;
-                let phi =
-                    self.start.mesh_angle + self.model.mesh_angle_ratio() * self.start.iv.dphi(tau);
-                lb.basis[k].set(phi, self.model.max_harmonic_order());
-                lb.tau[k] = tau;
-                k
-            }
-        };
-        let basis = &lb.basis[slot];
-        let (k, e, b) = self.model.mesh_time_terms(i, basis);
-        let m = &self.model.meshes()[i];
-        // dΦ/dt of the nominal kinematics
-        let phi_rate =
-            self.model.mesh_angle_ratio() * (self.start.iv.w0 + self.start.iv.alpha * tau);
-        ElementTerms {
-            k,
-            e,
-            k_rate: m.mean_stiffness_n_m * m.stiffness.eval_derivative(basis) * phi_rate,
-            e_rate: m.transmission_error.eval_derivative(basis) * phi_rate,
-            b_drive: b,
-            b_back: b,
-            c: m.damping_n_s_m,
-            k_mean: m.mean_stiffness_n_m,
-        }
-    }
-
-    #[inline]
-    fn apply_element_impulse(&self, i: usize, p1: f64, p2: f64, q: &mut [f64], v: &mut [f64]) {
-        self.model.apply_mesh_impulse(i, p1, p2, q, v);
-    }
-
-    fn switching(&mut self, i: usize, mode: Mode, tau: f64, q: &[f64], v: &[f64]) -> (f64, Mode) {
-        if tau != self.last_tau {
-            // one mesh's time-only terms, not the whole excitation (same values)
-            let phi =
-                self.start.mesh_angle + self.model.mesh_angle_ratio() * self.start.iv.dphi(tau);
-            if self.faults.is_empty() {
-                return self
-                    .model
-                    .mesh_switching_at_angle(i, phi, self.basis, q, v, mode);
-            }
-        }
-        self.excitation(tau);
-        self.model.mesh_switching(i, self.exc, q, v, mode)
-    }
-}
 
 impl Simulation {
     /// A simulation at the config's initial operating point, starting from static
@@ -792,207 +483,287 @@ impl Simulation {
         let op = self.model.config().operating.clone();
         let runaway = self.model.config().solver.runaway_displacement_m;
         for _ in 0..n {
-            // inputs ramp linearly over the interval within the slew limits
-            let dw = (self.target.input_speed_rad_s - self.speed)
-                .clamp(-op.speed_slew_rad_s2 * dt, op.speed_slew_rad_s2 * dt);
-            let dtq = (self.target.load_torque_n_m - self.torque)
-                .clamp(-op.torque_slew_n_m_s * dt, op.torque_slew_n_m_s * dt);
-            let iv = Interval {
-                w0: self.speed,
-                alpha: dw / dt,
-                t0: self.torque,
-                tdot: dtq / dt,
-            };
+            let end = self.interval_end(dt, &op);
             self.q_prev.copy_from_slice(&self.q);
             self.v_prev.copy_from_slice(&self.v);
-            // nominal angles and inputs at the interval end
-            let dphi = iv.dphi(dt);
-            let mesh_end = wrap_tau(self.mesh_angle + self.model.mesh_angle_ratio() * dphi);
-            for ((e, ang), b) in self
-                .end_angle
-                .iter_mut()
-                .zip(&self.body_angle)
-                .zip(self.model.bodies())
-            {
-                *e = wrap_tau(*ang + b.frame_speed_ratio * dphi);
-            }
-            let carrier_end = wrap_tau(self.carrier_angle + self.model.ratios().carrier * dphi);
-            let (speed_end, torque_end) = (self.speed + dw, self.torque + dtq);
-            let time_end = (self.index + 1) as f64 * dt;
-            let steady = iv.alpha == 0.0 && iv.tdot == 0.0;
-            let (t0, mesh0) = (self.time_s, self.mesh_angle);
-            if let Some(d) = self.dopri.as_mut() {
-                let (model, exc, scratch) = (&self.model, &mut self.exc, &mut self.scratch_mesh);
-                let faults = &self.faults;
-                let angles = &mut self.stage_angle;
-                let start = IntervalStart {
-                    iv,
-                    time_s: t0,
-                    mesh_angle: mesh0,
-                    angles: &self.body_angle,
-                };
-                // RK45's stages do not share times; the cache still saves the FSAL repeat
-                let mut last_tau = f64::NAN;
-                let mut f = |tau: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
-                    if tau != last_tau {
-                        excitation_at(model, faults, exc, angles, &start, tau, None);
-                        last_tau = tau;
-                    }
-                    model.accelerations(exc, q, v, a, scratch);
-                };
-                if let Err(e) = d.integrate(&mut f, 0.0, dt, &mut self.q, &mut self.v) {
-                    self.rollback();
-                    return Err(SimError::Reference {
-                        time_s: self.time_s,
-                        reason: e.to_string(),
-                    });
-                }
+            if self.dopri.is_some() {
+                self.integrate_reference(&end.iv, dt)?;
             } else {
-                let mut sys = SampleRhs {
-                    model: &self.model,
-                    faults: &self.faults,
-                    exc: &mut self.exc,
-                    angles: &mut self.stage_angle,
-                    start: IntervalStart {
-                        iv,
-                        time_s: t0,
-                        mesh_angle: mesh0,
-                        angles: &self.body_angle,
-                    },
-                    last_tau: f64::NAN,
-                    out: &mut self.mesh_out,
-                    end: None,
-                    basis: &mut self.switch_basis,
-                    trig: &mut self.trig,
-                    local: self.local_contact,
-                    local_bases: &mut self.local_bases,
-                    partners: &self.partners,
-                };
-                sys.trig.begin_sample(mesh0, &self.body_angle);
-                // the cached local bases are keyed on the time within this interval
-                sys.local_bases.tau = [f64::NAN; LOCAL_BASES];
-                // while the meshes rattle (contact events in the last CONTACT_HOLD_SAMPLES
-                // samples) the step is refined: the short contact pulses need it
-                let rattling = self.index < self.refine_until;
-                let (stepper, substeps) = if rattling && self.rattle_steps != self.steps {
-                    (&mut self.rattle_stepper, self.rattle_steps)
-                } else {
-                    // no refinement: the normal step, its stages on the start branches while
-                    // the meshes rattle (a contact change then costs no wasted step)
-                    self.stepper.held_stages = rattling;
-                    (&mut self.stepper, self.steps)
-                };
-                let events_before = stepper.stats.steps_with_events;
-                let h = dt / substeps as f64;
-                // the stored end-point acceleration is the first stage unless the speed ramp
-                // (nominal inertial load) changed at the interval start
-                if iv.alpha != 0.0 {
-                    sys.rhs(0.0, &self.q, &self.v, &mut self.a);
-                    sys.modes(&mut self.modes);
-                }
-                for s in 0..substeps {
-                    let tau = s as f64 * h;
-                    let last = s + 1 == substeps;
-                    let tau_end = if last { tau + h } else { (s + 1) as f64 * h };
-                    if last && !steady {
-                        // the sample's output evaluation is at the interval end's nominal
-                        // state with steady inputs (as `evaluate_end_at`)
-                        sys.end = Some(IntervalStart {
-                            iv: Interval {
-                                w0: speed_end,
-                                alpha: 0.0,
-                                t0: torque_end,
-                                tdot: 0.0,
-                            },
-                            time_s: time_end,
-                            mesh_angle: mesh_end,
-                            angles: &self.end_angle,
-                        });
-                    }
-                    stepper.step(
-                        &mut sys,
-                        tau,
-                        h,
-                        tau_end,
-                        &mut self.q,
-                        &mut self.v,
-                        &mut self.a,
-                        &mut self.modes,
-                    );
-                }
-                sys.trig.end_sample(dphi, mesh_end, &self.end_angle);
-                if stepper.stats.steps_with_events != events_before {
-                    self.refine_until = self.index + 1 + CONTACT_HOLD_SAMPLES;
-                }
+                self.integrate_fixed(&end, dt);
             }
-            // advance nominal angles and inputs to the interval end
-            self.mesh_angle = mesh_end;
-            std::mem::swap(&mut self.body_angle, &mut self.end_angle);
-            self.carrier_angle = carrier_end;
-            self.speed = speed_end;
-            self.torque = torque_end;
-            self.time_s = time_end;
-            // health check before anything leaves: one branch-free pass (a NaN fails the
-            // `<=`), the offending DOF searched only when it fails
-            let healthy =
-                self.q.iter().zip(&self.v).zip(&self.runaway_scale).fold(
-                    true,
-                    |ok, ((q, v), scale)| {
-                        ok & (q.abs() <= runaway * scale) & (v.abs() < f64::INFINITY)
-                    },
-                );
-            if !healthy
-                && let Some((i, x)) = self
-                    .q
-                    .iter()
-                    .chain(self.v.iter())
-                    .enumerate()
-                    .find(|(_, x)| !x.is_finite())
+            let start = self.nominal_now();
+            self.move_to(&end);
+            // a failed sample leaves the simulation at the last good one: the state, the
+            // nominal angles, the inputs in force, the time and the index
+            if let Err(e) = self
+                .check_state(runaway)
+                .and_then(|_| self.evaluate_sample())
             {
-                let _ = x;
-                let dof = self.model.dof_labels()[i % self.q.len()].clone();
-                let time_s = self.time_s;
+                self.move_back(&start);
                 self.rollback();
-                return Err(SimError::NonFinite { time_s, dof });
-            }
-            if !healthy
-                && let Some((i, x)) = self
-                    .q
-                    .iter()
-                    .enumerate()
-                    .find(|(i, x)| x.abs() > runaway * self.runaway_scale[*i])
-            {
-                let (dof, value, time_s) = (self.model.dof_labels()[i].clone(), *x, self.time_s);
-                self.rollback();
-                return Err(SimError::Runaway { time_s, dof, value });
+                return Err(e);
             }
             self.index += 1;
-            if self.dopri.is_none() {
-                // the RK4 step's end evaluation is the output evaluation: at steady inputs the
-                // last stage's excitation (the one at the interval end, to round-off in the
-                // unwrapped angles), else the one at the end's nominal state
-                self.fill_views();
-            } else {
-                let t = self.time_s;
-                self.evaluate_end_at(t);
-            }
-            if !self
-                .a
-                .iter()
-                .fold(true, |ok, x| ok & (x.abs() < f64::INFINITY))
-            {
-                let time_s = self.time_s;
-                self.rollback();
-                return Err(SimError::NonFinite {
-                    time_s,
-                    dof: "acceleration".into(),
-                });
-            }
             if let Some(mut b) = self.sensors.take() {
                 b.update(&self.view());
                 self.sensors = Some(b);
             }
             sink.sample(&self.view());
+        }
+        Ok(())
+    }
+
+    /// The input ramp over the next sample interval (the inputs move toward their targets
+    /// linearly, within the slew limits) and the nominal state at its end; the end's body
+    /// angles are written into `end_angle`.
+    fn interval_end(&mut self, dt: f64, op: &OperatingConfig) -> IntervalEnd {
+        let dw = (self.target.input_speed_rad_s - self.speed)
+            .clamp(-op.speed_slew_rad_s2 * dt, op.speed_slew_rad_s2 * dt);
+        let dtq = (self.target.load_torque_n_m - self.torque)
+            .clamp(-op.torque_slew_n_m_s * dt, op.torque_slew_n_m_s * dt);
+        let iv = Interval {
+            w0: self.speed,
+            alpha: dw / dt,
+            t0: self.torque,
+            tdot: dtq / dt,
+        };
+        let dphi = iv.dphi(dt);
+        for ((e, ang), b) in self
+            .end_angle
+            .iter_mut()
+            .zip(&self.body_angle)
+            .zip(self.model.bodies())
+        {
+            *e = wrap_tau(*ang + b.frame_speed_ratio * dphi);
+        }
+        IntervalEnd {
+            iv,
+            dphi,
+            mesh_angle: wrap_tau(self.mesh_angle + self.model.mesh_angle_ratio() * dphi),
+            carrier_angle: wrap_tau(self.carrier_angle + self.model.ratios().carrier * dphi),
+            speed: self.speed + dw,
+            torque: self.torque + dtq,
+            time_s: (self.index + 1) as f64 * dt,
+        }
+    }
+
+    /// One sample interval with the reference integrator (Dormand–Prince, error control).
+    fn integrate_reference(&mut self, iv: &Interval, dt: f64) -> Result<(), SimError> {
+        let Some(d) = self.dopri.as_mut() else {
+            return Ok(());
+        };
+        let (model, exc, scratch) = (&self.model, &mut self.exc, &mut self.scratch_mesh);
+        let faults = &self.faults;
+        let angles = &mut self.stage_angle;
+        let start = IntervalStart {
+            iv: *iv,
+            time_s: self.time_s,
+            mesh_angle: self.mesh_angle,
+            angles: &self.body_angle,
+        };
+        // RK45's stages do not share times; the cache still saves the FSAL repeat
+        let mut last_tau = f64::NAN;
+        let mut f = |tau: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
+            if tau != last_tau {
+                excitation_at(model, faults, exc, angles, &start, tau, None);
+                last_tau = tau;
+            }
+            model.accelerations(exc, q, v, a, scratch);
+        };
+        if let Err(e) = d.integrate(&mut f, 0.0, dt, &mut self.q, &mut self.v) {
+            self.rollback();
+            return Err(SimError::Reference {
+                time_s: self.time_s,
+                reason: e.to_string(),
+            });
+        }
+        Ok(())
+    }
+
+    /// One sample interval with the fixed-step method and contact-event handling: the
+    /// normal steps, or the refined ones while the meshes rattle.
+    fn integrate_fixed(&mut self, end: &IntervalEnd, dt: f64) {
+        let iv = end.iv;
+        let steady = iv.alpha == 0.0 && iv.tdot == 0.0;
+        let mut sys = SampleRhs {
+            model: &self.model,
+            faults: &self.faults,
+            exc: &mut self.exc,
+            angles: &mut self.stage_angle,
+            start: IntervalStart {
+                iv,
+                time_s: self.time_s,
+                mesh_angle: self.mesh_angle,
+                angles: &self.body_angle,
+            },
+            last_tau: f64::NAN,
+            out: &mut self.mesh_out,
+            end: None,
+            basis: &mut self.switch_basis,
+            trig: &mut self.trig,
+            local: self.local_contact,
+            local_bases: &mut self.local_bases,
+            partners: &self.partners,
+        };
+        sys.trig.begin_sample(self.mesh_angle, &self.body_angle);
+        // the cached local bases are keyed on the time within this interval
+        sys.local_bases.tau = [f64::NAN; LOCAL_BASES];
+        // while the meshes rattle (contact events in the last CONTACT_HOLD_SAMPLES
+        // samples) the step is refined: the short contact pulses need it
+        let rattling = self.index < self.refine_until;
+        let (stepper, substeps) = if rattling && self.rattle_steps != self.steps {
+            (&mut self.rattle_stepper, self.rattle_steps)
+        } else {
+            // no refinement: the normal step, its stages on the start branches while
+            // the meshes rattle (a contact change then costs no wasted step)
+            self.stepper.held_stages = rattling;
+            (&mut self.stepper, self.steps)
+        };
+        let events_before = stepper.stats.steps_with_events;
+        let h = dt / substeps as f64;
+        // the stored end-point acceleration is the first stage unless the speed ramp
+        // (nominal inertial load) changed at the interval start
+        if iv.alpha != 0.0 {
+            sys.rhs(0.0, &self.q, &self.v, &mut self.a);
+            sys.modes(&mut self.modes);
+        }
+        for s in 0..substeps {
+            let tau = s as f64 * h;
+            let last = s + 1 == substeps;
+            let tau_end = if last { tau + h } else { (s + 1) as f64 * h };
+            if last && !steady {
+                // the sample's output evaluation is at the interval end's nominal
+                // state with steady inputs (as `evaluate_end_at`)
+                sys.end = Some(IntervalStart {
+                    iv: Interval {
+                        w0: end.speed,
+                        alpha: 0.0,
+                        t0: end.torque,
+                        tdot: 0.0,
+                    },
+                    time_s: end.time_s,
+                    mesh_angle: end.mesh_angle,
+                    angles: &self.end_angle,
+                });
+            }
+            stepper.step(
+                &mut sys,
+                tau,
+                h,
+                tau_end,
+                &mut self.q,
+                &mut self.v,
+                &mut self.a,
+                &mut self.modes,
+            );
+        }
+        sys.trig
+            .end_sample(end.dphi, end.mesh_angle, &self.end_angle);
+        if stepper.stats.steps_with_events != events_before {
+            self.refine_until = self.index + 1 + CONTACT_HOLD_SAMPLES;
+        }
+    }
+
+    /// The nominal state now (the start of the next interval), for [`Simulation::move_back`].
+    fn nominal_now(&self) -> IntervalEnd {
+        IntervalEnd {
+            iv: Interval {
+                w0: self.speed,
+                alpha: 0.0,
+                t0: self.torque,
+                tdot: 0.0,
+            },
+            dphi: 0.0,
+            mesh_angle: self.mesh_angle,
+            carrier_angle: self.carrier_angle,
+            speed: self.speed,
+            torque: self.torque,
+            time_s: self.time_s,
+        }
+    }
+
+    /// Undoes [`Simulation::move_to`]: back to the nominal state `start` (the body angles
+    /// `move_to` swapped out are in `end_angle`).
+    fn move_back(&mut self, start: &IntervalEnd) {
+        std::mem::swap(&mut self.body_angle, &mut self.end_angle);
+        self.mesh_angle = start.mesh_angle;
+        self.carrier_angle = start.carrier_angle;
+        self.speed = start.speed;
+        self.torque = start.torque;
+        self.time_s = start.time_s;
+    }
+
+    /// Moves the nominal angles and the inputs in force to the interval end.
+    fn move_to(&mut self, end: &IntervalEnd) {
+        self.mesh_angle = end.mesh_angle;
+        std::mem::swap(&mut self.body_angle, &mut self.end_angle);
+        self.carrier_angle = end.carrier_angle;
+        self.speed = end.speed;
+        self.torque = end.torque;
+        self.time_s = end.time_s;
+    }
+
+    /// The health check before anything leaves: a non-finite state or a displacement beyond
+    /// the runaway limit is an error that says which DOF and when. One
+    /// branch-free pass (a NaN fails the `<=`); the offending DOF is searched only when it
+    /// fails.
+    fn check_state(&mut self, runaway: f64) -> Result<(), SimError> {
+        let healthy = self
+            .q
+            .iter()
+            .zip(&self.v)
+            .zip(&self.runaway_scale)
+            .fold(true, |ok, ((q, v), scale)| {
+                ok & (q.abs() <= runaway * scale) & (v.abs() < f64::INFINITY)
+            });
+        if healthy {
+            return Ok(());
+        }
+        let time_s = self.time_s;
+        let n = self.q.len();
+        let err = if let Some(i) = self.q.iter().chain(&self.v).position(|x| !x.is_finite()) {
+            SimError::NonFinite {
+                time_s,
+                dof: self.model.dof_labels()[i % n].clone(),
+            }
+        } else if let Some((i, x)) = self
+            .q
+            .iter()
+            .enumerate()
+            .find(|(i, x)| x.abs() > runaway * self.runaway_scale[*i])
+        {
+            SimError::Runaway {
+                time_s,
+                dof: self.model.dof_labels()[i].clone(),
+                value: *x,
+            }
+        } else {
+            return Ok(());
+        };
+        Err(err)
+    }
+
+    /// The output evaluation of the sample just advanced: accelerations, mesh outputs and
+    /// views; non-finite accelerations are an error.
+    fn evaluate_sample(&mut self) -> Result<(), SimError> {
+        if self.dopri.is_none() {
+            // the RK4 step's end evaluation is the output evaluation: at steady inputs the
+            // last stage's excitation (the one at the interval end, to round-off in the
+            // unwrapped angles), else the one at the end's nominal state
+            self.fill_views();
+        } else {
+            let t = self.time_s;
+            self.evaluate_end_at(t);
+        }
+        if !self
+            .a
+            .iter()
+            .fold(true, |ok, x| ok & (x.abs() < f64::INFINITY))
+        {
+            return Err(SimError::NonFinite {
+                time_s: self.time_s,
+                dof: "acceleration".into(),
+            });
         }
         Ok(())
     }
