@@ -5,46 +5,31 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gearbox_twin::indicators;
-use gearbox_twin::sensors::{AccelerometerConfig, Direction, Shaft, TachSignal, TachometerConfig};
+use gearbox_twin::sensors::{Direction, Shaft, TachSignal};
 use gearbox_twin::simulation::NullSink;
 use gearbox_twin::{GearboxConfig, Model, SampleView, Simulation};
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::{accelerometer, tachometer};
+
+/// The embedded default with four accelerometers (one triaxial: 6 channels) and an input
+/// angle and an output pulse tachometer.
 fn with_sensors() -> GearboxConfig {
     let mut c = GearboxConfig::embedded_default();
     c.sensors.accelerometers = (0..4)
-        .map(|i| AccelerometerConfig {
-            name: format!("acc{i}"),
-            frame_id: None,
-            angle_deg: 18.0 + 90.0 * i as f64,
-            axial_m: 0.0,
-            direction: if i == 0 {
-                Direction::Triaxial
-            } else {
-                Direction::Radial
-            },
-            sensitivity: 1.0,
-            range_m_s2: 5e3,
-            noise_density_m_s2_rthz: 5e-4,
-            bias_m_s2: 0.0,
-            cutoff_hz: 20_000.0,
-            filter_order: 4,
+        .map(|i| {
+            let mut a = accelerometer(&format!("acc{i}"), 18.0 + 90.0 * i as f64, 5e-4);
+            a.range_m_s2 = 5e3;
+            if i == 0 {
+                a.direction = Direction::Triaxial;
+            }
+            a
         })
         .collect();
     c.sensors.tachometers = vec![
-        TachometerConfig {
-            name: "tach_in".into(),
-            frame_id: None,
-            shaft: Shaft::Input,
-            signal: TachSignal::Angle,
-            pulses_per_rev: 1,
-        },
-        TachometerConfig {
-            name: "tach_out".into(),
-            frame_id: None,
-            shaft: Shaft::Output,
-            signal: TachSignal::Pulse,
-            pulses_per_rev: 1,
-        },
+        tachometer("tach_in", Shaft::Input, TachSignal::Angle),
+        tachometer("tach_out", Shaft::Output, TachSignal::Pulse),
     ];
     c
 }

@@ -8,10 +8,8 @@ use gearbox_twin::outputs::SummarySink;
 use gearbox_twin::simulation::SampleView;
 use gearbox_twin::{GearboxConfig, Model, Simulation};
 
-fn set(cfg: &mut GearboxConfig, path: &str, v: &str) {
-    cfg.set_path(path, v)
-        .unwrap_or_else(|e| panic!("{path}: {e}"));
-}
+mod common;
+use common::set;
 
 /// The ideal gear set: no transmission error, constant stiffness, no unbalance.
 fn ideal() -> GearboxConfig {

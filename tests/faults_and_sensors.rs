@@ -8,28 +8,15 @@ use gearbox_twin::analysis::spectrum::{Spectrum, amplitude_spectrum};
 use gearbox_twin::faults::{FaultConfig, FaultKind, Member};
 use gearbox_twin::geometry::{Arrangement, CharacteristicFrequencies};
 use gearbox_twin::indicators::{self, ConditionIndicators};
-use gearbox_twin::sensors::{AccelerometerConfig, Direction, Shaft, TachSignal, TachometerConfig};
+use gearbox_twin::sensors::{Direction, Shaft, TachSignal};
 use gearbox_twin::{GearboxConfig, Model, SampleView, Simulation};
 use std::sync::OnceLock;
 
 const SETTLE_S: f64 = 0.05;
 const RUN_S: f64 = 0.35;
 
-fn accel(name: &str, angle: f64, noise: f64) -> AccelerometerConfig {
-    AccelerometerConfig {
-        name: name.into(),
-        frame_id: None,
-        angle_deg: angle,
-        axial_m: 0.0,
-        direction: Direction::Radial,
-        sensitivity: 1.0,
-        range_m_s2: 1e5,
-        noise_density_m_s2_rthz: noise,
-        bias_m_s2: 0.0,
-        cutoff_hz: 20_000.0,
-        filter_order: 4,
-    }
-}
+mod common;
+use common::{accelerometer as accel, tachometer};
 
 /// Default gearbox with a radial accelerometer over planet 1 (18°), a noise-free twin, and
 /// an input-shaft angle tachometer.
@@ -51,20 +38,8 @@ fn config(seed: u64) -> GearboxConfig {
         tri,
     ];
     c.sensors.tachometers = vec![
-        TachometerConfig {
-            name: "tach_in".into(),
-            frame_id: None,
-            shaft: Shaft::Input,
-            signal: TachSignal::Angle,
-            pulses_per_rev: 1,
-        },
-        TachometerConfig {
-            name: "tach_in_pulse".into(),
-            frame_id: None,
-            shaft: Shaft::Input,
-            signal: TachSignal::Pulse,
-            pulses_per_rev: 1,
-        },
+        tachometer("tach_in", Shaft::Input, TachSignal::Angle),
+        tachometer("tach_in_pulse", Shaft::Input, TachSignal::Pulse),
     ];
     c
 }

@@ -10,7 +10,7 @@ use gearbox_twin::{GearboxConfig, Model, SampleView, Simulation};
 
 fn with(mut c: GearboxConfig, sets: &[(&str, &str)]) -> GearboxConfig {
     for (p, v) in sets {
-        c.set_path(p, v).unwrap_or_else(|e| panic!("{p}={v}: {e}"));
+        common::set(&mut c, p, v);
     }
     c
 }
