@@ -265,8 +265,25 @@ impl Simulation {
     /// Back to t = 0 at the config's initial operating point.
     pub fn reset(&mut self) {
         let op = &self.model.config().operating;
-        self.speed = op.input_speed_rpm * std::f64::consts::PI / 30.0;
-        self.torque = op.load_torque_n_m;
+        let start = Inputs {
+            input_speed_rad_s: op.input_speed_rpm * std::f64::consts::PI / 30.0,
+            load_torque_n_m: op.load_torque_n_m,
+        };
+        self.reset_to(start);
+    }
+
+    /// [`Simulation::reset`] at the operating point `inputs` instead of the config's (as a
+    /// model built with that operating point would start); refused, with nothing changed,
+    /// when the inputs are out of limits.
+    pub fn reset_at(&mut self, inputs: Inputs) -> Result<(), InputError> {
+        self.check_inputs(inputs)?;
+        self.reset_to(inputs);
+        Ok(())
+    }
+
+    fn reset_to(&mut self, start: Inputs) {
+        self.speed = start.input_speed_rad_s;
+        self.torque = start.load_torque_n_m;
         self.target = Inputs {
             input_speed_rad_s: self.speed,
             load_torque_n_m: self.torque,

@@ -146,8 +146,7 @@ fn dependencies() -> BTreeMap<String, BTreeSet<String>> {
 
 #[test]
 fn every_module_of_the_crate_is_in_a_layer() {
-    let lib = fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs"))
-        .unwrap();
+    let lib = fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs")).unwrap();
     let declared: BTreeSet<&str> = lib
         .lines()
         .filter_map(|l| l.strip_prefix("pub mod "))
@@ -181,6 +180,8 @@ fn the_checker_finds_paths_and_groups_but_not_comments_strings_or_tests() {
                 let q = '\"'; let r = '\\\\'; fn f<'a>(x: &'a str) {}\n\
                 use crate::outputs;\n#[cfg(test)]\nmod tests { use crate::studies; }\n";
     let used = used_modules(&code(text));
-    let expect: BTreeSet<String> = ["model", "sample", "mesh", "outputs"].map(String::from).into();
+    let expect: BTreeSet<String> = ["model", "sample", "mesh", "outputs"]
+        .map(String::from)
+        .into();
     assert_eq!(used, expect);
 }

@@ -130,3 +130,34 @@ fn out_of_range_inputs_are_refused_and_change_nothing() {
         assert_eq!(s.target_inputs(), before);
     }
 }
+
+/// `reset_at` starts where a model built with that operating point starts: the same
+/// samples, bit for bit (the state, the inputs in force and the mesh forces).
+#[test]
+fn reset_at_equals_a_model_built_at_that_operating_point() {
+    let rpm = 4000.0;
+    let at = Inputs {
+        input_speed_rad_s: rpm * std::f64::consts::PI / 30.0,
+        load_torque_n_m: 2000.0,
+    };
+    let mut a = sim(|_| {});
+    a.reset_at(at).unwrap();
+    let mut b = sim(|c| {
+        c.operating.input_speed_rpm = rpm;
+        c.operating.load_torque_n_m = at.load_torque_n_m;
+    });
+    assert_eq!(b.inputs_in_force().load_torque_n_m, at.load_torque_n_m);
+    for s in [&mut a, &mut b] {
+        s.advance(20, &mut NullSink).unwrap();
+    }
+    assert_eq!(a.view().displacement, b.view().displacement);
+    assert_eq!(a.view().mesh_force_n, b.view().mesh_force_n);
+    assert_eq!(a.inputs_in_force(), b.inputs_in_force());
+    let bad = Inputs {
+        input_speed_rad_s: -1.0,
+        ..at
+    };
+    let before = a.view().displacement.to_vec();
+    assert!(a.reset_at(bad).is_err());
+    assert_eq!(a.view().displacement, &before[..]);
+}
