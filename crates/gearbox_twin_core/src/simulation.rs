@@ -415,12 +415,21 @@ impl Simulation {
     }
 
     /// Replaces the model by one built from `config`, keeping the state. Structural changes
-    /// are refused; so is a config that does not validate. On error nothing changes.
+    /// are refused; so is a config whose model does not build. On error nothing changes.
     pub fn reconfigure(&mut self, config: &ValidConfig) -> Result<(), ConfigError> {
         if let Some(p) = self.model.config().structural_difference(config) {
             return Err(ConfigError::Structural(p));
         }
-        let model = Model::new(config)?;
+        self.replace_model(Model::new(config)?)
+    }
+
+    /// Replaces the model by `model` (built by the caller, e.g. once for a checked parameter
+    /// change), keeping the state: [`Simulation::reconfigure`] without the build. A model of
+    /// another structure is refused. On error nothing changes.
+    pub fn replace_model(&mut self, model: Model) -> Result<(), ConfigError> {
+        if let Some(p) = self.model.config().structural_difference(model.config()) {
+            return Err(ConfigError::Structural(p));
+        }
         if model.dof_count() != self.model.dof_count() {
             return Err(ConfigError::Structural("bodies".into()));
         }
