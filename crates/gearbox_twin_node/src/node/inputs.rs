@@ -1,0 +1,160 @@
+//! The input subscriptions (`input_speed`, `load_torque`): each message is checked against the
+//! limits in force and either becomes the physics thread's target or is rejected (warned at
+//! most once per second and topic, counted for diagnostics); floods are detected over 1 s
+//! windows.
+
+use std::pin::pin;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use futures::StreamExt;
+use ros2_client::Subscription;
+
+use gearbox_twin_core::messages::std_msgs::Float64;
+
+use super::{Logger, Tasks};
+use crate::physics::Targets;
+
+/// The topic names of the two inputs, by kind (0: speed, 1: torque).
+pub(super) const KIND_NAMES: [&str; 2] = ["input_speed", "load_torque"];
+
+/// Counters of the input side, for diagnostics.
+#[derive(Default)]
+pub(super) struct InputState {
+    pub(super) rejected: u64,
+    pub(super) last_rejection: String,
+    pub(super) flood_events: u64,
+    pub(super) received: [u64; 2],
+    pub(super) window_start: Option<Instant>,
+    pub(super) window_count: [u64; 2],
+    pub(super) last_warn: [Option<Instant>; 2],
+    pub(super) suppressed: [u64; 2],
+    pub(super) flooding: [bool; 2],
+    pub(super) target: [f64; 2],
+}
+
+/// What an input is checked against (the configuration in force).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct InputLimits {
+    /// The largest accepted value (`gearbox.operating.max_input_speed_rad_s` or
+    /// `gearbox.operating.max_load_torque_n_m`).
+    pub(super) limit: f64,
+    /// `inputs.max_rate_hz`: the message rate per topic beyond which a flood is reported.
+    pub(super) max_rate: f64,
+}
+
+impl InputState {
+    /// Counts one message on `kind`; at the end of each 1 s window, checks the rates of both
+    /// topics and warns when one starts to flood.
+    fn count_message(&mut self, kind: usize, now: Instant, max_rate: f64, log: &Logger) {
+        self.received[kind] += 1;
+        // Flood detection over 1 s windows.
+        let start = *self.window_start.get_or_insert(now);
+        if now.duration_since(start) >= Duration::from_secs(1) {
+            for (k, topic) in KIND_NAMES.iter().enumerate() {
+                let rate = self.window_count[k] as f64 / now.duration_since(start).as_secs_f64();
+                let flooding = rate > max_rate;
+                if flooding && !self.flooding[k] {
+                    self.flood_events += 1;
+                    log.warn(&format!(
+                        "input flood on {}: {rate:.0} messages/s (limit inputs.max_rate_hz = {max_rate}); \
+                         only the latest value per physics chunk takes effect",
+                        topic
+                    ));
+                }
+                self.flooding[k] = flooding;
+                self.window_count[k] = 0;
+            }
+            self.window_start = Some(now);
+        }
+        self.window_count[kind] += 1;
+    }
+
+    /// Counts a rejected value of `kind`; warns at most once per second and topic (the rest
+    /// are counted and named in the next warning).
+    fn reject(&mut self, kind: usize, problem: String, now: Instant, log: &Logger) {
+        self.rejected += 1;
+        self.last_rejection = problem.clone();
+        let due =
+            self.last_warn[kind].is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
+        if due {
+            let suppressed = std::mem::take(&mut self.suppressed[kind]);
+            self.last_warn[kind] = Some(now);
+            let extra = if suppressed > 0 {
+                format!(" ({suppressed} more rejected since the last warning)")
+            } else {
+                String::new()
+            };
+            log.warn(&format!(
+                "rejected {problem}; keeping the last good value {}{extra}",
+                self.target[kind]
+            ));
+        } else {
+            self.suppressed[kind] += 1;
+        }
+    }
+}
+
+/// Why `value` is not acceptable on input `kind` under `limit`, if it is not.
+pub(super) fn input_problem(kind: usize, value: f64, limit: f64) -> Option<String> {
+    let unit = if kind == 0 { "rad/s" } else { "N·m" };
+    if !value.is_finite() {
+        Some(format!("{} = {value} is not finite", KIND_NAMES[kind]))
+    } else if value < 0.0 {
+        Some(format!("{} = {value} {unit} is negative", KIND_NAMES[kind]))
+    } else if value > limit {
+        let param = if kind == 0 {
+            "gearbox.operating.max_input_speed_rad_s"
+        } else {
+            "gearbox.operating.max_load_torque_n_m"
+        };
+        Some(format!(
+            "{} = {value} {unit} exceeds {param} = {limit}",
+            KIND_NAMES[kind]
+        ))
+    } else {
+        None
+    }
+}
+
+/// One input message: counted, checked, and either made the target of the physics thread or
+/// rejected.
+pub(super) fn handle_input(
+    kind: usize,
+    value: f64,
+    limits: InputLimits,
+    st: &Mutex<InputState>,
+    targets: &Targets,
+    log: &Logger,
+) {
+    let now = Instant::now();
+    let mut s = st.lock().expect("input lock");
+    s.count_message(kind, now, limits.max_rate, log);
+    match input_problem(kind, value, limits.limit) {
+        None => {
+            s.target[kind] = value;
+            if kind == 0 {
+                targets.set_speed(value);
+            } else {
+                targets.set_torque(value);
+            }
+        }
+        Some(p) => s.reject(kind, p, now, log),
+    }
+}
+
+/// Serves the subscription of input `kind` until its stream ends.
+pub(super) async fn input_loop(t: &Tasks<'_>, sub: &Subscription<Float64>, kind: usize) {
+    let mut s = pin!(sub.async_stream());
+    while let Some(r) = s.next().await {
+        match r {
+            Ok((m, _)) => {
+                let limits = t.input_limits(kind);
+                handle_input(kind, m.data, limits, t.input_state, t.targets, t.log)
+            }
+            Err(e) => t
+                .log
+                .warn(&format!("{} read error: {e:?}", KIND_NAMES[kind])),
+        }
+    }
+}

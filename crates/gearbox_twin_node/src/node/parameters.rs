@@ -1,0 +1,156 @@
+//! Run-time parameter sets: the validator and set action that ros2-client calls inside the
+//! spinner ([`ParamHandler`]), and the async side that logs what they report and keeps the
+//! configuration counters of the diagnostics ([`ConfigState`]).
+//!
+//! A set is validated on a copy of the configuration in force, then applied: the physics
+//! thread gets the new engine configuration or node settings, and in `time_mode: realtime` an
+//! engine change is first tried for its real-time budget ([`crate::budget`]).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+
+use ros2_client::{NodeOptions, ParameterValue};
+use tokio::sync::mpsc::{UnboundedReceiver, UnboundedSender};
+
+use super::Logger;
+use crate::budget;
+use crate::params::{GEARBOX_PREFIX, NodeConfig, TimeMode, parameter_to_yaml};
+use crate::physics::{Command, Stats};
+
+/// What the parameter callbacks report to the async side (they run inside the spinner).
+#[derive(Debug)]
+pub(super) enum ParamEvent {
+    Applied(String),
+    Refused(String, String),
+    /// The trial of an applied engine change: the WARN text when it is slower than real
+    /// time, `None` when it keeps pace.
+    Budget(Option<String>),
+}
+
+/// Counters of the configuration side, for diagnostics.
+#[derive(Default)]
+pub(super) struct ConfigState {
+    pub(super) startup_warnings: Vec<String>,
+    pub(super) refused: u64,
+    pub(super) last_refusal: String,
+    pub(super) applied: u64,
+    /// The WARN of the last engine change whose trial was slower than real time (cleared by
+    /// the next change that keeps pace).
+    pub(super) over_budget: Option<String>,
+}
+
+impl ConfigState {
+    /// Logs one event of the parameter callbacks and counts it.
+    pub(super) fn record(&mut self, ev: ParamEvent, log: &Logger) {
+        match ev {
+            ParamEvent::Applied(what) => {
+                self.applied += 1;
+                log.info(&format!("parameter set: {what}"));
+            }
+            ParamEvent::Budget(warning) => {
+                if let Some(w) = &warning {
+                    log.warn(w);
+                }
+                self.over_budget = warning;
+            }
+            ParamEvent::Refused(name, reason) => {
+                self.refused += 1;
+                self.last_refusal = format!("{name}: {reason}");
+                log.warn(&format!("parameter set refused: {reason}"));
+            }
+        }
+    }
+}
+
+/// What the parameter callbacks work on.
+#[derive(Clone)]
+pub(super) struct ParamHandler {
+    /// The configuration in force.
+    pub(super) cfg: Arc<Mutex<NodeConfig>>,
+    /// False until the node is up (the declared values were validated while loading) and
+    /// again while it shuts down.
+    pub(super) running: Arc<AtomicBool>,
+    /// To the physics thread.
+    pub(super) commands: mpsc::Sender<Command>,
+    /// To the async side ([`parameter_events`]).
+    pub(super) events: UnboundedSender<ParamEvent>,
+    /// The physics thread's counters (for the operating point in force).
+    pub(super) stats: Arc<Mutex<Stats>>,
+    /// The node's time mode (read-only at run time).
+    pub(super) mode: TimeMode,
+}
+
+impl ParamHandler {
+    /// Installs the validator and the set action in `options`.
+    pub(super) fn install(self, options: NodeOptions) -> NodeOptions {
+        let validator = self.clone();
+        options
+            .parameter_validator(Box::new(move |name: &str, value: &ParameterValue| {
+                validator.validate(name, value)
+            }))
+            .parameter_set_action(Box::new(move |name: &str, value: &ParameterValue| {
+                self.set(name, value)
+            }))
+    }
+
+    /// The validator: would `name = value` apply to the configuration in force?
+    fn validate(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
+        if !self.running.load(Ordering::SeqCst) {
+            return Ok(()); // declared values were validated while loading
+        }
+        let mut trial = self.cfg.lock().expect("config lock").clone();
+        let r = trial.apply(name, value, true);
+        if let Err(e) = &r {
+            let _ = self
+                .events
+                .send(ParamEvent::Refused(name.to_string(), e.clone()));
+        }
+        r
+    }
+
+    /// The set action: applies `name = value` and hands the result to the physics thread
+    /// (after the budget trial of an engine change in realtime mode).
+    fn set(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
+        if !self.running.load(Ordering::SeqCst) {
+            return Ok(());
+        }
+        let mut c = self.cfg.lock().expect("config lock");
+        c.apply(name, value, true)?;
+        let engine = name.starts_with(GEARBOX_PREFIX);
+        let cmd = if engine {
+            Command::Reconfigure(Box::new(c.gearbox.clone()))
+        } else {
+            Command::Settings(Box::new(c.settings.clone()))
+        };
+        // the real-time budget: what the new engine configuration costs at the
+        // operating point in force (docs/ros_node.md "Real-time budget")
+        let trial = (self.mode == TimeMode::Realtime && engine)
+            .then(|| {
+                let inputs = self.stats.lock().expect("stats lock").inputs_in_force;
+                budget::trial_cost(&c.gearbox, inputs, budget::TRIAL_SIM_S)
+            })
+            .and_then(Result::ok);
+        let _ = self.commands.send(cmd);
+        let _ = self
+            .events
+            .send(ParamEvent::Applied(format!("{name} = {value:?}")));
+        if let Some(cost) = trial {
+            let text = parameter_to_yaml(value).unwrap_or_else(|_| format!("{value:?}"));
+            let w = budget::change_warning(&format!("{name} = {text}"), &cost);
+            let _ = self.events.send(ParamEvent::Budget(w));
+        }
+        Ok(())
+    }
+}
+
+/// Logs and counts what the parameter callbacks report, until their channel closes.
+pub(super) async fn parameter_events(
+    mut events: UnboundedReceiver<ParamEvent>,
+    state: &Mutex<ConfigState>,
+    log: &Logger,
+) {
+    while let Some(ev) = events.recv().await {
+        state.lock().expect("config state lock").record(ev, log);
+    }
+}

@@ -1,0 +1,259 @@
+//! Tests of the node's stages that compute something: input checks, the parameter events'
+//! counters, the diagnostics window and statuses. (The endpoints and tasks need DDS; the
+//! interop tests cover them.)
+
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use gearbox_twin_core::messages::diagnostic_msgs::DiagnosticStatus;
+use gearbox_twin_core::simulation::Inputs;
+
+use super::Logger;
+use super::diagnostics::{
+    Rates, Window, config_status, diagnostics, input_status, solver_status, timing_status,
+};
+use super::inputs::{InputLimits, InputState, handle_input, input_problem};
+use super::parameters::{ConfigState, ParamEvent};
+use crate::args::LogLevel;
+use crate::params::TimeMode;
+use crate::physics::{Stats, Targets};
+
+/// A logger that writes nowhere.
+fn quiet() -> Logger {
+    Logger::new(LogLevel::Fatal, false, "test".into())
+}
+
+fn value<'a>(s: &'a DiagnosticStatus, key: &str) -> &'a str {
+    &s.values
+        .iter()
+        .find(|kv| kv.key == key)
+        .unwrap_or_else(|| panic!("no {key}"))
+        .value
+}
+
+#[test]
+fn input_problems_name_the_value_and_the_limit() {
+    assert_eq!(input_problem(0, 10.0, 100.0), None);
+    assert_eq!(input_problem(1, 0.0, 100.0), None);
+    assert_eq!(
+        input_problem(0, f64::NAN, 100.0).unwrap(),
+        "input_speed = NaN is not finite"
+    );
+    assert_eq!(
+        input_problem(1, -1.0, 100.0).unwrap(),
+        "load_torque = -1 N·m is negative"
+    );
+    assert_eq!(
+        input_problem(0, 150.0, 100.0).unwrap(),
+        "input_speed = 150 rad/s exceeds gearbox.operating.max_input_speed_rad_s = 100"
+    );
+    assert_eq!(
+        input_problem(1, 150.0, 100.0).unwrap(),
+        "load_torque = 150 N·m exceeds gearbox.operating.max_load_torque_n_m = 100"
+    );
+}
+
+#[test]
+fn accepted_inputs_become_targets_and_rejected_ones_are_counted() {
+    let st = Mutex::new(InputState {
+        target: [1.0, 2.0],
+        ..InputState::default()
+    });
+    let targets = Targets::new(1.0, 2.0);
+    let log = quiet();
+    let limits = InputLimits {
+        limit: 100.0,
+        max_rate: 1e6,
+    };
+    handle_input(0, 50.0, limits, &st, &targets, &log);
+    handle_input(1, 60.0, limits, &st, &targets, &log);
+    assert_eq!(
+        targets.get(),
+        Inputs {
+            input_speed_rad_s: 50.0,
+            load_torque_n_m: 60.0
+        }
+    );
+    // three rejections in a row: the first is warned, the next two counted for the next
+    // warning; the targets keep the last good values
+    for v in [-1.0, 200.0, f64::INFINITY] {
+        handle_input(0, v, limits, &st, &targets, &log);
+    }
+    let s = st.lock().unwrap();
+    assert_eq!(targets.get().input_speed_rad_s, 50.0);
+    assert_eq!(s.target, [50.0, 60.0]);
+    assert_eq!(s.received, [4, 1]);
+    assert_eq!(s.rejected, 3);
+    assert_eq!(s.suppressed, [2, 0]);
+    assert_eq!(s.last_rejection, "input_speed = inf is not finite");
+    assert!(s.last_warn[0].is_some() && s.last_warn[1].is_none());
+}
+
+#[test]
+fn a_flood_is_detected_at_the_end_of_a_one_second_window() {
+    let st = Mutex::new(InputState::default());
+    let targets = Targets::new(0.0, 0.0);
+    let log = quiet();
+    let limits = InputLimits {
+        limit: 100.0,
+        max_rate: 5.0,
+    };
+    {
+        // a window that started more than a second ago and holds 20 messages
+        let mut s = st.lock().unwrap();
+        s.window_start = Some(Instant::now() - Duration::from_millis(1100));
+        s.window_count = [20, 1];
+    }
+    handle_input(1, 1.0, limits, &st, &targets, &log);
+    let s = st.lock().unwrap();
+    assert_eq!(s.flooding, [true, false]);
+    assert_eq!(s.flood_events, 1);
+    // the new window holds the message that closed the old one
+    assert_eq!(s.window_count, [0, 1]);
+    let status = input_status("/gt", &Stats::default(), &s);
+    assert_eq!(status.level, DiagnosticStatus::WARN);
+    assert_eq!(status.message, "input flood");
+}
+
+#[test]
+fn parameter_events_are_counted_for_the_configuration_status() {
+    let log = quiet();
+    let mut cs = ConfigState::default();
+    let ok = config_status("/gt", &cs);
+    assert_eq!(
+        (ok.level, ok.message.as_str()),
+        (DiagnosticStatus::OK, "ok")
+    );
+    cs.record(ParamEvent::Applied("gearbox.x = 1".into()), &log);
+    cs.record(
+        ParamEvent::Refused("gearbox.y".into(), "too large".into()),
+        &log,
+    );
+    assert_eq!((cs.applied, cs.refused), (1, 1));
+    assert_eq!(cs.last_refusal, "gearbox.y: too large");
+    let s = config_status("/gt", &cs);
+    assert_eq!(s.level, DiagnosticStatus::WARN);
+    assert_eq!(
+        s.message,
+        "1 parameter sets refused; last: gearbox.y: too large"
+    );
+    // a change over budget is named until the next change that keeps pace
+    cs.record(ParamEvent::Budget(Some("slow".into())), &log);
+    assert_eq!(config_status("/gt", &cs).message, "slow");
+    assert_eq!(value(&config_status("/gt", &cs), "over_budget"), "slow");
+    cs.record(ParamEvent::Budget(None), &log);
+    assert_eq!(cs.over_budget, None);
+}
+
+#[test]
+fn the_window_gives_rates_from_the_second_reading_on() {
+    let mut w = Window::default();
+    let t0 = Instant::now();
+    let mut st = Stats {
+        sample_rate_hz: 1000.0,
+        samples_total: 1000,
+        compute_s: 0.5,
+        rhs_per_step: 4,
+        chunk_s: 0.005,
+        ..Stats::default()
+    };
+    let first = w.rates(t0, &st);
+    assert!(first.rtf.is_nan() && first.load.is_nan() && first.budget.is_none());
+    // two wall seconds later: one simulated second more, 0.5 s more compute
+    st.samples_total += 1000;
+    st.compute_s += 0.5;
+    st.event_stats.steps += 1000;
+    let r = w.rates(t0 + Duration::from_secs(2), &st);
+    assert!((r.rtf - 0.5).abs() < 1e-12, "{r:?}");
+    assert!((r.load - 0.25).abs() < 1e-12, "{r:?}");
+    let b = r.budget.unwrap();
+    assert!((b.compute_s_per_sim_s - 0.5).abs() < 1e-12, "{b:?}");
+    assert_eq!(b.work.rhs_per_sample, 4.0);
+    assert_eq!(b.chunk_s, 0.005);
+}
+
+#[test]
+fn the_timing_status_says_why_the_node_is_behind() {
+    let st = Stats {
+        sample_rate_hz: 1000.0,
+        ..Stats::default()
+    };
+    let behind = Rates {
+        rtf: 0.5,
+        load: 1.0,
+        budget: Some(crate::budget::BudgetWindow {
+            real_time_factor: 0.5,
+            compute_s_per_sim_s: 2.0,
+            work: Default::default(),
+            max_runqueue_wait_s: 0.0,
+            chunk_s: 0.005,
+        }),
+    };
+    let s = timing_status("/gt", TimeMode::Realtime, &st, &behind);
+    assert_eq!(s.level, DiagnosticStatus::WARN);
+    assert!(
+        s.message
+            .starts_with("behind real time (RTF 0.500): the engine needs 2.00 s"),
+        "{}",
+        s.message
+    );
+    assert_eq!(value(&s, "real_time_factor"), "0.5000");
+    assert_eq!(value(&s, "compute_s_per_sim_s"), "2.0000");
+    // only realtime mode is behind anything; paused is fine
+    let s = timing_status("/gt", TimeMode::Fast, &st, &behind);
+    assert_eq!(
+        (s.level, s.message.as_str()),
+        (DiagnosticStatus::OK, "keeping pace")
+    );
+    let paused = Stats {
+        paused: true,
+        ..st.clone()
+    };
+    let s = timing_status("/gt", TimeMode::Realtime, &paused, &behind);
+    assert_eq!(
+        (s.level, s.message.as_str()),
+        (DiagnosticStatus::OK, "paused")
+    );
+    let first = Rates {
+        rtf: f64::NAN,
+        load: f64::NAN,
+        budget: None,
+    };
+    let s = timing_status("/gt", TimeMode::Realtime, &st, &first);
+    assert_eq!(value(&s, "real_time_factor"), "n/a");
+    assert_eq!(value(&s, "behind_cause"), "");
+}
+
+#[test]
+fn the_diagnostics_hold_four_statuses_of_the_node() {
+    let st = Stats {
+        solver_failures: 2,
+        last_solver_error: "step failed".into(),
+        stamp_ns: 5_000_000_000,
+        ..Stats::default()
+    };
+    let rates = Rates {
+        rtf: f64::NAN,
+        load: f64::NAN,
+        budget: None,
+    };
+    let inputs = Mutex::new(InputState::default());
+    let config = Mutex::new(ConfigState::default());
+    let d = diagnostics("/ns/gt", TimeMode::Fast, &st, rates, &inputs, &config);
+    let names: Vec<&str> = d.status.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "/ns/gt: timing",
+            "/ns/gt: solver",
+            "/ns/gt: inputs",
+            "/ns/gt: configuration"
+        ]
+    );
+    assert!(d.status.iter().all(|s| s.hardware_id == "/ns/gt"));
+    // outside realtime mode the stamp is the latest sample's
+    assert_eq!(d.header.stamp.to_nanos(), 5_000_000_000);
+    let solver = solver_status("/ns/gt", &st);
+    assert_eq!(solver.level, DiagnosticStatus::ERROR);
+    assert_eq!(solver.message, "2 solver failures; last: step failed");
+}
