@@ -17,7 +17,6 @@ use std::time::{Duration, Instant};
 use gearbox_twin_core::config::GearboxConfig;
 use gearbox_twin_core::messages::builtin_interfaces::Time;
 use gearbox_twin_core::messages::rosgraph_msgs::Clock;
-use gearbox_twin_core::model::Model;
 use gearbox_twin_core::recording::ground_truth::FaultStateTracker;
 use gearbox_twin_core::simulation::Inputs;
 
@@ -396,9 +395,10 @@ impl PhysicsThread {
     }
 
     /// `Command::Reconfigure`: the engine takes the new configuration (or refuses it, with a
-    /// warning); a new sample rate re-anchors the wall clock.
+    /// warning); a new sample rate re-anchors the wall clock. The batcher gets the model the
+    /// engine built (a clone, not a second build).
     fn reconfigure(&mut self, st: &mut LoopState, cfg: &GearboxConfig) {
-        match self.sim.reconfigure(cfg).and_then(|_| Model::new(cfg)) {
+        match self.sim.reconfigure(cfg).map(|()| self.sim.model().clone()) {
             Ok(model) => {
                 st.batcher.flush();
                 self.model = Arc::new(model);
