@@ -95,6 +95,8 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
         events: param_tx,
         stats: shared.stats.clone(),
         mode,
+        validated: Arc::default(),
+        generation: Arc::default(),
     };
     let node_parts = NodeParts {
         context: &context,

@@ -6,7 +6,7 @@
 //! thread gets the new engine configuration or node settings, and in `time_mode: realtime` an
 //! engine change is first tried for its real-time budget ([`crate::budget`]).
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 
@@ -79,6 +79,19 @@ pub(super) struct ParamHandler {
     pub(super) stats: Arc<Mutex<Stats>>,
     /// The node's time mode (read-only at run time).
     pub(super) mode: TimeMode,
+    /// The outcome of the last validation, which the set action that follows takes instead
+    /// of applying the same change again.
+    pub(super) validated: Arc<Mutex<Option<Validated>>>,
+    /// Counts the changes of the configuration in force (changed only under its lock).
+    pub(super) generation: Arc<AtomicU64>,
+}
+
+/// A validated parameter set: `name = value` applied to the configuration of `generation`.
+pub(super) struct Validated {
+    generation: u64,
+    name: String,
+    value: ParameterValue,
+    cfg: NodeConfig,
 }
 
 impl ParamHandler {
@@ -95,28 +108,62 @@ impl ParamHandler {
     }
 
     /// The validator: would `name = value` apply to the configuration in force?
-    fn validate(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
+    pub(super) fn validate(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
         if !self.running.load(Ordering::SeqCst) {
             return Ok(()); // declared values were validated while loading
         }
-        let mut trial = self.cfg.lock().expect("config lock").clone();
+        let (mut trial, generation) = {
+            let c = self.cfg.lock().expect("config lock");
+            (c.clone(), self.generation.load(Ordering::SeqCst))
+        };
         let r = trial.apply(name, value, true);
-        if let Err(e) = &r {
-            let _ = self
-                .events
-                .send(ParamEvent::Refused(name.to_string(), e.clone()));
+        let mut validated = self.validated.lock().expect("validated lock");
+        *validated = None;
+        match &r {
+            Ok(()) => {
+                *validated = Some(Validated {
+                    generation,
+                    name: name.to_string(),
+                    value: value.clone(),
+                    cfg: trial,
+                })
+            }
+            Err(e) => {
+                let _ = self
+                    .events
+                    .send(ParamEvent::Refused(name.to_string(), e.clone()));
+            }
         }
         r
     }
 
+    /// Applies `name = value` to the configuration in force `c`: takes the configuration the
+    /// validator made of this very change when it validated it against `c` (an engine change
+    /// is not built and validated twice), applies it otherwise.
+    fn apply(&self, c: &mut NodeConfig, name: &str, value: &ParameterValue) -> Result<(), String> {
+        let generation = self.generation.load(Ordering::SeqCst);
+        let cached = self
+            .validated
+            .lock()
+            .expect("validated lock")
+            .take()
+            .filter(|v| v.generation == generation && v.name == name && v.value == *value);
+        match cached {
+            Some(v) => *c = v.cfg,
+            None => c.apply(name, value, true)?,
+        }
+        self.generation.fetch_add(1, Ordering::SeqCst);
+        Ok(())
+    }
+
     /// The set action: applies `name = value` and hands the result to the physics thread
     /// (after the budget trial of an engine change in realtime mode).
-    fn set(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
+    pub(super) fn set(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
         if !self.running.load(Ordering::SeqCst) {
             return Ok(());
         }
         let mut c = self.cfg.lock().expect("config lock");
-        c.apply(name, value, true)?;
+        self.apply(&mut c, name, value)?;
         let engine = name.starts_with(GEARBOX_PREFIX);
         let cmd = if engine {
             Command::Reconfigure(Box::new(c.gearbox.clone()))

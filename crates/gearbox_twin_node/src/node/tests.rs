@@ -257,3 +257,74 @@ fn the_diagnostics_hold_four_statuses_of_the_node() {
     assert_eq!(solver.level, DiagnosticStatus::ERROR);
     assert_eq!(solver.message, "2 solver failures; last: step failed");
 }
+
+/// A handler of parameter sets over the embedded default (fast mode: no budget trial).
+fn handler() -> (
+    super::parameters::ParamHandler,
+    std::sync::mpsc::Receiver<crate::physics::Command>,
+    tokio::sync::mpsc::UnboundedReceiver<ParamEvent>,
+) {
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+    let (commands, cmd_rx) = std::sync::mpsc::channel();
+    let (events, ev_rx) = tokio::sync::mpsc::unbounded_channel();
+    let h = super::parameters::ParamHandler {
+        cfg: Arc::new(Mutex::new(crate::params::NodeConfig::embedded_default())),
+        running: Arc::new(AtomicBool::new(true)),
+        commands,
+        events,
+        stats: Arc::new(Mutex::new(Stats::default())),
+        mode: TimeMode::Fast,
+        validated: Arc::default(),
+        generation: Arc::default(),
+    };
+    (h, cmd_rx, ev_rx)
+}
+
+/// The set action takes the configuration its validation made of the same change on the
+/// same configuration, and applies the change itself otherwise: either way the result is
+/// what one `NodeConfig::apply` gives.
+#[test]
+fn a_set_takes_the_validated_configuration_only_for_the_same_change() {
+    use ros2_client::ParameterValue::Double;
+    let torque = "gearbox.operating.load_torque_n_m";
+    let speed_limit = "gearbox.operating.max_input_speed_rad_s";
+    let (h, cmd_rx, _ev) = handler();
+    let expect = |changes: &[(&str, f64)]| {
+        let mut c = crate::params::NodeConfig::embedded_default();
+        for (n, v) in changes {
+            c.apply(n, &Double(*v), true).unwrap();
+        }
+        c.gearbox
+    };
+    let sent = || match cmd_rx.try_recv().unwrap() {
+        crate::physics::Command::Reconfigure(g) => *g,
+        c => panic!("{c:?}"),
+    };
+    // validated, then set: the validated configuration
+    h.validate(torque, &Double(5000.0)).unwrap();
+    h.set(torque, &Double(5000.0)).unwrap();
+    assert_eq!(sent(), expect(&[(torque, 5000.0)]));
+    assert!(h.validated.lock().unwrap().is_none());
+    // validated, but another change is set: applied, and the validation is forgotten
+    h.validate(torque, &Double(6000.0)).unwrap();
+    h.set(speed_limit, &Double(1000.0)).unwrap();
+    assert_eq!(sent(), expect(&[(torque, 5000.0), (speed_limit, 1000.0)]));
+    assert!(h.validated.lock().unwrap().is_none());
+    // validated against a configuration that changed since: applied to the new one
+    h.validate(torque, &Double(7000.0)).unwrap();
+    let stale = h.validated.lock().unwrap().take();
+    h.set(speed_limit, &Double(1100.0)).unwrap();
+    sent();
+    *h.validated.lock().unwrap() = stale;
+    h.set(torque, &Double(7000.0)).unwrap();
+    assert_eq!(
+        sent(),
+        expect(&[(torque, 5000.0), (speed_limit, 1100.0), (torque, 7000.0)])
+    );
+    // a refused value leaves nothing validated
+    let refused = ros2_client::ParameterValue::String("fast".into());
+    assert!(h.validate(torque, &refused).is_err());
+    assert!(h.validated.lock().unwrap().is_none());
+    assert_eq!(h.generation.load(std::sync::atomic::Ordering::SeqCst), 4);
+}
