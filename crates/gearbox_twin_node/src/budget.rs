@@ -81,22 +81,16 @@ impl SolverWork {
     }
 }
 
-/// Runs `cfg` for `sim_s` of simulated time from its static start at `inputs` (the operating
-/// point in force; the config's own when `None`) and measures what it costs; a trial that
-/// takes longer than [`MAX_TRIAL_WALL_S`] stops early and reports what it measured. The model
-/// build is not timed. Errors: the config does not build, or the simulation fails.
-pub fn trial_cost(
-    cfg: &GearboxConfig,
-    inputs: Option<Inputs>,
-    sim_s: f64,
-) -> Result<TrialCost, String> {
-    let mut cfg = cfg.clone();
+/// Runs a copy of `model` for `sim_s` of simulated time from its static start at `inputs`
+/// (the operating point in force, [`Simulation::reset_at`]; the config's own when `None`)
+/// and measures what it costs; a trial that takes longer than [`MAX_TRIAL_WALL_S`] stops
+/// early and reports what it measured. Errors: the inputs are outside the model's limits, or
+/// the simulation fails.
+pub fn trial_cost(model: &Model, inputs: Option<Inputs>, sim_s: f64) -> Result<TrialCost, String> {
+    let mut sim = Simulation::new(model.clone());
     if let Some(i) = inputs {
-        cfg.operating.input_speed_rpm = i.input_speed_rad_s * 30.0 / std::f64::consts::PI;
-        cfg.operating.load_torque_n_m = i.load_torque_n_m;
+        sim.reset_at(i).map_err(|e| e.to_string())?;
     }
-    let model = Model::from_config(&cfg).map_err(|e| e.to_string())?;
-    let mut sim = Simulation::new(model);
     let total = (sim_s * sim.sample_rate_hz()).ceil().max(1.0) as usize;
     let chunk = TRIAL_CHUNK_SAMPLES.min(total);
     let before = sim.event_stats();
@@ -239,8 +233,9 @@ mod tests {
         // counts, not seconds: the trial's evaluations per sample are the plan's, and the
         // rated load has no contact events (docs/solver.md)
         let cfg = GearboxConfig::embedded_default();
-        let cost = trial_cost(&cfg, None, 0.005).unwrap();
-        let sim = Simulation::new(Model::from_config(&cfg).unwrap());
+        let model = Model::from_config(&cfg).unwrap();
+        let cost = trial_cost(&model, None, 0.005).unwrap();
+        let sim = Simulation::new(model);
         let plain = (sim.steps_per_sample() * sim.tableau().evaluations_per_step()) as f64;
         assert!(cost.work.rhs_per_sample >= plain, "{cost:?}");
         assert_eq!(cost.work.event_step_fraction, 0.0, "{cost:?}");
@@ -249,7 +244,7 @@ mod tests {
         // more steps per sample cost proportionally more work
         let mut heavy = cfg.clone();
         heavy.solver.substeps = 4 * sim.steps_per_sample() as u32;
-        let h = trial_cost(&heavy, None, 0.005).unwrap();
+        let h = trial_cost(&Model::from_config(&heavy).unwrap(), None, 0.005).unwrap();
         assert!(
             h.work.rhs_per_sample >= 3.9 * cost.work.rhs_per_sample,
             "{h:?} vs {cost:?}"

@@ -6,7 +6,7 @@
 use gearbox_twin_core::config::path::Value;
 use ros2_client::ParameterValue;
 
-use gearbox_twin_core::config::GearboxConfig;
+use gearbox_twin_core::config::{GearboxConfig, ValidConfig};
 use gearbox_twin_core::model::Model;
 
 /// Prefix of the parameters that map onto the engine configuration.
@@ -231,7 +231,9 @@ impl NodeSettings {
 /// Engine configuration plus node settings: everything the parameters describe.
 #[derive(Debug, Clone)]
 pub struct NodeConfig {
-    pub gearbox: GearboxConfig,
+    /// The engine configuration (checked against every rule).
+    pub gearbox: ValidConfig,
+    /// The node's own settings.
     pub settings: NodeSettings,
 }
 
@@ -330,20 +332,22 @@ impl NodeConfig {
     /// Embedded engine default and default settings.
     pub fn embedded_default() -> NodeConfig {
         NodeConfig {
-            gearbox: GearboxConfig::embedded_default(),
+            gearbox: ValidConfig::embedded_default(),
             settings: NodeSettings::default(),
         }
     }
 
-    /// Apply one parameter (from a file, `-p`, or a run-time set), validating it: engine
-    /// parameters through [`GearboxConfig::set_path`] and a trial [`Model::new`]. With
-    /// `running`, structural engine parameters and `time_mode` are refused.
+    /// Apply one parameter (from a file, `-p`, or a run-time set), validating it: an engine
+    /// parameter gives the configuration with it ([`ValidConfig::with_path`]: every rule,
+    /// once) and its model, built once ([`Model::new`]), which is returned for the physics
+    /// thread; a node setting returns `None`. With `running`, structural engine parameters
+    /// and `time_mode` are refused. On error nothing changes.
     pub fn apply(
         &mut self,
         name: &str,
         value: &ParameterValue,
         running: bool,
-    ) -> Result<(), String> {
+    ) -> Result<Option<Model>, String> {
         if let Some(path) = name.strip_prefix(GEARBOX_PREFIX) {
             if running && GearboxConfig::is_structural(path) {
                 return Err(format!(
@@ -356,13 +360,13 @@ impl NodeConfig {
                 (FAULTS_PATH, ParameterValue::String(s)) => s.clone(),
                 _ => parameter_to_yaml(value).map_err(|e| format!("{name}: {e}"))?,
             };
-            let mut trial = self.gearbox.clone();
-            trial
-                .set_path(path, &text)
+            let trial = self
+                .gearbox
+                .with_path(path, &text)
                 .map_err(|e| format!("{name}: {e}"))?;
-            Model::from_config(&trial).map_err(|e| format!("{name} = {text} refused: {e}"))?;
+            let model = Model::new(&trial).map_err(|e| format!("{name} = {text} refused: {e}"))?;
             self.gearbox = trial;
-            Ok(())
+            Ok(Some(model))
         } else if NodeSettings::is_setting(name) {
             if running
                 && matches!(
@@ -377,7 +381,7 @@ impl NodeConfig {
             let mut trial = self.settings.clone();
             trial.set(name, value)?;
             self.settings = trial;
-            Ok(())
+            Ok(None)
         } else {
             Err(format!("unknown parameter '{name}'"))
         }
