@@ -1,0 +1,397 @@
+//! The local correction of [`EventRk`](super::EventRk): the impulses of a group of switching
+//! elements integrated in the coordinates of their rows.
+
+use super::{ElementTerms, EventStats, Mode, SwitchedSystem};
+use super::{EVENT_TIME_TOLERANCE, MAX_SPLITS_PER_STEP, SIMULTANEOUS_EVENT_FRACTION};
+
+/// Sub-steps of the local correction per step (classic RK4 on the element impulses).
+pub const LOCAL_SUBSTEPS: usize = 4;
+/// Local time grid points per step: the sub-step ends and midpoints.
+pub(super) const LOCAL_NODES: usize = 2 * LOCAL_SUBSTEPS + 1;
+/// Located local switches per group and step before the rest is integrated without
+/// location.
+const MAX_LOCAL_SPLITS: usize = 32;
+/// Elements of one local group: a switching element and its partner
+/// ([`SwitchedSystem::element_partner`], the other helix half of a herringbone mesh).
+pub const MAX_GROUP: usize = 2;
+
+/// A per-element quantity of a group.
+type Gv = [f64; MAX_GROUP];
+/// `(k(t), e(t))` of each element of a group at one instant.
+type Kt = [[f64; 2]; MAX_GROUP];
+
+/// One group of the local correction (fixed size: no allocation).
+#[derive(Debug, Clone, Default)]
+pub(super) struct Group {
+    /// Element indices.
+    pub(super) idx: [usize; MAX_GROUP],
+    pub(super) len: usize,
+    /// Mobility `W_ab = r_a M⁻¹ r_bᵀ` within the group.
+    pub(super) w: [[f64; MAX_GROUP]; MAX_GROUP],
+    /// Row projections of the held step's ends: `r·q0, r·v0, r·a0, r·q1, r·v1, r·a1`.
+    pub(super) ends: [[f64; 6]; MAX_GROUP],
+    /// The constant terms of each element (clearances, damping, mean stiffness).
+    pub(super) consts: [ElementTerms; MAX_GROUP],
+    /// Held (pre-event) branch and current local branch of each element.
+    pub(super) held: [Mode; MAX_GROUP],
+    pub(super) branch: [Mode; MAX_GROUP],
+    /// `(k, e)` and their rates at the local nodes (cached; `node_valid` flags).
+    pub(super) terms: [Kt; LOCAL_NODES],
+    pub(super) rates: [Kt; LOCAL_NODES],
+    pub(super) node_valid: [bool; LOCAL_NODES],
+    /// Impulses `P1 = ∫ΔF`, `P2 = ∫ P1` (so `ζ = −W P2`, `ζ̇ = −W P1`).
+    pub(super) p1: Gv,
+    pub(super) p2: Gv,
+}
+
+/// One part `[s0, s1]` (fractions of the step) of the local integration: the impulses and
+/// their derivatives at both ends, for the cubic Hermite interpolant of the part.
+struct Part {
+    s0: f64,
+    s1: f64,
+    p: (Gv, Gv),
+    d0: Gv,
+    p_end: (Gv, Gv),
+    d1: Gv,
+}
+
+/// Cubic Hermite basis at `s ∈ [0, 1]` of an interval of length `h`:
+/// `(h00, h10 h, h01, h11 h)`.
+#[inline]
+fn hermite(s: f64, h: f64) -> [f64; 4] {
+    let s1 = 1.0 - s;
+    [
+        (1.0 + 2.0 * s) * s1 * s1,
+        s * s1 * s1 * h,
+        s * s * (3.0 - 2.0 * s),
+        -s * s * s1 * h,
+    ]
+}
+
+// the loops run over parallel per-element arrays of the group
+#[allow(clippy::needless_range_loop)]
+impl Group {
+    /// The time terms of the group at the fraction `s` of the step `[ta, ta + h]`: evaluated
+    /// (and cached) at the local nodes, between them the cubic Hermite of the node values and
+    /// rates (nodes `h / 8` apart: for a harmonic of the mesh frequency at `ωh = 0.88` the
+    /// interpolation error is about `(ωh/8)⁴/384 ≈ 4e-7` of its amplitude).
+    fn terms_at<S: SwitchedSystem>(&mut self, sys: &mut S, ta: f64, h: f64, s: f64) -> Kt {
+        let scaled = s * (LOCAL_NODES - 1) as f64;
+        if scaled >= (LOCAL_NODES - 1) as f64 {
+            self.fill_node(sys, ta, h, LOCAL_NODES - 1);
+            return self.terms[LOCAL_NODES - 1];
+        }
+        let node = scaled as usize;
+        self.fill_node(sys, ta, h, node);
+        if node as f64 == scaled {
+            return self.terms[node];
+        }
+        self.fill_node(sys, ta, h, node + 1);
+        let dh = h / (LOCAL_NODES - 1) as f64;
+        let [h00, h10, h01, h11] = hermite(scaled - node as f64, dh);
+        let mut t = [[0.0; 2]; MAX_GROUP];
+        let (a, b) = (&self.terms[node], &self.terms[node + 1]);
+        let (ra, rb) = (&self.rates[node], &self.rates[node + 1]);
+        for x in 0..self.len {
+            for c in 0..2 {
+                t[x][c] = h00 * a[x][c] + h10 * ra[x][c] + h01 * b[x][c] + h11 * rb[x][c];
+            }
+        }
+        t
+    }
+
+    /// Evaluates the time terms at local node `node` unless cached.
+    fn fill_node<S: SwitchedSystem>(&mut self, sys: &mut S, ta: f64, h: f64, node: usize) {
+        if self.node_valid[node] {
+            return;
+        }
+        let s = node as f64 / (LOCAL_NODES - 1) as f64;
+        let tau = if node == LOCAL_NODES - 1 {
+            ta + h
+        } else {
+            ta + s * h
+        };
+        for x in 0..self.len {
+            let et = sys.element_terms(self.idx[x], tau);
+            self.terms[node][x] = [et.k, et.e];
+            self.rates[node][x] = [et.k_rate, et.e_rate];
+        }
+        self.node_valid[node] = true;
+    }
+
+    /// The terms of element `x` with `(k, e)` from `kt`.
+    #[inline(always)]
+    fn et(&self, kt: &Kt, x: usize) -> ElementTerms {
+        let mut t = self.consts[x];
+        (t.k, t.e) = (kt[x][0], kt[x][1]);
+        t
+    }
+
+    /// Deflection and rate of element `x` at `s` with the impulses `p1, p2`: the held step's
+    /// (Hermite of its row projections, plus `e(t)`) and the correction `−W P`.
+    #[inline]
+    fn deflection(&self, t: &ElementTerms, x: usize, s: f64, h: f64, p1: &Gv, p2: &Gv) -> [f64; 4] {
+        let [h00, h10, h01, h11] = hermite(s, h);
+        let e = &self.ends[x];
+        let dq = h00 * e[0] + h10 * e[1] + h01 * e[3] + h11 * e[4] + t.e;
+        let dv = h00 * e[1] + h10 * e[2] + h01 * e[4] + h11 * e[5];
+        let (mut z, mut zd) = (0.0, 0.0);
+        for y in 0..self.len {
+            z -= self.w[x][y] * p2[y];
+            zd -= self.w[x][y] * p1[y];
+        }
+        [dq, dv, z, zd]
+    }
+
+    /// Switching function of element `x` out of its current local branch at `s`, and the
+    /// natural branch there.
+    #[inline]
+    fn switching(&self, kt: &Kt, x: usize, s: f64, h: f64, p1: &Gv, p2: &Gv) -> (f64, Mode) {
+        let t = self.et(kt, x);
+        let [dq, dv, z, zd] = self.deflection(&t, x, s, h, p1, p2);
+        t.switching(self.branch[x], dq + z, dv + zd)
+    }
+
+    /// `P1' = ΔF` of every element at `s` (the local branches held).
+    #[inline]
+    fn derivative(&self, kt: &Kt, s: f64, h: f64, p1: &Gv, p2: &Gv) -> Gv {
+        let mut d = [0.0; MAX_GROUP];
+        for (x, dx) in d.iter_mut().enumerate().take(self.len) {
+            let t = self.et(kt, x);
+            let [dq, dv, z, zd] = self.deflection(&t, x, s, h, p1, p2);
+            *dx = t.branch_force(self.branch[x], dq + z, dv + zd)
+                - t.branch_force(self.held[x], dq, dv);
+        }
+        d
+    }
+
+    /// Classic RK4 on `(P1, P2)` from `s0` (the impulses in `p1, p2`) to `s1`, the local
+    /// branches held; returns the impulses at `s1`.
+    fn rk4<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        h: f64,
+        s0: f64,
+        s1: f64,
+    ) -> (Gv, Gv) {
+        let n = self.len;
+        let hl = (s1 - s0) * h;
+        let sm = 0.5 * (s0 + s1);
+        let (p1, p2) = (self.p1, self.p2);
+        let t0 = self.terms_at(sys, ta, h, s0);
+        let tm = self.terms_at(sys, ta, h, sm);
+        let t1 = self.terms_at(sys, ta, h, s1);
+        let k1 = self.derivative(&t0, s0, h, &p1, &p2);
+        let (mut a1, mut a2) = (p1, p2);
+        for x in 0..n {
+            a1[x] = p1[x] + 0.5 * hl * k1[x];
+            a2[x] = p2[x] + 0.5 * hl * p1[x];
+        }
+        let k2 = self.derivative(&tm, sm, h, &a1, &a2);
+        let (mut b1, mut b2) = (p1, p2);
+        for x in 0..n {
+            b1[x] = p1[x] + 0.5 * hl * k2[x];
+            b2[x] = p2[x] + 0.5 * hl * a1[x];
+        }
+        let k3 = self.derivative(&tm, sm, h, &b1, &b2);
+        let (mut c1, mut c2) = (p1, p2);
+        for x in 0..n {
+            c1[x] = p1[x] + hl * k3[x];
+            c2[x] = p2[x] + hl * b1[x];
+        }
+        let k4 = self.derivative(&t1, s1, h, &c1, &c2);
+        let (mut o1, mut o2) = (p1, p2);
+        for x in 0..n {
+            o1[x] = p1[x] + hl / 6.0 * (k1[x] + 2.0 * k2[x] + 2.0 * k3[x] + k4[x]);
+            o2[x] = p2[x] + hl / 6.0 * (p1[x] + 2.0 * a1[x] + 2.0 * b1[x] + c1[x]);
+        }
+        (o1, o2)
+    }
+
+    /// The switching time of element `x` in `part` (its function `g_end ≤ 0` at the part's
+    /// end), at most `limit`, by regula falsi with the Illinois modification on the part's
+    /// cubic Hermite interpolant of the impulses, to [`EVENT_TIME_TOLERANCE`] of the step.
+    /// `fresh`: the element switched at the part's start (its function is zero there to
+    /// round-off; the root sought is a later one).
+    #[allow(clippy::too_many_arguments)]
+    fn locate<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        h: f64,
+        x: usize,
+        part: &Part,
+        g_end: f64,
+        limit: f64,
+        fresh: bool,
+    ) -> f64 {
+        let len = part.s1 - part.s0;
+        let hp = len * h;
+        let eval = |gr: &mut Group, sys: &mut S, s: f64| {
+            let u = (s - part.s0) / len;
+            let [h00, h10, h01, h11] = hermite(u, hp);
+            let (mut p1, mut p2) = (part.p.0, part.p.1);
+            for y in 0..gr.len {
+                p1[y] =
+                    h00 * part.p.0[y] + h10 * part.d0[y] + h01 * part.p_end.0[y] + h11 * part.d1[y];
+                p2[y] = h00 * part.p.1[y]
+                    + h10 * part.p.0[y]
+                    + h01 * part.p_end.1[y]
+                    + h11 * part.p_end.0[y];
+            }
+            let kt = gr.terms_at(sys, ta, h, s);
+            gr.switching(&kt, x, s, h, &p1, &p2).0
+        };
+        let t0 = self.terms_at(sys, ta, h, part.s0);
+        let (mut lo, mut glo) = (
+            part.s0,
+            self.switching(&t0, x, part.s0, h, &part.p.0, &part.p.1).0,
+        );
+        let (mut hi, mut ghi) = (part.s1, g_end);
+        if limit < part.s1 {
+            let g = eval(self, sys, limit);
+            if g > 0.0 {
+                return f64::INFINITY;
+            }
+            (hi, ghi) = (limit, g);
+        }
+        if glo <= 0.0 {
+            if !fresh {
+                return part.s0;
+            }
+            glo = f64::MIN_POSITIVE;
+        }
+        let mut side = 0i8;
+        for _ in 0..60 {
+            if hi - lo <= EVENT_TIME_TOLERANCE || ghi == 0.0 {
+                break;
+            }
+            let mut s = hi - ghi * (hi - lo) / (ghi - glo);
+            if !(s > lo && s < hi) {
+                s = 0.5 * (lo + hi);
+            }
+            let g = eval(self, sys, s);
+            if g > 0.0 {
+                (lo, glo) = (s, g);
+                if side == -1 {
+                    ghi *= 0.5;
+                }
+                side = -1;
+            } else {
+                (hi, ghi) = (s, g);
+                if side == 1 {
+                    glo *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        hi
+    }
+
+    /// Integrates the group's local equations over the step (`ta`, `h`) with the switches
+    /// located; leaves the impulses in `p1, p2`.
+    pub(super) fn integrate<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        h: f64,
+        stats: &mut EventStats,
+        events: (&mut [f64; MAX_SPLITS_PER_STEP], &mut usize),
+    ) {
+        let n = self.len;
+        let (event_times, event_count) = events;
+        let mut splits = 0;
+        // elements switched at the current part start: not switched back there (the state
+        // integrated to a located switch sits on its surface to round-off)
+        let mut fresh = [false; MAX_GROUP];
+        for j in 0..LOCAL_SUBSTEPS {
+            let mut s0 = j as f64 / LOCAL_SUBSTEPS as f64;
+            let s1 = (j + 1) as f64 / LOCAL_SUBSTEPS as f64;
+            loop {
+                // elements already past their surface at the start of this part switch now
+                let t0 = self.terms_at(sys, ta, h, s0);
+                for x in 0..n {
+                    let (g, nat) = self.switching(&t0, x, s0, h, &self.p1, &self.p2);
+                    if !fresh[x] && g <= 0.0 && nat != self.branch[x] {
+                        self.branch[x] = nat;
+                    }
+                }
+                // before the first switch every ΔF is zero: nothing to integrate
+                let quiet = (0..n).all(|x| {
+                    self.p1[x] == 0.0 && self.p2[x] == 0.0 && self.branch[x] == self.held[x]
+                });
+                let (p1, p2) = if quiet {
+                    (self.p1, self.p2)
+                } else {
+                    self.rk4(sys, ta, h, s0, s1)
+                };
+                if splits == MAX_LOCAL_SPLITS {
+                    stats.exhausted += 1;
+                    (self.p1, self.p2) = (p1, p2);
+                    break;
+                }
+                // switching functions at the part's end on the held local branches
+                let t1 = self.terms_at(sys, ta, h, s1);
+                let mut any = false;
+                let mut g_end = [0.0; MAX_GROUP];
+                let mut target = self.branch;
+                for x in 0..n {
+                    let (g, nat) = self.switching(&t1, x, s1, h, &p1, &p2);
+                    g_end[x] = g;
+                    if g <= 0.0 && nat != self.branch[x] {
+                        any = true;
+                        target[x] = nat;
+                    }
+                }
+                if !any {
+                    (self.p1, self.p2) = (p1, p2);
+                    fresh = [false; MAX_GROUP];
+                    break;
+                }
+                // the earliest switch on the part's interpolant
+                let d0 = self.derivative(&t0, s0, h, &self.p1, &self.p2);
+                let d1 = self.derivative(&t1, s1, h, &p1, &p2);
+                let part = Part {
+                    s0,
+                    s1,
+                    p: (self.p1, self.p2),
+                    d0,
+                    p_end: (p1, p2),
+                    d1,
+                };
+                let mut best = s1;
+                let mut root = [f64::INFINITY; MAX_GROUP];
+                for x in 0..n {
+                    if target[x] == self.branch[x] {
+                        continue;
+                    }
+                    let r = self.locate(sys, ta, h, x, &part, g_end[x], best, fresh[x]);
+                    root[x] = r;
+                    best = best.min(r);
+                }
+                // integrate to the switch on the old local branches, then switch
+                if best > s0 && !quiet {
+                    (self.p1, self.p2) = self.rk4(sys, ta, h, s0, best);
+                }
+                for x in 0..n {
+                    fresh[x] = root[x] <= best + SIMULTANEOUS_EVENT_FRACTION;
+                    if fresh[x] {
+                        self.branch[x] = target[x];
+                        stats.switches += 1;
+                    }
+                }
+                stats.splits += 1;
+                if *event_count < MAX_SPLITS_PER_STEP {
+                    event_times[*event_count] = ta + best * h;
+                    *event_count += 1;
+                }
+                splits += 1;
+                if best >= s1 {
+                    break;
+                }
+                s0 = best;
+            }
+        }
+    }
+}
