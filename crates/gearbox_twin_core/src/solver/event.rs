@@ -1,7 +1,8 @@
 //! The fixed-step stepper with located branch changes ([`EventRk`]).
 
-use super::local::{Group, LOCAL_NODES};
-use super::{FixedRk, Mode, SwitchedSystem, Tableau};
+use super::local::Group;
+use super::root::illinois;
+use super::{FixedRk, Mode, StepSpan, SwitchedSystem, Tableau};
 
 /// Largest number of located events (splits) in one step; past it the rest of the step
 /// is integrated as without event location.
@@ -157,6 +158,8 @@ impl EventRk {
     /// [`SwitchedSystem::rhs_end`] at `tau_end` and `modes` the natural branches there.
     /// `tau_end` is the step end (`tau + h` to round-off; the caller's time grid). The
     /// vectors are swapped with internal buffers, not copied.
+    // Stated reason: the engine's call (simulation.rs, not part of this split) passes the
+    // state vectors one by one; a parameter struct there is left to that module's owner.
     #[allow(clippy::too_many_arguments)]
     pub fn step<S: SwitchedSystem>(
         &mut self,
@@ -178,7 +181,12 @@ impl EventRk {
             // stages on the start branches, every stage's natural branches watched
             self.frozen.copy_from_slice(modes);
             self.changed.fill(false);
-            let changed = self.held_step(sys, tau, h, tau_end, q, v, a);
+            let span = StepSpan {
+                tau,
+                t_end: tau + h,
+                h,
+            };
+            let changed = self.held_step(sys, span, tau_end, q, v, a);
             if !changed {
                 // nothing switched: the plain step, bit for bit (the held equations on the
                 // natural branches are the natural ones)
@@ -192,9 +200,11 @@ impl EventRk {
         } else {
             self.stages.step_into(
                 &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| sys.rhs(s, x, y, z),
-                tau,
-                tau + h,
-                h,
+                StepSpan {
+                    tau,
+                    t_end: tau + h,
+                    h,
+                },
                 (&self.q0, &self.v0, &self.a0),
                 q,
                 v,
@@ -218,7 +228,7 @@ impl EventRk {
             return;
         }
         self.stats.full_resteps += 1;
-        let natural_end = self.resolve(sys, tau, tau_end, q, v, a, modes);
+        let natural_end = self.resolve(sys, (tau, tau_end), q, v, a, modes);
         if !(natural_end && sys.end_is_stage()) {
             sys.rhs_end(tau_end, q, v, a);
             self.stats.extra_rhs += 1;
@@ -226,16 +236,14 @@ impl EventRk {
         sys.modes(modes);
     }
 
-    /// The step from the start in `q0, v0, a0` on the held branches `frozen` into `q, v`,
-    /// with `a` the held right-hand side at the end (stage-type, at `tau_end`); marks in
-    /// `changed` every element whose natural branch differs from the held one at a stage or
-    /// at the end, and returns whether any does.
-    #[allow(clippy::too_many_arguments)]
+    /// The step `span` from the start in `q0, v0, a0` on the held branches `frozen` into
+    /// `q, v`, with `a` the held right-hand side at the end (stage-type, at `tau_end`); marks
+    /// in `changed` every element whose natural branch differs from the held one at a stage
+    /// or at the end, and returns whether any does.
     fn held_step<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
-        tau: f64,
-        h: f64,
+        span: StepSpan,
         tau_end: f64,
         q: &mut [f64],
         v: &mut [f64],
@@ -256,9 +264,7 @@ impl EventRk {
                 sys.rhs_frozen(s, x, y, z, frozen);
                 watch(sys);
             },
-            tau,
-            tau + h,
-            h,
+            span,
             (&self.q0, &self.v0, &self.a0),
             q,
             v,
@@ -267,16 +273,14 @@ impl EventRk {
         watch(sys)
     }
 
-    /// Redoes the step from the start state in `q0, v0, a0` (branches `modes`) to `tb` with
-    /// the events located; leaves the end state in `q, v`. True when the last part ended on
-    /// the branches it was integrated with, so that its end evaluation (in `a`) is the natural
-    /// one.
-    #[allow(clippy::too_many_arguments)]
+    /// Redoes the step `[ta, tb]` from the start state in `q0, v0, a0` (branches `modes`)
+    /// with the events located; leaves the end state in `q, v`. True when the last part ended
+    /// on the branches it was integrated with, so that its end evaluation (in `a`) is the
+    /// natural one.
     fn resolve<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
-        ta: f64,
-        tb: f64,
+        (ta, tb): (f64, f64),
         q: &mut Vec<f64>,
         v: &mut Vec<f64>,
         a: &mut [f64],
@@ -292,9 +296,11 @@ impl EventRk {
                 self.stats.exhausted += 1;
                 self.stages.step_into(
                     &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| sys.rhs(s, x, y, z),
-                    t,
-                    tb,
-                    h,
+                    StepSpan {
+                        tau: t,
+                        t_end: tb,
+                        h,
+                    },
                     (&self.q0, &self.v0, &self.a0),
                     q,
                     v,
@@ -308,9 +314,11 @@ impl EventRk {
                 &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| {
                     sys.rhs_frozen(s, x, y, z, frozen)
                 },
-                t,
-                tb,
-                h,
+                StepSpan {
+                    tau: t,
+                    t_end: tb,
+                    h,
+                },
                 (&self.q0, &self.v0, &self.a0),
                 q,
                 v,
@@ -332,9 +340,11 @@ impl EventRk {
                     &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| {
                         sys.rhs_frozen(s, x, y, z, frozen)
                     },
-                    t,
-                    ts,
-                    hs,
+                    StepSpan {
+                        tau: t,
+                        t_end: ts,
+                        h: hs,
+                    },
                     (&self.q0, &self.v0, &self.a0),
                     q,
                     v,
@@ -358,7 +368,6 @@ impl EventRk {
     /// with the held right-hand side `a`): every element marked in `changed` is integrated
     /// with its partner as a [`Group`] in the coordinates of their rows, and the response to
     /// their force impulses is added to `q, v`.
-    #[allow(clippy::too_many_arguments)]
     fn local_correct<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
@@ -378,33 +387,13 @@ impl EventRk {
             if !self.changed[i] || done[i] != 0 {
                 continue;
             }
-            gr.idx[0] = i;
-            gr.len = 1;
-            if let Some(j) = sys.element_partner(i) {
-                gr.idx[1] = j;
-                gr.len = 2;
-            }
-            for x in 0..gr.len {
-                let e = gr.idx[x];
-                done[e] = 1;
-                gr.ends[x] = [
-                    sys.element_projection(e, &self.q0),
-                    sys.element_projection(e, &self.v0),
-                    sys.element_projection(e, &self.a0),
-                    sys.element_projection(e, q),
-                    sys.element_projection(e, v),
-                    sys.element_projection(e, a),
-                ];
-                for y in 0..gr.len {
-                    gr.w[x][y] = sys.element_mobility(e, gr.idx[y]);
-                }
-                gr.consts[x] = sys.element_terms(e, ta);
-                gr.held[x] = self.frozen[e];
-                gr.branch[x] = self.frozen[e];
-                gr.p1[x] = 0.0;
-                gr.p2[x] = 0.0;
-            }
-            gr.node_valid = [false; LOCAL_NODES];
+            gr.gather(
+                sys,
+                (i, ta),
+                [&self.q0, &self.v0, &self.a0, q, v, a],
+                &self.frozen,
+                done,
+            );
             gr.integrate(
                 sys,
                 ta,
@@ -412,9 +401,7 @@ impl EventRk {
                 &mut self.stats,
                 (&mut self.event_times, &mut self.event_count),
             );
-            for x in 0..gr.len {
-                sys.apply_element_impulse(gr.idx[x], gr.p1[x], gr.p2[x], q, v);
-            }
+            gr.apply_impulses(sys, q, v);
             elements += gr.len;
         }
         self.stats.local_corrections += 1;
@@ -423,7 +410,6 @@ impl EventRk {
 
     /// Interpolates the frozen step `[ta, tb]` (start in `q0, v0, a0`, end in `q1, v1, a1`)
     /// at `t` into `qi, vi` (cubic Hermite of q with v, and of v with a).
-    #[allow(clippy::too_many_arguments)]
     fn interpolate(
         qi: &mut [f64],
         vi: &mut [f64],
@@ -475,7 +461,6 @@ impl EventRk {
     /// the frozen step's end (`end_modes`) differs from the frozen one, on the interpolant of
     /// that step (end state `q1, v1, a1`); sets `next` to the branches after it. `None` when
     /// no switching function changes sign on the interpolant.
-    #[allow(clippy::too_many_arguments)]
     fn locate_earliest<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
@@ -487,7 +472,38 @@ impl EventRk {
     ) -> Option<f64> {
         let m = self.frozen.len();
         let hs = tb - ta;
-        // switching functions at both ends (one time-only evaluation per end)
+        self.switching_at_ends(sys, (ta, tb), q1, v1);
+        let mut best = if self.root[..m].contains(&ta) {
+            ta
+        } else {
+            f64::INFINITY
+        };
+        while let Some(i) = self.next_candidate(ta, hs) {
+            let root = self.locate_root(sys, i, (ta, tb), best, (q1, v1, a1));
+            self.root[i] = root;
+            best = best.min(root);
+        }
+        if !best.is_finite() {
+            return None;
+        }
+        self.switch_simultaneous(best, hs);
+        Some(best)
+    }
+
+    /// Stage 1 of [`EventRk::locate_earliest`]: for every element whose branch changed over
+    /// the frozen step `[ta, tb]` (end state `q1, v1`), its switching function at both ends
+    /// (`g_lo`, `g_hi`) and its branch at the end (`target`); an element already on (or
+    /// past) its surface at the start switches there (`root = ta`), the others' roots are
+    /// unknown (NaN).
+    fn switching_at_ends<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        (ta, tb): (f64, f64),
+        q1: &[f64],
+        v1: &[f64],
+    ) {
+        let m = self.frozen.len();
+        // one time-only evaluation per end
         for i in 0..m {
             self.root[i] = f64::NAN;
             if self.end_modes[i] != self.frozen[i] {
@@ -511,83 +527,73 @@ impl EventRk {
                 }
             }
         }
-        let mut best = if self.root[..m].contains(&ta) {
-            ta
-        } else {
-            f64::INFINITY
-        };
-        // candidates by their linear root estimate, earliest first
-        loop {
-            let mut pick = None;
-            let mut est_min = f64::INFINITY;
-            for i in 0..m {
-                if self.end_modes[i] == self.frozen[i] || !self.root[i].is_nan() {
-                    continue;
-                }
-                if self.g_hi[i].is_nan() || self.g_hi[i] > 0.0 {
-                    // no sign change on the interpolant (a branch change by round-off at
-                    // the surface): not located
-                    self.root[i] = f64::INFINITY;
-                    continue;
-                }
-                let (gl, gh) = (self.g_lo[i], self.g_hi[i]);
-                let est = ta + hs * gl / (gl - gh);
-                if est < est_min {
-                    est_min = est;
-                    pick = Some(i);
-                }
+    }
+
+    /// Stage 2: the unlocated element with the earliest linear root estimate on the step
+    /// (from `ta`, of size `hs`), or `None` when none is left. Elements without a sign change
+    /// on the interpolant (a branch change by round-off at the surface) are not located
+    /// (`root = ∞`).
+    fn next_candidate(&mut self, ta: f64, hs: f64) -> Option<usize> {
+        let m = self.frozen.len();
+        let mut pick = None;
+        let mut est_min = f64::INFINITY;
+        for i in 0..m {
+            if self.end_modes[i] == self.frozen[i] || !self.root[i].is_nan() {
+                continue;
             }
-            let Some(i) = pick else { break };
-            let mode = self.frozen[i];
-            // bracket [ta, hi]: up to the earliest root so far (plus the simultaneity margin)
-            let (mut lo, mut glo) = (ta, self.g_lo[i]);
-            let (mut hi, mut ghi, mut thi) = (tb, self.g_hi[i], self.target[i]);
-            if best.is_finite() {
-                let t = (best + SIMULTANEOUS_EVENT_FRACTION * hs).min(tb);
-                let (g, md) =
-                    self.switching_on_interpolant(sys, i, mode, (ta, tb), t, (q1, v1, a1));
-                if g > 0.0 {
-                    self.root[i] = f64::INFINITY;
-                    continue;
-                }
-                (hi, ghi, thi) = (t, g, md);
+            if self.g_hi[i].is_nan() || self.g_hi[i] > 0.0 {
+                self.root[i] = f64::INFINITY;
+                continue;
             }
-            // Illinois: regula falsi halving the retained end's value when one end repeats
-            let mut side = 0i8;
-            for _ in 0..60 {
-                if hi - lo <= EVENT_TIME_TOLERANCE * hs || ghi == 0.0 {
-                    break;
-                }
-                let mut t = hi - ghi * (hi - lo) / (ghi - glo);
-                if !(t > lo && t < hi) {
-                    t = 0.5 * (lo + hi);
-                }
-                let (g, md) =
-                    self.switching_on_interpolant(sys, i, mode, (ta, tb), t, (q1, v1, a1));
-                if g > 0.0 {
-                    (lo, glo) = (t, g);
-                    if side == -1 {
-                        ghi *= 0.5;
-                    }
-                    side = -1;
-                } else {
-                    (hi, ghi, thi) = (t, g, md);
-                    if side == 1 {
-                        glo *= 0.5;
-                    }
-                    side = 1;
-                }
+            let (gl, gh) = (self.g_lo[i], self.g_hi[i]);
+            let est = ta + hs * gl / (gl - gh);
+            if est < est_min {
+                est_min = est;
+                pick = Some(i);
             }
-            self.root[i] = hi;
-            if thi != mode {
-                // else the switching function rounds to zero at hi: the branch at the end
-                self.target[i] = thi;
-            }
-            best = best.min(hi);
         }
-        if !best.is_finite() {
-            return None;
+        pick
+    }
+
+    /// Stage 3: the switching time of element `i` on the interpolant of the frozen step
+    /// `[ta, tb]` (end state `end`), bracketed up to the earliest root so far (`best`, plus
+    /// the simultaneity margin), by regula falsi with the Illinois modification to
+    /// [`EVENT_TIME_TOLERANCE`] of the step; `∞` when it does not switch before `best`.
+    /// Updates the element's `target` to its branch at the root.
+    fn locate_root<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        i: usize,
+        (ta, tb): (f64, f64),
+        best: f64,
+        end: (&[f64], &[f64], &[f64]),
+    ) -> f64 {
+        let hs = tb - ta;
+        let mode = self.frozen[i];
+        let lo = (ta, self.g_lo[i]);
+        let mut hi = (tb, self.g_hi[i], self.target[i]);
+        if best.is_finite() {
+            let t = (best + SIMULTANEOUS_EVENT_FRACTION * hs).min(tb);
+            let (g, md) = self.switching_on_interpolant(sys, i, mode, (ta, tb), t, end);
+            if g > 0.0 {
+                return f64::INFINITY;
+            }
+            hi = (t, g, md);
         }
+        let (root, thi) = illinois(lo, hi, EVENT_TIME_TOLERANCE * hs, |t| {
+            self.switching_on_interpolant(sys, i, mode, (ta, tb), t, end)
+        });
+        if thi != mode {
+            // else the switching function rounds to zero at the root: the branch at the end
+            self.target[i] = thi;
+        }
+        root
+    }
+
+    /// Stage 4: `next` from the frozen branches with every element switching within the
+    /// simultaneity margin of the earliest root `best` (step size `hs`) on its target.
+    fn switch_simultaneous(&mut self, best: f64, hs: f64) {
+        let m = self.frozen.len();
         let tol = SIMULTANEOUS_EVENT_FRACTION * hs;
         self.next.copy_from_slice(&self.frozen);
         for i in 0..m {
@@ -596,6 +602,5 @@ impl EventRk {
                 self.stats.switches += 1;
             }
         }
-        Some(best)
     }
 }

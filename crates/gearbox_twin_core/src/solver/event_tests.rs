@@ -38,14 +38,7 @@ impl SwitchedSystem for Bouncer {
     fn modes(&self, out: &mut [Mode]) {
         out[0] = (self.last_force > 0.0) as Mode;
     }
-    fn switching(
-        &mut self,
-        _i: usize,
-        mode: Mode,
-        _t: f64,
-        q: &[f64],
-        v: &[f64],
-    ) -> (f64, Mode) {
+    fn switching(&mut self, _i: usize, mode: Mode, _t: f64, q: &[f64], v: &[f64]) -> (f64, Mode) {
         let g = q[0].min(self.raw(q[0], v[0]) / self.k);
         let natural = (g > 0.0) as Mode;
         (if mode == 1 { g } else { -g }, natural)

@@ -2,6 +2,18 @@
 
 use super::{MAX_STAGES, Tableau};
 
+/// The times of one step of [`FixedRk::step_into`]: from `tau` to `t_end`, of size `h`
+/// (`t_end` is `tau + h` to round-off, on the caller's time grid).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSpan {
+    /// Start time.
+    pub tau: f64,
+    /// End time (where the stages with `c_i = 1` are evaluated).
+    pub t_end: f64,
+    /// Step size.
+    pub h: f64,
+}
+
 /// Scratch buffers of a fixed-step explicit Runge–Kutta method ([`Tableau`]).
 #[derive(Debug, Clone)]
 pub struct FixedRk {
@@ -33,22 +45,20 @@ impl FixedRk {
         &self.tableau
     }
 
-    /// One step of size `h` from `start = (q0, v0, a0)` at `tau` (with `a0` the right-hand
-    /// side there) into `q`, `v`. Stage `i` is evaluated at `tau + c_i h`, or at `t_end` (the
-    /// caller's time grid) where `c_i = 1`. No allocation.
-    #[allow(clippy::too_many_arguments)]
+    /// One step `span` (of size `h` from `tau`) from `start = (q0, v0, a0)` (with `a0` the
+    /// right-hand side there) into `q`, `v`. Stage `i` is evaluated at `tau + c_i h`, or at
+    /// `t_end` (the caller's time grid) where `c_i = 1`. No allocation.
     pub fn step_into<F>(
         &mut self,
         f: &mut F,
-        tau: f64,
-        t_end: f64,
-        h: f64,
+        span: StepSpan,
         start: (&[f64], &[f64], &[f64]),
         q: &mut [f64],
         v: &mut [f64],
     ) where
         F: FnMut(f64, &[f64], &[f64], &mut [f64]),
     {
+        let StepSpan { tau, t_end, h } = span;
         let (q0, v0, a0) = start;
         let n = q0.len();
         let tab = self.tableau;

@@ -1,13 +1,14 @@
 //! The local correction of [`EventRk`](super::EventRk): the impulses of a group of switching
 //! elements integrated in the coordinates of their rows.
 
-use super::{ElementTerms, EventStats, Mode, SwitchedSystem};
+use super::root::illinois;
 use super::{EVENT_TIME_TOLERANCE, MAX_SPLITS_PER_STEP, SIMULTANEOUS_EVENT_FRACTION};
+use super::{ElementTerms, EventStats, Mode, SwitchedSystem};
 
 /// Sub-steps of the local correction per step (classic RK4 on the element impulses).
 pub const LOCAL_SUBSTEPS: usize = 4;
 /// Local time grid points per step: the sub-step ends and midpoints.
-pub(super) const LOCAL_NODES: usize = 2 * LOCAL_SUBSTEPS + 1;
+const LOCAL_NODES: usize = 2 * LOCAL_SUBSTEPS + 1;
 /// Located local switches per group and step before the rest is integrated without
 /// location.
 const MAX_LOCAL_SPLITS: usize = 32;
@@ -24,24 +25,24 @@ type Kt = [[f64; 2]; MAX_GROUP];
 #[derive(Debug, Clone, Default)]
 pub(super) struct Group {
     /// Element indices.
-    pub(super) idx: [usize; MAX_GROUP],
+    idx: [usize; MAX_GROUP],
     pub(super) len: usize,
     /// Mobility `W_ab = r_a M⁻¹ r_bᵀ` within the group.
-    pub(super) w: [[f64; MAX_GROUP]; MAX_GROUP],
+    w: [[f64; MAX_GROUP]; MAX_GROUP],
     /// Row projections of the held step's ends: `r·q0, r·v0, r·a0, r·q1, r·v1, r·a1`.
-    pub(super) ends: [[f64; 6]; MAX_GROUP],
+    ends: [[f64; 6]; MAX_GROUP],
     /// The constant terms of each element (clearances, damping, mean stiffness).
-    pub(super) consts: [ElementTerms; MAX_GROUP],
+    consts: [ElementTerms; MAX_GROUP],
     /// Held (pre-event) branch and current local branch of each element.
-    pub(super) held: [Mode; MAX_GROUP],
-    pub(super) branch: [Mode; MAX_GROUP],
+    held: [Mode; MAX_GROUP],
+    branch: [Mode; MAX_GROUP],
     /// `(k, e)` and their rates at the local nodes (cached; `node_valid` flags).
-    pub(super) terms: [Kt; LOCAL_NODES],
-    pub(super) rates: [Kt; LOCAL_NODES],
-    pub(super) node_valid: [bool; LOCAL_NODES],
+    terms: [Kt; LOCAL_NODES],
+    rates: [Kt; LOCAL_NODES],
+    node_valid: [bool; LOCAL_NODES],
     /// Impulses `P1 = ∫ΔF`, `P2 = ∫ P1` (so `ζ = −W P2`, `ζ̇ = −W P1`).
-    pub(super) p1: Gv,
-    pub(super) p2: Gv,
+    p1: Gv,
+    p2: Gv,
 }
 
 /// One part `[s0, s1]` (fractions of the step) of the local integration: the impulses and
@@ -53,6 +54,18 @@ struct Part {
     d0: Gv,
     p_end: (Gv, Gv),
     d1: Gv,
+}
+
+/// What [`Group::locate`] looks for: the switch of element `x`, whose switching function
+/// is `g_end ≤ 0` at the part's end, no later than `limit`.
+#[derive(Debug, Clone, Copy)]
+struct Search {
+    x: usize,
+    g_end: f64,
+    limit: f64,
+    /// The element switched at the part's start (its function is zero there to round-off;
+    /// the root sought is a later one).
+    fresh: bool,
 }
 
 /// Cubic Hermite basis at `s ∈ [0, 1]` of an interval of length `h`:
@@ -71,6 +84,54 @@ fn hermite(s: f64, h: f64) -> [f64; 4] {
 // the loops run over parallel per-element arrays of the group
 #[allow(clippy::needless_range_loop)]
 impl Group {
+    /// Sets the group up for switching element `i` (with its partner, if any) at the start
+    /// `ta` of a held step: their row projections of the step's ends (`states`: `q0, v0, a0`
+    /// at the start, `q1, v1, a1` at the end), mobilities, constant terms and held branches
+    /// (`frozen`), the impulses zero and no node evaluated. Marks the members in `done`.
+    pub(super) fn gather<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        (i, ta): (usize, f64),
+        states: [&[f64]; 6],
+        frozen: &[Mode],
+        done: &mut [Mode],
+    ) {
+        self.idx[0] = i;
+        self.len = 1;
+        if let Some(j) = sys.element_partner(i) {
+            self.idx[1] = j;
+            self.len = 2;
+        }
+        for x in 0..self.len {
+            let e = self.idx[x];
+            done[e] = 1;
+            self.ends[x] = [
+                sys.element_projection(e, states[0]),
+                sys.element_projection(e, states[1]),
+                sys.element_projection(e, states[2]),
+                sys.element_projection(e, states[3]),
+                sys.element_projection(e, states[4]),
+                sys.element_projection(e, states[5]),
+            ];
+            for y in 0..self.len {
+                self.w[x][y] = sys.element_mobility(e, self.idx[y]);
+            }
+            self.consts[x] = sys.element_terms(e, ta);
+            self.held[x] = frozen[e];
+            self.branch[x] = frozen[e];
+            self.p1[x] = 0.0;
+            self.p2[x] = 0.0;
+        }
+        self.node_valid = [false; LOCAL_NODES];
+    }
+
+    /// Adds the response to the group's impulses to the state `q, v`.
+    pub(super) fn apply_impulses<S: SwitchedSystem>(&self, sys: &S, q: &mut [f64], v: &mut [f64]) {
+        for x in 0..self.len {
+            sys.apply_element_impulse(self.idx[x], self.p1[x], self.p2[x], q, v);
+        }
+    }
+
     /// The time terms of the group at the fraction `s` of the step `[ta, ta + h]`: evaluated
     /// (and cached) at the local nodes, between them the cubic Hermite of the node values and
     /// rates (nodes `h / 8` apart: for a harmonic of the mesh frequency at `ωh = 0.88` the
@@ -209,23 +270,23 @@ impl Group {
         (o1, o2)
     }
 
-    /// The switching time of element `x` in `part` (its function `g_end ≤ 0` at the part's
-    /// end), at most `limit`, by regula falsi with the Illinois modification on the part's
-    /// cubic Hermite interpolant of the impulses, to [`EVENT_TIME_TOLERANCE`] of the step.
-    /// `fresh`: the element switched at the part's start (its function is zero there to
-    /// round-off; the root sought is a later one).
-    #[allow(clippy::too_many_arguments)]
+    /// The switching time of `search.x` in `part`, at most `search.limit`, by regula falsi
+    /// with the Illinois modification on the part's cubic Hermite interpolant of the
+    /// impulses, to [`EVENT_TIME_TOLERANCE`] of the step ([`Search`]).
     fn locate<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
         ta: f64,
         h: f64,
-        x: usize,
         part: &Part,
-        g_end: f64,
-        limit: f64,
-        fresh: bool,
+        search: Search,
     ) -> f64 {
+        let Search {
+            x,
+            g_end,
+            limit,
+            fresh,
+        } = search;
         let len = part.s1 - part.s0;
         let hp = len * h;
         let eval = |gr: &mut Group, sys: &mut S, s: f64| {
@@ -244,7 +305,7 @@ impl Group {
             gr.switching(&kt, x, s, h, &p1, &p2).0
         };
         let t0 = self.terms_at(sys, ta, h, part.s0);
-        let (mut lo, mut glo) = (
+        let (lo, mut glo) = (
             part.s0,
             self.switching(&t0, x, part.s0, h, &part.p.0, &part.p.1).0,
         );
@@ -262,31 +323,10 @@ impl Group {
             }
             glo = f64::MIN_POSITIVE;
         }
-        let mut side = 0i8;
-        for _ in 0..60 {
-            if hi - lo <= EVENT_TIME_TOLERANCE || ghi == 0.0 {
-                break;
-            }
-            let mut s = hi - ghi * (hi - lo) / (ghi - glo);
-            if !(s > lo && s < hi) {
-                s = 0.5 * (lo + hi);
-            }
-            let g = eval(self, sys, s);
-            if g > 0.0 {
-                (lo, glo) = (s, g);
-                if side == -1 {
-                    ghi *= 0.5;
-                }
-                side = -1;
-            } else {
-                (hi, ghi) = (s, g);
-                if side == 1 {
-                    glo *= 0.5;
-                }
-                side = 1;
-            }
-        }
-        hi
+        illinois((lo, glo), (hi, ghi, ()), EVENT_TIME_TOLERANCE, |s| {
+            (eval(self, sys, s), ())
+        })
+        .0
     }
 
     /// Integrates the group's local equations over the step (`ta`, `h`) with the switches
@@ -366,7 +406,13 @@ impl Group {
                     if target[x] == self.branch[x] {
                         continue;
                     }
-                    let r = self.locate(sys, ta, h, x, &part, g_end[x], best, fresh[x]);
+                    let search = Search {
+                        x,
+                        g_end: g_end[x],
+                        limit: best,
+                        fresh: fresh[x],
+                    };
+                    let r = self.locate(sys, ta, h, &part, search);
                     root[x] = r;
                     best = best.min(r);
                 }

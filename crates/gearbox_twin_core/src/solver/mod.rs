@@ -17,6 +17,7 @@ mod dopri5;
 mod event;
 mod fixed;
 mod local;
+mod root;
 mod switched;
 mod tableau;
 
@@ -24,7 +25,7 @@ pub use dopri5::{AdaptiveStats, Dopri5, StepTooSmall};
 pub use event::{
     EVENT_TIME_TOLERANCE, EventRk, EventStats, MAX_SPLITS_PER_STEP, SIMULTANEOUS_EVENT_FRACTION,
 };
-pub use fixed::FixedRk;
+pub use fixed::{FixedRk, StepSpan};
 pub use local::{LOCAL_SUBSTEPS, MAX_GROUP};
 pub use switched::{ElementTerms, Mode, SwitchedSystem};
 pub use tableau::{MAX_STAGES, MERSON, RK4, Tableau};

@@ -18,7 +18,12 @@ fn fixed_step_methods_are_fourth_order_on_the_harmonic_oscillator() {
             for k in 0..steps {
                 let (q0, v0) = (q.clone(), v.clone());
                 let t = k as f64 * h;
-                rk.step_into(&mut f, t, t + h, h, (&q0, &v0, &a), &mut q, &mut v);
+                let span = StepSpan {
+                    tau: t,
+                    t_end: t + h,
+                    h,
+                };
+                rk.step_into(&mut f, span, (&q0, &v0, &a), &mut q, &mut v);
                 f(0.0, &q, &v, &mut a);
             }
             (q[0] - (w * 0.125).cos()).abs()
@@ -50,7 +55,12 @@ fn merson_is_fourth_order_on_a_nonlinear_oscillator() {
         for k in 0..steps {
             let (q0, v0) = (q.clone(), v.clone());
             let t = k as f64 * h;
-            rk.step_into(&mut f, t, t + h, h, (&q0, &v0, &a), &mut q, &mut v);
+            let span = StepSpan {
+                tau: t,
+                t_end: t + h,
+                h,
+            };
+            rk.step_into(&mut f, span, (&q0, &v0, &a), &mut q, &mut v);
             f(0.0, &q, &v, &mut a);
         }
         q[0]
@@ -122,9 +132,8 @@ fn tableaux_satisfy_the_fourth_order_conditions() {
 fn dopri5_meets_its_tolerance_on_a_damped_oscillator() {
     // q̈ + 2ζω q̇ + ω² q = 0, q(0)=1, v(0)=0: closed form
     let (w, z) = (50.0f64, 0.05f64);
-    let mut f = |_t: f64, q: &[f64], v: &[f64], a: &mut [f64]| {
-        a[0] = -2.0 * z * w * v[0] - w * w * q[0]
-    };
+    let mut f =
+        |_t: f64, q: &[f64], v: &[f64], a: &mut [f64]| a[0] = -2.0 * z * w * v[0] - w * w * q[0];
     let mut d = Dopri5::new(1, 1e-10, 1e-4);
     let (mut q, mut v) = (vec![1.0], vec![0.0]);
     d.integrate(&mut f, 0.0, 1.0, &mut q, &mut v).unwrap();
