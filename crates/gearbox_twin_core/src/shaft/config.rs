@@ -364,12 +364,56 @@ impl ShaftLineConfig {
     /// and the broken rule.
     pub fn validate(&self) -> Result<ShaftLine, ShaftError> {
         let base = self.material.validate("material")?;
+        let mesh = self.mesh(base)?;
+        let disks = self
+            .disks
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                d.validate(
+                    i,
+                    mesh.node_of(format!("disks[{i}].station"), d.station)?,
+                    &base,
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let bearings = self
+            .bearings
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                b.validate(
+                    i,
+                    mesh.node_of(format!("bearings[{i}].station"), b.station)?,
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let fixed_dofs = self.fixed_dofs(&mesh)?;
+        self.validate_damping_and_analysis()?;
+        debug_assert_eq!(mesh.station_nodes.len(), self.segments.len() + 1);
+        Ok(ShaftLine {
+            elements: mesh.elements,
+            node_z_m: mesh.node_z_m,
+            station_nodes: mesh.station_nodes,
+            disks,
+            bearings,
+            fixed_dofs,
+            rayleigh: self.rayleigh,
+            analysis: self.analysis,
+        })
+    }
+
+    /// The segments, validated and subdivided into the finite-element mesh (`base`: the
+    /// material of segments without their own).
+    fn mesh(&self, base: Material) -> Result<ShaftMesh, ShaftError> {
         if self.segments.is_empty() {
             return Err(invalid("segments", "[]", "needs at least one segment"));
         }
-        let mut elements = Vec::new();
-        let mut node_z_m = vec![0.0];
-        let mut station_nodes = vec![0];
+        let mut mesh = ShaftMesh {
+            elements: Vec::new(),
+            node_z_m: vec![0.0],
+            station_nodes: vec![0],
+        };
         for (i, s) in self.segments.iter().enumerate() {
             let p = |f: &str| format!("segments[{i}].{f}");
             let len = positive(|| p("length_m"), s.length_m)?;
@@ -398,122 +442,21 @@ impl ShaftLineConfig {
             if let Some(k) = s.shear_coefficient {
                 el.shear_coefficient = positive(|| p("shear_coefficient"), k)?;
             }
-            let z0 = node_z_m.last().copied().unwrap_or(0.0);
+            let z0 = mesh.node_z_m.last().copied().unwrap_or(0.0);
             for k in 0..s.subdivisions {
-                elements.push(el);
-                node_z_m.push(z0 + le * (k + 1) as f64);
+                mesh.elements.push(el);
+                mesh.node_z_m.push(z0 + le * (k + 1) as f64);
             }
-            station_nodes.push(elements.len());
+            mesh.station_nodes.push(mesh.elements.len());
         }
-        let n_stations = station_nodes.len();
-        let node_of = |field: String, st: usize| -> Result<usize, ShaftError> {
-            station_nodes
-                .get(st)
-                .copied()
-                .ok_or_else(|| invalid(field, st, "station index beyond the last station"))
-        };
+        Ok(mesh)
+    }
 
-        let mut disks = Vec::new();
-        for (i, d) in self.disks.iter().enumerate() {
-            let p = |f: &str| format!("disks[{i}].{f}");
-            let node = node_of(p("station"), d.station)?;
-            let direct = d.mass_kg.is_some()
-                || d.polar_inertia_kg_m2.is_some()
-                || d.diametral_inertia_kg_m2.is_some();
-            let geometric = d.outer_diameter_m.is_some() || d.width_m.is_some();
-            let disk = match (direct, geometric) {
-                (true, true) => {
-                    return Err(invalid(
-                        p("mass_kg"),
-                        "given with outer_diameter_m/width_m",
-                        "give either mass and inertias or geometry, not both",
-                    ));
-                }
-                (false, false) => {
-                    return Err(invalid(
-                        p("mass_kg"),
-                        "missing",
-                        "give mass_kg/polar_inertia_kg_m2/diametral_inertia_kg_m2 or outer_diameter_m/width_m",
-                    ));
-                }
-                (true, false) => {
-                    if d.inner_diameter_m.is_some() || d.density_kg_m3.is_some() {
-                        return Err(invalid(
-                            p("inner_diameter_m"),
-                            "given",
-                            "geometry fields are not allowed with the direct form",
-                        ));
-                    }
-                    Disk {
-                        node,
-                        mass_kg: non_negative(|| p("mass_kg"), d.mass_kg.unwrap_or(0.0))?,
-                        polar_inertia_kg_m2: non_negative(
-                            || p("polar_inertia_kg_m2"),
-                            d.polar_inertia_kg_m2.unwrap_or(0.0),
-                        )?,
-                        diametral_inertia_kg_m2: non_negative(
-                            || p("diametral_inertia_kg_m2"),
-                            d.diametral_inertia_kg_m2.unwrap_or(0.0),
-                        )?,
-                    }
-                }
-                (false, true) => {
-                    let od = positive(
-                        || p("outer_diameter_m"),
-                        d.outer_diameter_m.unwrap_or(f64::NAN),
-                    )?;
-                    let w = positive(|| p("width_m"), d.width_m.unwrap_or(f64::NAN))?;
-                    let id =
-                        non_negative(|| p("inner_diameter_m"), d.inner_diameter_m.unwrap_or(0.0))?;
-                    if id >= od {
-                        return Err(invalid(
-                            p("inner_diameter_m"),
-                            id,
-                            "must be < outer_diameter_m",
-                        ));
-                    }
-                    let rho = non_negative(
-                        || p("density_kg_m3"),
-                        d.density_kg_m3.unwrap_or(base.density_kg_m3),
-                    )?;
-                    Disk::from_geometry(node, 0.5 * od, 0.5 * id, w, rho)
-                }
-            };
-            disks.push(disk);
-        }
-
-        let mut bearings = Vec::new();
-        for (i, b) in self.bearings.iter().enumerate() {
-            let p = |f: &str| format!("bearings[{i}].{f}");
-            let node = node_of(p("station"), b.station)?;
-            for (name, v) in [
-                ("kxx_n_per_m", b.kxx_n_per_m),
-                ("kyy_n_per_m", b.kyy_n_per_m),
-                ("kzz_n_per_m", b.kzz_n_per_m),
-                ("k_tilt_n_m_per_rad", b.k_tilt_n_m_per_rad),
-                ("k_torsion_n_m_per_rad", b.k_torsion_n_m_per_rad),
-                ("cxx_n_s_per_m", b.cxx_n_s_per_m),
-                ("cyy_n_s_per_m", b.cyy_n_s_per_m),
-                ("czz_n_s_per_m", b.czz_n_s_per_m),
-                ("c_tilt_n_m_s_per_rad", b.c_tilt_n_m_s_per_rad),
-                ("c_torsion_n_m_s_per_rad", b.c_torsion_n_m_s_per_rad),
-            ] {
-                non_negative(|| p(name), v)?;
-            }
-            for (name, v) in [
-                ("kxy_n_per_m", b.kxy_n_per_m),
-                ("kyx_n_per_m", b.kyx_n_per_m),
-                ("cxy_n_s_per_m", b.cxy_n_s_per_m),
-                ("cyx_n_s_per_m", b.cyx_n_s_per_m),
-            ] {
-                finite(|| p(name), v)?;
-            }
-            bearings.push(Bearing::from_config(node, b));
-        }
-
+    /// The constrained DOFs, sorted and without repeats.
+    fn fixed_dofs(&self, mesh: &ShaftMesh) -> Result<Vec<usize>, ShaftError> {
         let mut fixed_dofs = Vec::new();
         for (i, c) in self.constraints.iter().enumerate() {
-            let node = node_of(format!("constraints[{i}].station"), c.station)?;
+            let node = mesh.node_of(format!("constraints[{i}].station"), c.station)?;
             if c.dofs.is_empty() {
                 return Err(invalid(
                     format!("constraints[{i}].dofs"),
@@ -529,7 +472,11 @@ impl ShaftLineConfig {
         }
         fixed_dofs.sort_unstable();
         fixed_dofs.dedup();
+        Ok(fixed_dofs)
+    }
 
+    /// The Rayleigh damping coefficients and the modal analysis settings.
+    fn validate_damping_and_analysis(&self) -> Result<(), ShaftError> {
         let r = self.rayleigh;
         non_negative(|| "rayleigh.alpha_per_s".into(), r.alpha_per_s)?;
         non_negative(|| "rayleigh.beta_s".into(), r.beta_s)?;
@@ -541,17 +488,123 @@ impl ShaftLineConfig {
         if a.max_modes == Some(0) {
             return Err(invalid("analysis.max_modes", 0, "must be >= 1"));
         }
-        debug_assert_eq!(n_stations, self.segments.len() + 1);
-        Ok(ShaftLine {
-            elements,
-            node_z_m,
-            station_nodes,
-            disks,
-            bearings,
-            fixed_dofs,
-            rayleigh: r,
-            analysis: a,
-        })
+        Ok(())
+    }
+}
+
+/// The finite-element mesh of the segments: elements, node positions and the node of each
+/// station.
+struct ShaftMesh {
+    elements: Vec<TimoshenkoElement>,
+    node_z_m: Vec<f64>,
+    station_nodes: Vec<usize>,
+}
+
+impl ShaftMesh {
+    /// The node of station `st` (`field` names it in the error).
+    fn node_of(&self, field: String, st: usize) -> Result<usize, ShaftError> {
+        self.station_nodes
+            .get(st)
+            .copied()
+            .ok_or_else(|| invalid(field, st, "station index beyond the last station"))
+    }
+}
+
+impl DiskConfig {
+    /// Validates `disks[i]` at `node`, either in the direct form (mass and inertias) or from
+    /// its geometry (density by default that of `base`).
+    fn validate(&self, i: usize, node: usize, base: &Material) -> Result<Disk, ShaftError> {
+        let d = self;
+        let p = |f: &str| format!("disks[{i}].{f}");
+        let direct = d.mass_kg.is_some()
+            || d.polar_inertia_kg_m2.is_some()
+            || d.diametral_inertia_kg_m2.is_some();
+        let geometric = d.outer_diameter_m.is_some() || d.width_m.is_some();
+        match (direct, geometric) {
+            (true, true) => Err(invalid(
+                p("mass_kg"),
+                "given with outer_diameter_m/width_m",
+                "give either mass and inertias or geometry, not both",
+            )),
+            (false, false) => Err(invalid(
+                p("mass_kg"),
+                "missing",
+                "give mass_kg/polar_inertia_kg_m2/diametral_inertia_kg_m2 or outer_diameter_m/width_m",
+            )),
+            (true, false) => {
+                if d.inner_diameter_m.is_some() || d.density_kg_m3.is_some() {
+                    return Err(invalid(
+                        p("inner_diameter_m"),
+                        "given",
+                        "geometry fields are not allowed with the direct form",
+                    ));
+                }
+                Ok(Disk {
+                    node,
+                    mass_kg: non_negative(|| p("mass_kg"), d.mass_kg.unwrap_or(0.0))?,
+                    polar_inertia_kg_m2: non_negative(
+                        || p("polar_inertia_kg_m2"),
+                        d.polar_inertia_kg_m2.unwrap_or(0.0),
+                    )?,
+                    diametral_inertia_kg_m2: non_negative(
+                        || p("diametral_inertia_kg_m2"),
+                        d.diametral_inertia_kg_m2.unwrap_or(0.0),
+                    )?,
+                })
+            }
+            (false, true) => {
+                let od = positive(
+                    || p("outer_diameter_m"),
+                    d.outer_diameter_m.unwrap_or(f64::NAN),
+                )?;
+                let w = positive(|| p("width_m"), d.width_m.unwrap_or(f64::NAN))?;
+                let id = non_negative(|| p("inner_diameter_m"), d.inner_diameter_m.unwrap_or(0.0))?;
+                if id >= od {
+                    return Err(invalid(
+                        p("inner_diameter_m"),
+                        id,
+                        "must be < outer_diameter_m",
+                    ));
+                }
+                let rho = non_negative(
+                    || p("density_kg_m3"),
+                    d.density_kg_m3.unwrap_or(base.density_kg_m3),
+                )?;
+                Ok(Disk::from_geometry(node, 0.5 * od, 0.5 * id, w, rho))
+            }
+        }
+    }
+}
+
+impl BearingConfig {
+    /// Validates `bearings[i]` at `node`: direct stiffness and damping terms ≥ 0, the
+    /// cross-coupling terms finite.
+    fn validate(&self, i: usize, node: usize) -> Result<Bearing, ShaftError> {
+        let b = self;
+        let p = |f: &str| format!("bearings[{i}].{f}");
+        for (name, v) in [
+            ("kxx_n_per_m", b.kxx_n_per_m),
+            ("kyy_n_per_m", b.kyy_n_per_m),
+            ("kzz_n_per_m", b.kzz_n_per_m),
+            ("k_tilt_n_m_per_rad", b.k_tilt_n_m_per_rad),
+            ("k_torsion_n_m_per_rad", b.k_torsion_n_m_per_rad),
+            ("cxx_n_s_per_m", b.cxx_n_s_per_m),
+            ("cyy_n_s_per_m", b.cyy_n_s_per_m),
+            ("czz_n_s_per_m", b.czz_n_s_per_m),
+            ("c_tilt_n_m_s_per_rad", b.c_tilt_n_m_s_per_rad),
+            ("c_torsion_n_m_s_per_rad", b.c_torsion_n_m_s_per_rad),
+        ] {
+            non_negative(|| p(name), v)?;
+        }
+        for (name, v) in [
+            ("kxy_n_per_m", b.kxy_n_per_m),
+            ("kyx_n_per_m", b.kyx_n_per_m),
+            ("cxy_n_s_per_m", b.cxy_n_s_per_m),
+            ("cyx_n_s_per_m", b.cyx_n_s_per_m),
+        ] {
+            finite(|| p(name), v)?;
+        }
+        Ok(Bearing::from_config(node, b))
     }
 }
 
