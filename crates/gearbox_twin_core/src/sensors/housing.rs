@@ -5,7 +5,7 @@
 use std::f64::consts::{PI, TAU};
 
 use crate::geometry::Arrangement;
-use crate::model::{MeshKind, Model, Row};
+use crate::model::{MeshKind, Model, Row, Support, SupportRow};
 use crate::sample::SampleView;
 
 use super::HousingConfig;
@@ -204,6 +204,168 @@ pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// Where one support's reactions enter the housing: the support's frame (rows `x`, `y`, `z`),
+/// its axial position, its local source and its centre in the carrier frame.
+struct SupportPlacement {
+    frame: [[f64; 3]; 3],
+    axial: f64,
+    source: Option<usize>,
+    centre: [f64; 3],
+}
+
+/// The source of planet `pi` in `sources` (added, with those before it, if missing).
+fn source_mut(sources: &mut Vec<LocalSource>, pi: usize) -> &mut LocalSource {
+    while sources.len() <= pi {
+        sources.push(LocalSource {
+            angle: 0.0,
+            meshes: Vec::new(),
+        });
+    }
+    &mut sources[pi]
+}
+
+/// Where the reactions of support `sup` enter the housing, or `None` when they do not (a
+/// support inside the gear set). A star set's planet bearings are local sources at their
+/// planet's angle (added to `sources`).
+fn support_placement(
+    model: &Model,
+    sup: &Support,
+    star: bool,
+    sources: &mut Vec<LocalSource>,
+) -> Option<SupportPlacement> {
+    let cfg = model.config();
+    let global = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let a = model.geometry().centre_distance_m;
+    let at = |axial: f64| SupportPlacement {
+        frame: global,
+        axial,
+        source: None,
+        centre: [0.0; 3],
+    };
+    if sup.name == "sun_support" {
+        Some(at(cfg.supports.sun.axial_position_m))
+    } else if sup.name == "ring_support" {
+        Some(at(cfg.supports.ring.axial_position_m))
+    } else if sup.name == "carrier_support" {
+        Some(at(cfg.supports.carrier.axial_position_m))
+    } else if star && sup.name.starts_with("planet") && sup.name.contains("_bearing_") {
+        // star: the carrier is the housing's torsion bracket, so planet bearing
+        // reactions enter the housing at the planet's position
+        let pi: usize = sup.name["planet".len()..sup.name.find('_').unwrap()]
+            .parse::<usize>()
+            .unwrap()
+            - 1;
+        let psi = cfg.gears.planet_angles_deg[pi].to_radians();
+        let (s, c) = psi.sin_cos();
+        let axial = if sup.name.ends_with("left") {
+            cfg.supports.planet_bearing_left.axial_position_m
+        } else {
+            cfg.supports.planet_bearing_right.axial_position_m
+        };
+        source_mut(sources, pi).angle = psi;
+        Some(SupportPlacement {
+            frame: [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]],
+            axial,
+            source: Some(pi),
+            centre: [a * c, a * s, 0.0],
+        })
+    } else {
+        None
+    }
+}
+
+/// The housing rows of support `sup` placed at `at` (its force rows and tilt rows; the
+/// torsional row does not enter the housing here).
+fn placed_rows(sup: &Support, srows: &[SupportRow], at: &SupportPlacement) -> Vec<HousingRow> {
+    let mut rows = Vec::new();
+    for (j, lab) in sup.row_labels.iter().enumerate() {
+        let r = &srows[sup.first_row + j];
+        let (k, moment) = match *lab {
+            "x" => (0, false),
+            "y" => (1, false),
+            "z" => (2, false),
+            "rx" => (0, true),
+            "ry" => (1, true),
+            _ => continue, // rz: torsional, not into the housing here
+        };
+        let point = [at.centre[0], at.centre[1], at.centre[2] + at.axial];
+        rows.push(HousingRow {
+            row: r.row,
+            k: r.stiffness,
+            c: r.damping,
+            axis: at.frame[k],
+            point,
+            moment,
+            moment_arm: if moment {
+                at.frame[k]
+            } else {
+                cross(point, at.frame[k])
+            },
+            source: at.source,
+        });
+    }
+    rows
+}
+
+/// The rigid casing on its mounts: one oscillator per casing DOF (x, y, z, tilt x, tilt y,
+/// roll) and the mass or inertia of each.
+fn rigid_casing(h: &HousingConfig, fs: f64) -> ([Sdof; 6], [f64; 6]) {
+    let ms = &h.mount_stiffness;
+    let inertia = [
+        h.mass_kg,
+        h.mass_kg,
+        h.mass_kg,
+        h.diametral_inertia_kg_m2,
+        h.diametral_inertia_kg_m2,
+        h.polar_inertia_kg_m2,
+    ];
+    let rigid = std::array::from_fn(|i| {
+        let f = (ms[i] / inertia[i]).sqrt() / TAU;
+        Sdof::new(f, h.mount_damping_ratio, fs)
+    });
+    (rigid, inertia)
+}
+
+/// `rows` grouped by (window, source) into blocks where a group has enough rows, and the
+/// rest (rows fitting no window or in a small group) left row by row: `(blocks, loose)`.
+fn block_rows(rows: &[HousingRow], n_state: usize) -> (Vec<HousingBlock>, Vec<HousingRow>) {
+    // a block (72 products per pair of windows) pays only for several rows (about 8
+    // products each), the rest stay row by row
+    let mut groups: Vec<(usize, Option<usize>, Vec<HousingRow>)> = Vec::new();
+    let mut loose = Vec::new();
+    for r in rows {
+        let idx = &r.row.idx[..r.row.len];
+        let fits = n_state >= BLOCK_WIDTH && !idx.is_empty();
+        let start = idx.iter().min().map_or(0, |&i| {
+            (i as usize).min(n_state.saturating_sub(BLOCK_WIDTH))
+        });
+        if fits && idx.iter().all(|&i| (i as usize) < start + BLOCK_WIDTH) {
+            match groups.iter_mut().find(|g| g.0 == start && g.1 == r.source) {
+                Some(g) => g.2.push(r.clone()),
+                None => groups.push((start, r.source, vec![r.clone()])),
+            }
+        } else {
+            loose.push(r.clone());
+        }
+    }
+    let mut blocks = Vec::new();
+    for (start, source, members) in groups {
+        if members.len() < MIN_BLOCK_ROWS {
+            loose.extend(members);
+            continue;
+        }
+        let mut b = HousingBlock {
+            start,
+            source,
+            kq: [[0.0; BLOCK_WIDTH]; 6],
+            cv: [[0.0; BLOCK_WIDTH]; 6],
+        };
+        members.iter().for_each(|r| b.add(r));
+        blocks.push(b);
+    }
+    (blocks, loose)
+}
+
 impl HousingPath {
     /// Builds the path for `model` with housing data `h` at sample rate `fs`.
     pub fn new(model: &Model, h: &HousingConfig, fs: f64) -> HousingPath {
@@ -211,77 +373,12 @@ impl HousingPath {
         let star = cfg.gears.arrangement == Arrangement::Star;
         let mut rows = Vec::new();
         let mut sources = Vec::new();
-        let global = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let srows = model.support_rows();
-        let a = model.geometry().centre_distance_m;
         for sup in model.supports() {
-            let (frame, axial, source, centre) = if sup.name == "sun_support" {
-                (global, cfg.supports.sun.axial_position_m, None, [0.0; 3])
-            } else if sup.name == "ring_support" {
-                (global, cfg.supports.ring.axial_position_m, None, [0.0; 3])
-            } else if sup.name == "carrier_support" {
-                (
-                    global,
-                    cfg.supports.carrier.axial_position_m,
-                    None,
-                    [0.0; 3],
-                )
-            } else if star && sup.name.starts_with("planet") && sup.name.contains("_bearing_") {
-                // star: the carrier is the housing's torsion bracket, so planet bearing
-                // reactions enter the housing at the planet's position
-                let pi: usize = sup.name["planet".len()..sup.name.find('_').unwrap()]
-                    .parse::<usize>()
-                    .unwrap()
-                    - 1;
-                let psi = cfg.gears.planet_angles_deg[pi].to_radians();
-                let (s, c) = psi.sin_cos();
-                let axial = if sup.name.ends_with("left") {
-                    cfg.supports.planet_bearing_left.axial_position_m
-                } else {
-                    cfg.supports.planet_bearing_right.axial_position_m
-                };
-                while sources.len() <= pi {
-                    sources.push(LocalSource {
-                        angle: 0.0,
-                        meshes: Vec::new(),
-                    });
-                }
-                sources[pi].angle = psi;
-                (
-                    [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]],
-                    axial,
-                    Some(pi),
-                    [a * c, a * s, 0.0],
-                )
-            } else {
+            let Some(at) = support_placement(model, sup, star, &mut sources) else {
                 continue;
             };
-            for (j, lab) in sup.row_labels.iter().enumerate() {
-                let r = &srows[sup.first_row + j];
-                let (k, moment) = match *lab {
-                    "x" => (0, false),
-                    "y" => (1, false),
-                    "z" => (2, false),
-                    "rx" => (0, true),
-                    "ry" => (1, true),
-                    _ => continue, // rz: torsional, not into the housing here
-                };
-                let point = [centre[0], centre[1], centre[2] + axial];
-                rows.push(HousingRow {
-                    row: r.row,
-                    k: r.stiffness,
-                    c: r.damping,
-                    axis: frame[k],
-                    point,
-                    moment,
-                    moment_arm: if moment {
-                        frame[k]
-                    } else {
-                        cross(point, frame[k])
-                    },
-                    source,
-                });
-            }
+            rows.extend(placed_rows(sup, srows, &at));
         }
         if !star {
             // planetary: the ring is held by the housing; each ring–planet mesh force is
@@ -290,64 +387,13 @@ impl HousingPath {
                 if m.kind != MeshKind::RingPlanet {
                     continue;
                 }
-                while sources.len() <= m.planet {
-                    sources.push(LocalSource {
-                        angle: 0.0,
-                        meshes: Vec::new(),
-                    });
-                }
-                sources[m.planet].angle = cfg.gears.planet_angles_deg[m.planet].to_radians();
-                sources[m.planet].meshes.push(mi);
+                let src = source_mut(&mut sources, m.planet);
+                src.angle = cfg.gears.planet_angles_deg[m.planet].to_radians();
+                src.meshes.push(mi);
             }
         }
-        let ms = &h.mount_stiffness;
-        let inertia = [
-            h.mass_kg,
-            h.mass_kg,
-            h.mass_kg,
-            h.diametral_inertia_kg_m2,
-            h.diametral_inertia_kg_m2,
-            h.polar_inertia_kg_m2,
-        ];
-        let rigid = std::array::from_fn(|i| {
-            let f = (ms[i] / inertia[i]).sqrt() / TAU;
-            Sdof::new(f, h.mount_damping_ratio, fs)
-        });
-        let n_state = model.dof_count();
-        // group the rows by (window, source); a block (72 products per pair of windows)
-        // pays only for several rows (about 8 products each), the rest stay row by row
-        let mut groups: Vec<(usize, Option<usize>, Vec<HousingRow>)> = Vec::new();
-        let mut loose = Vec::new();
-        for r in &rows {
-            let idx = &r.row.idx[..r.row.len];
-            let fits = n_state >= BLOCK_WIDTH && !idx.is_empty();
-            let start = idx.iter().min().map_or(0, |&i| {
-                (i as usize).min(n_state.saturating_sub(BLOCK_WIDTH))
-            });
-            if fits && idx.iter().all(|&i| (i as usize) < start + BLOCK_WIDTH) {
-                match groups.iter_mut().find(|g| g.0 == start && g.1 == r.source) {
-                    Some(g) => g.2.push(r.clone()),
-                    None => groups.push((start, r.source, vec![r.clone()])),
-                }
-            } else {
-                loose.push(r.clone());
-            }
-        }
-        let mut blocks = Vec::new();
-        for (start, source, members) in groups {
-            if members.len() < MIN_BLOCK_ROWS {
-                loose.extend(members);
-                continue;
-            }
-            let mut b = HousingBlock {
-                start,
-                source,
-                kq: [[0.0; BLOCK_WIDTH]; 6],
-                cv: [[0.0; BLOCK_WIDTH]; 6],
-            };
-            members.iter().for_each(|r| b.add(r));
-            blocks.push(b);
-        }
+        let (rigid, inertia) = rigid_casing(h, fs);
+        let (blocks, loose) = block_rows(&rows, model.dof_count());
         let n = sources.len();
         HousingPath {
             blocks,
