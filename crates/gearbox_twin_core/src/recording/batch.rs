@@ -215,7 +215,32 @@ impl<O: From<BatchMessage>> Batcher<O> {
 impl<O: From<BatchMessage>> OutputSink for Batcher<O> {
     fn sample(&mut self, s: &SampleView<'_>) {
         let ns = self.stamp_ns(s.time_s);
-        // Vibration.
+        self.sample_vibration(s, ns);
+        if s.index.is_multiple_of(self.mesh_dec) {
+            self.sample_mesh_forces(s, ns);
+        }
+        if s.index.is_multiple_of(self.js_dec) {
+            self.sample_joint_state(s, ns);
+        }
+        self.sample_features(s, ns);
+        self.sample_load_sharing(s, ns);
+    }
+}
+
+/// `a` wrapped into `(−π, π]` (`rem_euclid` to `[0, 2π)`, then the upper half down by 2π).
+fn wrap_angle(a: f64) -> f64 {
+    let w = a.rem_euclid(std::f64::consts::TAU);
+    if w > std::f64::consts::PI {
+        w - std::f64::consts::TAU
+    } else {
+        w
+    }
+}
+
+/// The stages of [`OutputSink::sample`], one per message type; `ns` is the sample's stamp.
+impl<O: From<BatchMessage>> Batcher<O> {
+    /// Vibration: every sample into the open batch, emitted when full.
+    fn sample_vibration(&mut self, s: &SampleView<'_>, ns: i64) {
         if self.vib.is_none() {
             let nch = self.channel_names.len();
             self.vib = Some(VibrationBatch {
@@ -239,122 +264,135 @@ impl<O: From<BatchMessage>> OutputSink for Batcher<O> {
             let v = self.vib.take().expect("present");
             self.emit_vib(v);
         }
+    }
 
-        // Mesh forces, decimated.
-        if s.index.is_multiple_of(self.mesh_dec) {
-            if self.mesh.is_none() {
-                let nm = self.mesh_names.len();
-                self.mesh = Some(MeshForceBatch {
-                    header: self.header(ns),
-                    sample_rate_hz: self.mesh_rate,
-                    first_sample_index: s.index / self.mesh_dec,
-                    samples_per_mesh: 0,
-                    mesh_names: self.mesh_names.clone(),
-                    force_n: Vec::with_capacity(self.mesh_target * nm),
-                    deflection_m: Vec::with_capacity(self.mesh_target * nm),
-                    contact_state: Vec::with_capacity(self.mesh_target * nm),
-                });
-            }
-            let m = self.mesh.as_mut().expect("created above");
-            if s.mesh_force_n
-                .iter()
-                .chain(s.mesh_deflection_m)
-                .any(|x| !x.is_finite())
-            {
-                self.mesh_bad = true;
-            }
-            m.force_n.extend_from_slice(s.mesh_force_n);
-            m.deflection_m.extend_from_slice(s.mesh_deflection_m);
-            m.contact_state.extend(s.contact.iter().map(|c| *c as u8));
-            m.samples_per_mesh += 1;
-            if m.samples_per_mesh as usize >= self.mesh_target {
-                let m = self.mesh.take().expect("present");
-                self.emit_mesh(m);
-            }
+    /// Mesh forces (at the decimated samples): into the open batch, emitted when full.
+    fn sample_mesh_forces(&mut self, s: &SampleView<'_>, ns: i64) {
+        if self.mesh.is_none() {
+            let nm = self.mesh_names.len();
+            self.mesh = Some(MeshForceBatch {
+                header: self.header(ns),
+                sample_rate_hz: self.mesh_rate,
+                first_sample_index: s.index / self.mesh_dec,
+                samples_per_mesh: 0,
+                mesh_names: self.mesh_names.clone(),
+                force_n: Vec::with_capacity(self.mesh_target * nm),
+                deflection_m: Vec::with_capacity(self.mesh_target * nm),
+                contact_state: Vec::with_capacity(self.mesh_target * nm),
+            });
         }
-
-        // Joint states.
-        if s.index.is_multiple_of(self.js_dec) {
-            let finite = s
-                .spin_angle_rad
-                .iter()
-                .chain(s.spin_speed_rad_s)
-                .all(|x| x.is_finite());
-            if finite {
-                let wrap = |a: f64| {
-                    let w = a.rem_euclid(std::f64::consts::TAU);
-                    if w > std::f64::consts::PI {
-                        w - std::f64::consts::TAU
-                    } else {
-                        w
-                    }
-                };
-                let header = self.header(ns);
-                self.out.push(O::from(BatchMessage::JointState(JointState {
-                    header,
-                    name: self.body_names.clone(),
-                    position: s.spin_angle_rad.iter().map(|a| wrap(*a)).collect(),
-                    velocity: s.spin_speed_rad_s.to_vec(),
-                    effort: Vec::new(),
-                })));
-            } else {
-                self.nonfinite += 1;
-            }
+        let m = self.mesh.as_mut().expect("created above");
+        if s.mesh_force_n
+            .iter()
+            .chain(s.mesh_deflection_m)
+            .any(|x| !x.is_finite())
+        {
+            self.mesh_bad = true;
         }
-
-        // Condition-indicator windows.
-        if let Some((start, data, angle)) = self.features.push(s, ns) {
-            if data.is_empty() {
-                self.nonfinite += 1;
-            } else {
-                let names = self.features.channels.iter().map(|c| c.1.clone()).collect();
-                self.out
-                    .push(O::from(BatchMessage::Features(Box::new(FeatureWindow {
-                        header: self.header(start),
-                        fs: self.fs,
-                        model: self.features.model.clone(),
-                        names,
-                        data,
-                        input_angle_rad: angle,
-                    }))));
-            }
+        m.force_n.extend_from_slice(s.mesh_force_n);
+        m.deflection_m.extend_from_slice(s.mesh_deflection_m);
+        m.contact_state.extend(s.contact.iter().map(|c| *c as u8));
+        m.samples_per_mesh += 1;
+        if m.samples_per_mesh as usize >= self.mesh_target {
+            let m = self.mesh.take().expect("present");
+            self.emit_mesh(m);
         }
+    }
 
-        // Load sharing.
+    /// Joint states (at the decimated samples): one message, angles wrapped to `(−π, π]`.
+    fn sample_joint_state(&mut self, s: &SampleView<'_>, ns: i64) {
+        let finite = s
+            .spin_angle_rad
+            .iter()
+            .chain(s.spin_speed_rad_s)
+            .all(|x| x.is_finite());
+        if !finite {
+            self.nonfinite += 1;
+            return;
+        }
+        let header = self.header(ns);
+        self.out.push(O::from(BatchMessage::JointState(JointState {
+            header,
+            name: self.body_names.clone(),
+            position: s.spin_angle_rad.iter().map(|a| wrap_angle(*a)).collect(),
+            velocity: s.spin_speed_rad_s.to_vec(),
+            effort: Vec::new(),
+        })));
+    }
+
+    /// Condition-indicator windows: a window of acceleration samples when one completes.
+    fn sample_features(&mut self, s: &SampleView<'_>, ns: i64) {
+        let Some((start, data, angle)) = self.features.push(s, ns) else {
+            return;
+        };
+        if data.is_empty() {
+            self.nonfinite += 1;
+            return;
+        }
+        let names = self.features.channels.iter().map(|c| c.1.clone()).collect();
+        self.out
+            .push(O::from(BatchMessage::Features(Box::new(FeatureWindow {
+                header: self.header(start),
+                fs: self.fs,
+                model: self.features.model.clone(),
+                names,
+                data,
+                input_angle_rad: angle,
+            }))));
+    }
+
+    /// Load sharing: a message when a window completes, stamped at the window's start.
+    fn sample_load_sharing(&mut self, s: &SampleView<'_>, ns: i64) {
         if self.ls_start_ns.is_none() {
             self.ls_start_ns = Some(ns);
         }
-        if let Some(w) = self.ls.push(s) {
-            let start = self.ls_start_ns.take().unwrap_or(ns);
-            let values = [w.b_s, w.b_s_prime, w.b_r, w.b_r_prime];
-            if values
-                .iter()
-                .chain(&w.sun_left)
-                .chain(&w.ring_left)
-                .all(|x| x.is_finite())
-            {
-                let header = self.header(start);
-                self.out
-                    .push(O::from(BatchMessage::LoadSharing(LoadSharing {
-                        header,
-                        window_s: w.window_s,
-                        planet_names: w.planet_names,
-                        sun_left: w.sun_left,
-                        sun_right: w.sun_right,
-                        ring_left: w.ring_left,
-                        ring_right: w.ring_right,
-                        sun_left_mean: w.sun_left_mean,
-                        sun_right_mean: w.sun_right_mean,
-                        ring_left_mean: w.ring_left_mean,
-                        ring_right_mean: w.ring_right_mean,
-                        b_s: w.b_s,
-                        b_s_prime: w.b_s_prime,
-                        b_r: w.b_r,
-                        b_r_prime: w.b_r_prime,
-                    })));
-            } else {
-                self.nonfinite += 1;
-            }
+        let Some(w) = self.ls.push(s) else {
+            return;
+        };
+        let start = self.ls_start_ns.take().unwrap_or(ns);
+        let values = [w.b_s, w.b_s_prime, w.b_r, w.b_r_prime];
+        if !values
+            .iter()
+            .chain(&w.sun_left)
+            .chain(&w.ring_left)
+            .all(|x| x.is_finite())
+        {
+            self.nonfinite += 1;
+            return;
         }
+        let header = self.header(start);
+        self.out
+            .push(O::from(BatchMessage::LoadSharing(LoadSharing {
+                header,
+                window_s: w.window_s,
+                planet_names: w.planet_names,
+                sun_left: w.sun_left,
+                sun_right: w.sun_right,
+                ring_left: w.ring_left,
+                ring_right: w.ring_right,
+                sun_left_mean: w.sun_left_mean,
+                sun_right_mean: w.sun_right_mean,
+                ring_left_mean: w.ring_left_mean,
+                ring_right_mean: w.ring_right_mean,
+                b_s: w.b_s,
+                b_s_prime: w.b_s_prime,
+                b_r: w.b_r,
+                b_r_prime: w.b_r_prime,
+            })));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wrap_angle;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn joint_angles_wrap_into_the_half_open_interval_around_zero() {
+        assert_eq!(wrap_angle(0.0), 0.0);
+        assert_eq!(wrap_angle(PI), PI);
+        assert!((wrap_angle(1.5 * PI) + 0.5 * PI).abs() < 1e-12);
+        assert!((wrap_angle(-0.25 * PI) + 0.25 * PI).abs() < 1e-12);
+        assert!((wrap_angle(7.0 * PI + 0.5) - (-PI + 0.5)).abs() < 1e-9);
     }
 }
