@@ -160,48 +160,9 @@ impl FaultConfig {
 
 /// Checks the `faults` list of a config (called by [`GearboxConfig::validate`]).
 pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
-    let n = cfg.gears.planet_angles_deg.len();
-    let inv = |p: String, v: String, r: &str| ConfigError::Invalid {
-        path: p,
-        value: v,
-        rule: r.to_string(),
-    };
     for (i, f) in cfg.faults.iter().enumerate() {
         let p = |field: &str| format!("faults.{i}.{field}");
-        let teeth = match f.member {
-            Member::Sun => cfg.gears.sun_teeth,
-            Member::Ring => cfg.gears.ring_teeth,
-            Member::Planet(k) => {
-                if k >= n {
-                    return Err(inv(
-                        p("member"),
-                        f.member.name(),
-                        &format!("planet index must be in 1..={n}"),
-                    ));
-                }
-                cfg.gears.planet_teeth
-            }
-            Member::Carrier => 0,
-        };
-        let allowed = match f.kind {
-            FaultKind::PinPositionError => matches!(f.member, Member::Planet(_)),
-            _ => !matches!(f.member, Member::Carrier),
-        };
-        if !allowed {
-            return Err(inv(
-                p("member"),
-                f.member.name(),
-                &format!(
-                    "`{}` needs {}",
-                    f.kind.name(),
-                    if f.kind == FaultKind::PinPositionError {
-                        "a planet"
-                    } else {
-                        "the sun, the ring or a planet"
-                    }
-                ),
-            ));
-        }
+        let teeth = validate_member(cfg, f, &p)?;
         if f.kind.is_local() && f.tooth >= teeth {
             return Err(inv(
                 p("tooth"),
@@ -209,60 +170,133 @@ pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
                 &format!("must be < {teeth} (teeth of {})", f.member.name()),
             ));
         }
-        let (lo, hi) = match f.kind {
-            FaultKind::ToothCrack => (0.0, 0.9),
-            FaultKind::MissingTooth => (0.0, 1.0),
-            FaultKind::Spall | FaultKind::Wear => (0.0, 2e-4),
-            FaultKind::Eccentricity | FaultKind::PinPositionError => (0.0, 1e-3),
-            FaultKind::Unbalance => (0.0, 1.0),
-            FaultKind::BacklashChange => (-1e-3, 1e-3),
+        validate_severity(cfg, f, &p)?;
+        validate_timing_and_shape(f, &p)?;
+    }
+    Ok(())
+}
+
+/// The error for `value` at `path` breaking `rule`.
+fn inv(path: String, value: String, rule: &str) -> ConfigError {
+    ConfigError::Invalid {
+        path,
+        value,
+        rule: rule.to_string(),
+    }
+}
+
+/// The fault's member exists and suits its kind; returns the member's tooth count (0 for
+/// the carrier). `p` names a field of the fault.
+fn validate_member(
+    cfg: &GearboxConfig,
+    f: &FaultConfig,
+    p: &dyn Fn(&str) -> String,
+) -> Result<u32, ConfigError> {
+    let n = cfg.gears.planet_angles_deg.len();
+    let teeth = match f.member {
+        Member::Sun => cfg.gears.sun_teeth,
+        Member::Ring => cfg.gears.ring_teeth,
+        Member::Planet(k) => {
+            if k >= n {
+                return Err(inv(
+                    p("member"),
+                    f.member.name(),
+                    &format!("planet index must be in 1..={n}"),
+                ));
+            }
+            cfg.gears.planet_teeth
+        }
+        Member::Carrier => 0,
+    };
+    let allowed = match f.kind {
+        FaultKind::PinPositionError => matches!(f.member, Member::Planet(_)),
+        _ => !matches!(f.member, Member::Carrier),
+    };
+    if !allowed {
+        return Err(inv(
+            p("member"),
+            f.member.name(),
+            &format!(
+                "`{}` needs {}",
+                f.kind.name(),
+                if f.kind == FaultKind::PinPositionError {
+                    "a planet"
+                } else {
+                    "the sun, the ring or a planet"
+                }
+            ),
+        ));
+    }
+    Ok(teeth)
+}
+
+/// The severity within its kind's range (and a backlash change leaving the backlash ≥ 0).
+fn validate_severity(
+    cfg: &GearboxConfig,
+    f: &FaultConfig,
+    p: &dyn Fn(&str) -> String,
+) -> Result<(), ConfigError> {
+    let (lo, hi) = match f.kind {
+        FaultKind::ToothCrack => (0.0, 0.9),
+        FaultKind::MissingTooth => (0.0, 1.0),
+        FaultKind::Spall | FaultKind::Wear => (0.0, 2e-4),
+        FaultKind::Eccentricity | FaultKind::PinPositionError => (0.0, 1e-3),
+        FaultKind::Unbalance => (0.0, 1.0),
+        FaultKind::BacklashChange => (-1e-3, 1e-3),
+    };
+    let s = f.severity;
+    if !(s.is_finite() && s >= lo && s <= hi) {
+        return Err(inv(
+            p("severity"),
+            s.to_string(),
+            &format!("must be in [{lo}, {hi}] for {}", f.kind.name()),
+        ));
+    }
+    if f.kind == FaultKind::BacklashChange {
+        let b = match f.member {
+            Member::Sun => cfg.meshes.sun_planet.backlash_m,
+            Member::Ring => cfg.meshes.ring_planet.backlash_m,
+            _ => cfg
+                .meshes
+                .sun_planet
+                .backlash_m
+                .min(cfg.meshes.ring_planet.backlash_m),
         };
-        let s = f.severity;
-        if !(s.is_finite() && s >= lo && s <= hi) {
+        if s < -b {
             return Err(inv(
                 p("severity"),
                 s.to_string(),
-                &format!("must be in [{lo}, {hi}] for {}", f.kind.name()),
+                &format!("must be >= -{b} so the backlash stays >= 0"),
             ));
         }
-        if f.kind == FaultKind::BacklashChange {
-            let b = match f.member {
-                Member::Sun => cfg.meshes.sun_planet.backlash_m,
-                Member::Ring => cfg.meshes.ring_planet.backlash_m,
-                _ => cfg
-                    .meshes
-                    .sun_planet
-                    .backlash_m
-                    .min(cfg.meshes.ring_planet.backlash_m),
-            };
-            if s < -b {
-                return Err(inv(
-                    p("severity"),
-                    s.to_string(),
-                    &format!("must be >= -{b} so the backlash stays >= 0"),
-                ));
-            }
+    }
+    Ok(())
+}
+
+/// Onset, ramp, phase and extent.
+fn validate_timing_and_shape(
+    f: &FaultConfig,
+    p: &dyn Fn(&str) -> String,
+) -> Result<(), ConfigError> {
+    for (field, v) in [("onset_s", f.onset_s), ("ramp_s", f.ramp_s)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(inv(p(field), v.to_string(), "must be finite and >= 0"));
         }
-        for (field, v) in [("onset_s", f.onset_s), ("ramp_s", f.ramp_s)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(inv(p(field), v.to_string(), "must be finite and >= 0"));
-            }
-        }
-        if !f.phase_deg.is_finite() {
-            return Err(inv(
-                p("phase_deg"),
-                f.phase_deg.to_string(),
-                "must be finite",
-            ));
-        }
-        let e = f.extent_mesh_periods;
-        if !(e.is_finite() && (0.05..=2.0).contains(&e)) {
-            return Err(inv(
-                p("extent_mesh_periods"),
-                e.to_string(),
-                "must be in [0.05, 2]",
-            ));
-        }
+    }
+    if !f.phase_deg.is_finite() {
+        return Err(inv(
+            p("phase_deg"),
+            f.phase_deg.to_string(),
+            "must be finite",
+        ));
+    }
+    let e = f.extent_mesh_periods;
+    if !(e.is_finite() && (0.05..=2.0).contains(&e)) {
+        return Err(inv(
+            p("extent_mesh_periods"),
+            e.to_string(),
+            "must be in [0.05, 2]",
+        ));
     }
     Ok(())
 }

@@ -206,26 +206,43 @@ pub struct SensorsConfig {
 pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
     let s = &cfg.sensors;
     let fs = cfg.solver.sample_rate_hz;
-    let inv = |p: String, v: String, r: &str| ConfigError::Invalid {
-        path: p,
-        value: v,
-        rule: r.to_string(),
-    };
-    let pos = |p: String, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(inv(p, v.to_string(), "must be finite and > 0"))
-        }
-    };
-    let ratio = |p: String, v: f64, lo: f64, hi: f64| {
-        if v.is_finite() && v > lo && v < hi {
-            Ok(())
-        } else {
-            Err(inv(p, v.to_string(), &format!("must be in ({lo}, {hi})")))
-        }
-    };
-    let h = &s.housing;
+    validate_housing(&s.housing, fs)?;
+    // sensor names are unique over accelerometers and tachometers together
+    let mut names: Vec<&str> = Vec::new();
+    validate_accelerometers(&s.accelerometers, fs, &mut names)?;
+    validate_tachometers(&s.tachometers, &mut names)
+}
+
+/// The error for `value` at `path` breaking `rule`.
+fn inv(path: String, value: String, rule: &str) -> ConfigError {
+    ConfigError::Invalid {
+        path,
+        value,
+        rule: rule.to_string(),
+    }
+}
+
+/// `v` finite and > 0.
+fn pos(p: String, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(inv(p, v.to_string(), "must be finite and > 0"))
+    }
+}
+
+/// `v` finite and in the open interval `(lo, hi)`.
+fn ratio(p: String, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > lo && v < hi {
+        Ok(())
+    } else {
+        Err(inv(p, v.to_string(), &format!("must be in ({lo}, {hi})")))
+    }
+}
+
+/// `sensors.housing`: the casing, its mounts, the path and the local modes (below the
+/// Nyquist frequency of `fs`).
+fn validate_housing(h: &HousingConfig, fs: f64) -> Result<(), ConfigError> {
     pos("sensors.housing.mass_kg".into(), h.mass_kg)?;
     pos(
         "sensors.housing.polar_inertia_kg_m2".into(),
@@ -264,8 +281,17 @@ pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
         ratio(format!("{p}.damping_ratio"), m.damping_ratio, 0.0, 1.0)?;
         pos(format!("{p}.modal_mass_kg"), m.modal_mass_kg)?;
     }
-    let mut names: Vec<&str> = Vec::new();
-    for (i, a) in s.accelerometers.iter().enumerate() {
+    Ok(())
+}
+
+/// `sensors.accelerometers`: names unique (recorded in `names`), placement and
+/// electrical data, the anti-alias filter below the Nyquist frequency of `fs`.
+fn validate_accelerometers<'a>(
+    accelerometers: &'a [AccelerometerConfig],
+    fs: f64,
+    names: &mut Vec<&'a str>,
+) -> Result<(), ConfigError> {
+    for (i, a) in accelerometers.iter().enumerate() {
         let p = format!("sensors.accelerometers.{i}");
         if a.name.is_empty() || names.contains(&a.name.as_str()) {
             return Err(inv(
@@ -304,7 +330,15 @@ pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
             }
         }
     }
-    for (i, t) in s.tachometers.iter().enumerate() {
+    Ok(())
+}
+
+/// `sensors.tachometers`: names unique (also against `names`), pulses per revolution.
+fn validate_tachometers<'a>(
+    tachometers: &'a [TachometerConfig],
+    names: &mut Vec<&'a str>,
+) -> Result<(), ConfigError> {
+    for (i, t) in tachometers.iter().enumerate() {
         let p = format!("sensors.tachometers.{i}");
         if t.name.is_empty() || names.contains(&t.name.as_str()) {
             return Err(inv(
