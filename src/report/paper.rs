@@ -17,7 +17,7 @@ use crate::GearboxConfig;
 use crate::model::{Half, MeshKind};
 use crate::report::plot::{LineChart, Series};
 use crate::simulation::{SampleView, Simulation};
-use crate::studies::cli::spectrum_report_sized;
+use crate::studies::cli::{SpectrumRequest, spectrum_report};
 use crate::studies::paper::{Scenario, scenarios};
 use crate::studies::peaks::PeakOptions;
 use crate::studies::{RunMetrics, RunSettings, run_config};
@@ -203,17 +203,17 @@ pub fn paper_report_command(opts: &PaperReportOptions) -> Result<f64> {
         let r = get(name);
         let dir = out.join("spectra").join(name);
         let fs_hz = jobs[0].cfg.solver.sample_rate_hz;
-        let rep = spectrum_report_sized(
-            &r.sp1,
+        let rep = spectrum_report(&SpectrumRequest {
+            x: &r.sp1,
             fs_hz,
-            &r.metrics.characteristic_frequencies_hz,
-            "F_sp1 [N]",
-            name,
-            0.1,
-            &PeakOptions::default(),
-            &dir,
-            SIZE,
-        )?;
+            basis: r.metrics.characteristic_frequencies_hz,
+            channel: "F_sp1 [N]",
+            source: name,
+            segment_s: 0.1,
+            peaks: &PeakOptions::default(),
+            out: &dir,
+            size: SIZE,
+        })?;
         let mut p = rep.peaks.clone();
         p.sort_by(|a, b| b.amplitude.total_cmp(&a.amplitude));
         // unexplained lines: the nearest natural frequency (linearized modes, mean stiffness)
