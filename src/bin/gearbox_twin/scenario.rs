@@ -1,7 +1,8 @@
 //! `gearbox_twin run`: one scenario written as `timeseries.csv`, `summary.json`, two PNGs and
-//! (unless `--no-bag`) the node's topics as a rosbag2 bag `DIR/bag/`. Stages: set-up
-//! ([`Outputs::open`]), the sample loop ([`Runner::run`]), the summary ([`summary_json`]) and
-//! the plots ([`write_plots`]).
+//! (unless `--no-bag`) the node's topics as a rosbag2 bag `DIR/bag/`. Stages of
+//! [`run_scenario`]: set-up ([`set_up`]: the files of [`Outputs::open`], the simulation and
+//! its sink), the sample loop ([`Runner::run`]), the summary ([`summary_json`]) and the plots
+//! ([`write_plots`]).
 
 use std::fs;
 use std::io::{IsTerminal, Write};
@@ -289,6 +290,43 @@ impl<W: Write> Runner<W> {
     }
 }
 
+/// Set-up: the CSV with its header, the bag, and the simulation of `model` with its sink.
+fn set_up(req: &RunRequest<'_>, model: Model) -> Result<Runner<std::io::BufWriter<fs::File>>> {
+    let fs_hz = req.cfg.solver.sample_rate_hz;
+    let (sp1_index, rp1_index) = (
+        planet1_mesh(&model, MeshKind::SunPlanet),
+        planet1_mesh(&model, MeshKind::RingPlanet),
+    );
+    let outputs = Outputs::open(req.out, &model, req.bag)?;
+    let bag_settings = BatchSettings::default();
+    let batcher = outputs
+        .recorder
+        .as_ref()
+        .map(|_| Batcher::new(&Arc::new(model.clone()), fs_hz, &bag_settings, 0));
+    let sim = Simulation::new(model);
+    let sink = RunSink {
+        summary: SummarySink::new(sim.model()),
+        csv: outputs.csv,
+        every: req.every,
+        skip: (req.settle * fs_hz) as u64,
+        line: String::with_capacity(1024),
+        sp1: Vec::new(),
+        rp1: Vec::new(),
+        t: Vec::new(),
+        err: None,
+        sp1_index,
+        rp1_index,
+        batcher,
+    };
+    Ok(Runner {
+        sim,
+        sink,
+        recorder: outputs.recorder,
+        fs_hz,
+        energy_rate_hz: bag_settings.energy_rate_hz,
+    })
+}
+
 /// Runs `req` and writes its outputs into `req.out`.
 fn run_scenario(req: &RunRequest<'_>) -> Result<()> {
     let (cfg, duration, out, settle) = (req.cfg, req.duration, req.out, req.settle);
@@ -306,38 +344,7 @@ fn run_scenario(req: &RunRequest<'_>) -> Result<()> {
         model.planet_count(),
         w,
     );
-    let (sp1_index, rp1_index) = (
-        planet1_mesh(&model, MeshKind::SunPlanet),
-        planet1_mesh(&model, MeshKind::RingPlanet),
-    );
-    let outputs = Outputs::open(out, &model, req.bag)?;
-    let bag_settings = BatchSettings::default();
-    let batcher = outputs
-        .recorder
-        .as_ref()
-        .map(|_| Batcher::new(&Arc::new(model.clone()), fs_hz, &bag_settings, 0));
-    let sim = Simulation::new(model);
-    let sink = RunSink {
-        summary: SummarySink::new(sim.model()),
-        csv: outputs.csv,
-        every: req.every,
-        skip: (settle * fs_hz) as u64,
-        line: String::with_capacity(1024),
-        sp1: Vec::new(),
-        rp1: Vec::new(),
-        t: Vec::new(),
-        err: None,
-        sp1_index,
-        rp1_index,
-        batcher,
-    };
-    let mut runner = Runner {
-        sim,
-        sink,
-        recorder: outputs.recorder,
-        fs_hz,
-        energy_rate_hz: bag_settings.energy_rate_hz,
-    };
+    let mut runner = set_up(req, model)?;
     let total = (duration * fs_hz).round() as usize;
     let bar = progress_bar(total);
     let t0 = Instant::now();

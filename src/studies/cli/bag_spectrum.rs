@@ -29,7 +29,7 @@ pub struct BagSpectrumOptions {
     pub topic: String,
     /// Channel (vibration) or mesh (mesh forces) name; `None` = the first.
     pub channel: Option<String>,
-    /// Output directory (as [`SpectrumOptions::out`]).
+    /// Output directory (as [`SpectrumOptions::out`](super::SpectrumOptions::out)).
     pub out: PathBuf,
     /// Leading time excluded, from the first sample [s].
     pub settle_s: f64,

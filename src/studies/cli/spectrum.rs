@@ -70,34 +70,7 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
         opts.input.clone()
     };
     let input_err = |m: String| anyhow::Error::from(StudyError::Input(m));
-    let mut rd = csv::Reader::from_path(&csv_path)
-        .map_err(|e| input_err(format!("cannot read {}: {e}", csv_path.display())))?;
-    let header = rd.headers()?.clone();
-    let col = header
-        .iter()
-        .position(|h| h == opts.column)
-        .ok_or_else(|| {
-            input_err(format!(
-                "{} has no column `{}` (columns: {})",
-                csv_path.display(),
-                opts.column,
-                header.iter().collect::<Vec<_>>().join(", ")
-            ))
-        })?;
-    let tcol = header
-        .iter()
-        .position(|h| h == "time_s")
-        .ok_or_else(|| input_err(format!("{} has no `time_s` column", csv_path.display())))?;
-    let (mut t, mut x) = (Vec::new(), Vec::new());
-    for rec in rd.records() {
-        let rec = rec?;
-        let tv: f64 = rec[tcol].parse().unwrap_or(f64::NAN);
-        let xv: f64 = rec[col].parse().unwrap_or(f64::NAN);
-        if tv >= opts.settle_s {
-            t.push(tv);
-            x.push(xv);
-        }
-    }
+    let (t, x) = read_column(&csv_path, &opts.column, opts.settle_s)?;
     if x.len() < 64 || x.iter().any(|v| !v.is_finite()) {
         return Err(input_err(format!(
             "`{}`: need at least 64 finite samples after {} s, got {}",
@@ -110,16 +83,8 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
     let summary_path = csv_path.with_file_name("summary.json");
     let basis = match fs::read_to_string(&summary_path)
         .ok()
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-        .and_then(|v| {
-            let f = v.get("characteristic_frequencies_hz")?;
-            Some(Basis {
-                mesh_hz: f.get("mesh_hz")?.as_f64()?,
-                sun_hz: f.get("sun_hz")?.as_f64()?,
-                planet_hz: f.get("planet_hz")?.as_f64()?,
-                ring_hz: f.get("ring_hz")?.as_f64()?,
-            })
-        }) {
+        .and_then(|s| basis_from_summary(&s))
+    {
         Some(b) => b,
         None => basis_from_config(opts.config.as_deref(), None)?,
     };
@@ -137,6 +102,52 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
         peaks: &opts.peaks,
         out: &opts.out,
         size: SPECTRUM_PNG_SIZE,
+    })
+}
+
+/// The `time_s` column and the column `column` of a CSV file, from the first row at or after
+/// `settle_s`; an unparsable value reads as NaN. Unreadable file or a missing column →
+/// `StudyError::Input`.
+fn read_column(csv_path: &Path, column: &str, settle_s: f64) -> Result<(Vec<f64>, Vec<f64>)> {
+    let input_err = |m: String| anyhow::Error::from(StudyError::Input(m));
+    let mut rd = csv::Reader::from_path(csv_path)
+        .map_err(|e| input_err(format!("cannot read {}: {e}", csv_path.display())))?;
+    let header = rd.headers()?.clone();
+    let col = header.iter().position(|h| h == column).ok_or_else(|| {
+        input_err(format!(
+            "{} has no column `{}` (columns: {})",
+            csv_path.display(),
+            column,
+            header.iter().collect::<Vec<_>>().join(", ")
+        ))
+    })?;
+    let tcol = header
+        .iter()
+        .position(|h| h == "time_s")
+        .ok_or_else(|| input_err(format!("{} has no `time_s` column", csv_path.display())))?;
+    let (mut t, mut x) = (Vec::new(), Vec::new());
+    for rec in rd.records() {
+        let rec = rec?;
+        let tv: f64 = rec[tcol].parse().unwrap_or(f64::NAN);
+        let xv: f64 = rec[col].parse().unwrap_or(f64::NAN);
+        if tv >= settle_s {
+            t.push(tv);
+            x.push(xv);
+        }
+    }
+    Ok((t, x))
+}
+
+/// f_m, f_s, f_p, f_r from the `characteristic_frequencies_hz` of a `run`'s `summary.json`
+/// text; `None` when the text is not JSON or lacks one of them.
+fn basis_from_summary(text: &str) -> Option<Basis> {
+    let v = serde_json::from_str::<serde_json::Value>(text).ok()?;
+    let f = v.get("characteristic_frequencies_hz")?;
+    Some(Basis {
+        mesh_hz: f.get("mesh_hz")?.as_f64()?,
+        sun_hz: f.get("sun_hz")?.as_f64()?,
+        planet_hz: f.get("planet_hz")?.as_f64()?,
+        ring_hz: f.get("ring_hz")?.as_f64()?,
     })
 }
 
@@ -437,6 +448,42 @@ mod tests {
                 aliased: false,
             },
         }
+    }
+
+    #[test]
+    fn basis_from_a_run_summary() {
+        let b = basis_from_summary(
+            r#"{"characteristic_frequencies_hz": {"mesh_hz": 7200.0, "sun_hz": 150.0, "planet_hz": 195.0, "ring_hz": 59.0, "carrier_hz": 0.0}}"#,
+        )
+        .unwrap();
+        assert_eq!(
+            (b.mesh_hz, b.sun_hz, b.planet_hz, b.ring_hz),
+            (7200.0, 150.0, 195.0, 59.0)
+        );
+        assert!(
+            basis_from_summary(r#"{"characteristic_frequencies_hz": {"mesh_hz": 1.0}}"#).is_none()
+        );
+        assert!(basis_from_summary("not json").is_none());
+    }
+
+    #[test]
+    fn columns_after_the_settle() {
+        let dir = std::env::temp_dir().join(format!("gbt_read_column_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("timeseries.csv");
+        std::fs::write(&p, "time_s,a,b\n0.0,1,x\n0.1,2,3\n0.2,4,5\n").unwrap();
+        let (t, x) = read_column(&p, "b", 0.1).unwrap();
+        assert_eq!(t, [0.1, 0.2]);
+        assert_eq!(x, [3.0, 5.0]);
+        let (_, x) = read_column(&p, "b", 0.0).unwrap();
+        assert!(x[0].is_nan());
+        let e = read_column(&p, "c", 0.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("{} has no column `c` (columns: time_s, a, b)", p.display())
+        );
+        assert!(e.downcast_ref::<StudyError>().is_some());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
