@@ -51,7 +51,6 @@ fn header(w: &mut String, res: Results<'_>, wall_s: f64, threads: usize) {
 
 /// Figs. 5-7: the force table of the unbalance and load runs.
 fn forces_table(w: &mut String, res: Results<'_>) {
-    // ---- Figs. 5-9: forces, impacts, spectra
     let _ = writeln!(
         w,
         "## Figs. 5-7: unbalance and load — tooth impacts, unbalance lines, sidebands\n"
@@ -133,14 +132,13 @@ fn forces_verdicts(w: &mut String, res: Results<'_>) {
         l10.contact_loss_fraction,
         l200.contact_loss_fraction
     );
-    let side = planet_line_to_mesh_ratio;
     let _ = writeln!(
         w,
         "- Fig. 7 — unbalance line small against f_m at 200 %: {} (F_sp1 at f_p / at f_m: {:.2} at 1 %, {:.2} at 10 %, {:.3} at 200 %).",
-        verdict(side(l200) < side(c2)),
-        side(c2),
-        side(l10),
-        side(l200)
+        verdict(planet_line_to_mesh_ratio(l200) < planet_line_to_mesh_ratio(c2)),
+        planet_line_to_mesh_ratio(c2),
+        planet_line_to_mesh_ratio(l10),
+        planet_line_to_mesh_ratio(l200)
     );
     let _ = writeln!(
         w,
@@ -171,7 +169,6 @@ fn peak_table(w: &mut String, peak_text: &str) {
 
 /// Fig. 8: backlash 200, 49, 46, 40 µm at 1 % load.
 fn backlash_section(w: &mut String, res: Results<'_>) {
-    // ---- Fig. 8: backlash
     let _ = writeln!(w, "## Fig. 8: backlash 200, 49, 46, 40 µm at 1 % load\n");
     let _ = writeln!(
         w,
@@ -230,7 +227,6 @@ fn backlash_section(w: &mut String, res: Results<'_>) {
 
 /// Fig. 9: transmission error 2, 20, 50 µm at 10 % load.
 fn te_section(w: &mut String, res: Results<'_>) {
-    // ---- Fig. 9: TE
     let _ = writeln!(
         w,
         "## Fig. 9: transmission error 2, 20, 50 µm at 10 % load\n"
@@ -265,7 +261,6 @@ fn te_section(w: &mut String, res: Results<'_>) {
 
 /// Figs. 10-12: the energy figures and the per-support strain energy, ideal against actual.
 fn support_energy_section(w: &mut String, res: Results<'_>) {
-    // ---- Figs. 10-13: energies
     let (ei, ea) = (res.m("energy_ideal"), res.m("energy_actual"));
     let _ = writeln!(w, "## Figs. 10-13: kinetic and strain energy\n");
     let _ = writeln!(
@@ -415,7 +410,6 @@ fn varied_energy_section(w: &mut String, res: Results<'_>) {
 
 /// Figs. 14-16: load-sharing coefficients.
 fn load_sharing_section(w: &mut String, res: Results<'_>) {
-    // ---- Figs. 14-16: load sharing
     let _ = writeln!(w, "## Figs. 14-16: load-sharing coefficients\n");
     let _ = writeln!(
         w,
