@@ -117,7 +117,8 @@ fn module_files(path: &Path, out: &mut Vec<std::path::PathBuf>) {
         for e in fs::read_dir(path).unwrap() {
             module_files(&e.unwrap().path(), out);
         }
-    } else if path.extension().is_some_and(|e| e == "rs")
+    } else if path.is_file()
+        && path.extension().is_some_and(|e| e == "rs")
         && path.file_name().is_some_and(|n| n != "tests.rs")
     {
         out.push(path.to_path_buf());

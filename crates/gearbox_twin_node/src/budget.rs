@@ -13,7 +13,6 @@
 
 use std::time::Instant;
 
-use gearbox_twin_core::config::GearboxConfig;
 use gearbox_twin_core::model::Model;
 use gearbox_twin_core::simulation::{Inputs, NullSink, Simulation};
 use gearbox_twin_core::solver::EventStats;
@@ -181,6 +180,7 @@ pub fn change_warning(change: &str, cost: &TrialCost) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use gearbox_twin_core::config::GearboxConfig;
 
     fn stats(steps: u64, evented: u64, extra: u64) -> EventStats {
         EventStats {

@@ -12,7 +12,7 @@ use gearbox_twin::analysis::modal;
 use gearbox_twin::simulation::NullSink;
 use gearbox_twin::studies;
 use gearbox_twin::studies::cli::SpectrumReport;
-use gearbox_twin::{GearboxConfig, Simulation, ValidConfig};
+use gearbox_twin::{Simulation, ValidConfig};
 
 use super::args::{
     BenchArgs, ConfigArgs, ConvergenceArgs, DatasetArgs, MergeArgs, PaperReportArgs,

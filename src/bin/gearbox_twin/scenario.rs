@@ -23,8 +23,8 @@ use gearbox_twin::recording::batch::{BatchMessage, BatchSettings, Batcher};
 use gearbox_twin::recording::ground_truth::FaultStateTracker;
 use gearbox_twin::report::plot::{LineChart, Series};
 use gearbox_twin::schedule::InputChange;
-use gearbox_twin::simulation::{OutputSink, SampleView};
 use gearbox_twin::sensors::VibrationChannels;
+use gearbox_twin::simulation::{OutputSink, SampleView};
 use gearbox_twin::{GearboxConfig, Model, Simulation, ValidConfig};
 
 use super::args::RunArgs;
@@ -54,7 +54,7 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
 
 /// What to run and write.
 struct RunRequest<'a> {
-    cfg: &'a GearboxConfig,
+    cfg: &'a ValidConfig,
     /// Simulated duration [s].
     duration: f64,
     /// Output directory.
@@ -587,7 +587,7 @@ mod tests {
     #[test]
     fn csv_lines_match_the_header() {
         let cfg = GearboxConfig::embedded_default();
-        let model = Model::new(&cfg).unwrap();
+        let model = Model::from_config(&cfg).unwrap();
         let header = csv_header(&model);
         let meshes = model.mesh_names().len();
         assert_eq!(

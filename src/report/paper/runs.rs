@@ -3,11 +3,11 @@
 
 use anyhow::{Context, Result};
 
-use crate::{GearboxConfig, ValidConfig};
 use crate::model::{Half, MeshKind};
 use crate::simulation::{SampleView, Simulation};
 use crate::studies::paper::scenarios;
 use crate::studies::{RunMetrics, RunSettings, run_config};
+use crate::{GearboxConfig, ValidConfig};
 
 /// The scenarios whose planet-1 sun–planet force spectrum the report shows, in table order.
 pub(super) const SPECTRA: [&str; 6] = [

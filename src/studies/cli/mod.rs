@@ -26,7 +26,7 @@ use super::{
     Axis, Grid, RunRecord, RunSettings, RunStatus, SUMMARY_FORMAT, Shard, StudyDescription,
     StudyError, StudySummary, load_config_text, merge, run_point, table_header, table_rows,
 };
-use crate::{GearboxConfig, ValidConfig};
+use crate::ValidConfig;
 
 mod bag_spectrum;
 mod plots;

@@ -340,7 +340,7 @@ fn log_up(log: &Logger, fq_name: &str, mode: TimeMode, model: &Model) {
         "{fq_name} up: time_mode {}, {} Hz, {} vibration channels, {} meshes, {} planets",
         mode.name(),
         model_rate(model),
-        gearbox_twin_core::sensors::VibrationChannels::of(&model)
+        gearbox_twin_core::sensors::VibrationChannels::of(model)
             .names
             .len(),
         model.mesh_names().len(),

@@ -27,7 +27,6 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
-use gearbox_twin_core::config::GearboxConfig;
 use gearbox_twin_core::messages::gearbox_twin_msgs::{
     Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
 };

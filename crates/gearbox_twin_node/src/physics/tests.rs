@@ -2,6 +2,7 @@
 //! with a lead (realtime), waiting for the clock (external), fault state and features.
 
 use super::*;
+use gearbox_twin_core::config::GearboxConfig;
 use std::sync::mpsc;
 use std::time::Duration;
 
