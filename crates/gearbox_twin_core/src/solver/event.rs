@@ -82,6 +82,8 @@ impl EventStats {
 ///   in the same way, up to [`MAX_SPLITS_PER_STEP`] splits.
 ///
 /// No allocation after construction.
+///
+/// [`LOCAL_SUBSTEPS`]: super::LOCAL_SUBSTEPS
 #[derive(Debug, Clone)]
 pub struct EventRk {
     stages: FixedRk,
