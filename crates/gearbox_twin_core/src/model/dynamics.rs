@@ -337,9 +337,11 @@ impl Model {
     ) -> (f64, u8) {
         self.switching_of(
             i,
-            exc.mesh_stiffness_n_m[i],
-            exc.mesh_transmission_error_m[i],
-            exc.mesh_backlash_m[i],
+            (
+                exc.mesh_stiffness_n_m[i],
+                exc.mesh_transmission_error_m[i],
+                exc.mesh_backlash_m[i],
+            ),
             q,
             v,
             branch,
@@ -365,17 +367,16 @@ impl Model {
         let k = m.mean_stiffness_n_m * (1.0 + m.stiffness.eval(basis)) * 1.0;
         let e = m.transmission_error.eval(basis) + 0.0;
         let b = m.backlash_m + 0.0;
-        self.switching_of(i, k, e, b, q, v, branch)
+        self.switching_of(i, (k, e, b), q, v, branch)
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The switching function of mesh `i` on `branch` with its stiffness, transmission
+    /// error and backlash `(k, e, b)` at the instant, and its natural branch.
     #[inline]
     fn switching_of(
         &self,
         i: usize,
-        k: f64,
-        e: f64,
-        b: f64,
+        (k, e, b): (f64, f64, f64),
         q: &[f64],
         v: &[f64],
         branch: u8,

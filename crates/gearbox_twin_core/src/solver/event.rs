@@ -53,6 +53,19 @@ impl EventStats {
     }
 }
 
+/// The state one [`EventRk::step`] advances: displacements, velocities, the accelerations
+/// at the step start (at its end on return) and the natural contact branch of every element.
+pub struct StepState<'a> {
+    /// Displacements.
+    pub q: &'a mut Vec<f64>,
+    /// Velocities.
+    pub v: &'a mut Vec<f64>,
+    /// Accelerations.
+    pub a: &'a mut Vec<f64>,
+    /// Natural branch of every element.
+    pub modes: &'a mut [Mode],
+}
+
 /// A fixed-step explicit Runge–Kutta method ([`FixedRk`]) with location of branch changes
 /// of a [`SwitchedSystem`].
 ///
@@ -155,25 +168,20 @@ impl EventRk {
         &self.event_times[..self.event_count]
     }
 
-    /// One step of size `h` from `tau`. On entry `a` holds `a(tau, q, v)` (natural) and
+    /// One step of size `h` from `tau` of the state `(q, v, a, modes)`. On entry `a` holds `a(tau, q, v)` (natural) and
     /// `modes` the natural branches there; on return `q`, `v` are at the step end, `a` holds
     /// [`SwitchedSystem::rhs_end`] at `tau_end` and `modes` the natural branches there.
     /// `tau_end` is the step end (`tau + h` to round-off; the caller's time grid). The
-    /// vectors are swapped with internal buffers, not copied.
-    // Stated reason: the engine's call (simulation.rs, not part of this split) passes the
-    // state vectors one by one; a parameter struct there is left to that module's owner.
-    #[allow(clippy::too_many_arguments)]
+    /// vectors of `state` are swapped with internal buffers, not copied.
     pub fn step<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
         tau: f64,
         h: f64,
         tau_end: f64,
-        q: &mut Vec<f64>,
-        v: &mut Vec<f64>,
-        a: &mut Vec<f64>,
-        modes: &mut [Mode],
+        state: StepState<'_>,
     ) {
+        let StepState { q, v, a, modes } = state;
         self.stats.steps += 1;
         self.event_count = 0;
         std::mem::swap(q, &mut self.q0);

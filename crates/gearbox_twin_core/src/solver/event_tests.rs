@@ -145,7 +145,13 @@ fn run_system<S: SwitchedSystem>(
     let mut events = Vec::new();
     for k in 0..steps {
         let tau = k as f64 * h;
-        rk.step(b, tau, h, tau + h, &mut q, &mut v, &mut a, &mut modes);
+        let state = StepState {
+            q: &mut q,
+            v: &mut v,
+            a: &mut a,
+            modes: &mut modes,
+        };
+        rk.step(b, tau, h, tau + h, state);
         events.extend(rk.last_event_times());
     }
     (q[0], v[0], events)

@@ -24,6 +24,7 @@ mod tableau;
 pub use dopri5::{AdaptiveStats, Dopri5, StepTooSmall};
 pub use event::{
     EVENT_TIME_TOLERANCE, EventRk, EventStats, MAX_SPLITS_PER_STEP, SIMULTANEOUS_EVENT_FRACTION,
+    StepState,
 };
 pub use fixed::{FixedRk, StepSpan};
 pub use local::{LOCAL_SUBSTEPS, MAX_GROUP};
