@@ -235,7 +235,60 @@ mod tests {
     use crate::config::GearboxConfig;
     use crate::geometry::Arrangement;
     use crate::geometry::wrap_tau;
-    use crate::model::Healthy;
+    use crate::model::{Excitation, Healthy};
+
+    /// `cfg` with unbalance on the sun, every planet (each its own phase) and the ring.
+    fn unbalanced(mut cfg: GearboxConfig) -> GearboxConfig {
+        let u = &mut cfg.unbalance;
+        u.sun.multiple_of_permissible = 3.0;
+        u.sun.phase_deg = 17.0;
+        u.ring.multiple_of_permissible = 2.0;
+        u.ring.phase_deg = -40.0;
+        for (i, p) in u.planets.iter_mut().enumerate() {
+            p.multiple_of_permissible = 1.0 + i as f64;
+            p.phase_deg = 30.0 * i as f64;
+        }
+        cfg
+    }
+
+    /// The largest difference of the mesh-angle basis and of the unbalance forces (relative
+    /// to the largest force) between two excitations of one stage; the generalized forces and
+    /// the mesh stiffnesses are asserted equal to 1e-12.
+    fn stage_difference(via: &Excitation, direct: &Excitation) -> (f64, f64) {
+        let mut basis = 0.0_f64;
+        for j in 0..=crate::mesh::MAX_HARMONICS {
+            basis = basis
+                .max((via.basis.sin[j] - direct.basis.sin[j]).abs())
+                .max((via.basis.cos[j] - direct.basis.cos[j]).abs());
+        }
+        let scale = direct
+            .unbalance_force_n
+            .iter()
+            .map(|f| f[0].hypot(f[1]))
+            .fold(0.0, f64::max);
+        assert!(scale > 0.0);
+        let mut force = 0.0_f64;
+        for (a, b) in via.unbalance_force_n.iter().zip(&direct.unbalance_force_n) {
+            force = force
+                .max((a[0] - b[0]).abs() / scale)
+                .max((a[1] - b[1]).abs() / scale);
+        }
+        for (a, b) in via.dof_force.iter().zip(&direct.dof_force) {
+            assert!((a - b).abs() <= 1e-12 * (scale + 9840.0), "{a} vs {b}");
+        }
+        assert_eq!(
+            via.mesh_stiffness_n_m.len(),
+            direct.mesh_stiffness_n_m.len()
+        );
+        for (a, b) in via
+            .mesh_stiffness_n_m
+            .iter()
+            .zip(&direct.mesh_stiffness_n_m)
+        {
+            assert!((a - b).abs() <= 1e-12 * b.abs(), "{a} vs {b}");
+        }
+        (basis, force)
+    }
 
     /// The excitation with the stage sin/cos by angle addition and the carried start values
     /// ([`StageTrig`]) equals the direct one (`sin_cos` of every stage angle, the definition)
@@ -251,16 +304,8 @@ mod tests {
         let star = GearboxConfig::embedded_default();
         let mut planetary = star.clone();
         planetary.gears.arrangement = Arrangement::Planetary;
-        for mut cfg in [star, planetary] {
-            let u = &mut cfg.unbalance;
-            u.sun.multiple_of_permissible = 3.0;
-            u.sun.phase_deg = 17.0;
-            u.ring.multiple_of_permissible = 2.0;
-            u.ring.phase_deg = -40.0;
-            for (i, p) in u.planets.iter_mut().enumerate() {
-                p.multiple_of_permissible = 1.0 + i as f64;
-                p.phase_deg = 30.0 * i as f64;
-            }
+        for cfg in [star, planetary] {
+            let cfg = unbalanced(cfg);
             let model = Model::from_config(&cfg).unwrap();
             let unbalanced = model
                 .bodies()
@@ -324,36 +369,9 @@ mod tests {
                         tau,
                         None,
                     );
-                    for j in 0..=crate::mesh::MAX_HARMONICS {
-                        worst_basis = worst_basis
-                            .max((via.basis.sin[j] - direct.basis.sin[j]).abs())
-                            .max((via.basis.cos[j] - direct.basis.cos[j]).abs());
-                    }
-                    let scale = direct
-                        .unbalance_force_n
-                        .iter()
-                        .map(|f| f[0].hypot(f[1]))
-                        .fold(0.0, f64::max);
-                    assert!(scale > 0.0);
-                    for (a, b) in via.unbalance_force_n.iter().zip(&direct.unbalance_force_n) {
-                        worst_force = worst_force
-                            .max((a[0] - b[0]).abs() / scale)
-                            .max((a[1] - b[1]).abs() / scale);
-                    }
-                    for (a, b) in via.dof_force.iter().zip(&direct.dof_force) {
-                        assert!((a - b).abs() <= 1e-12 * (scale + 9840.0), "{a} vs {b}");
-                    }
-                    assert_eq!(
-                        via.mesh_stiffness_n_m.len(),
-                        direct.mesh_stiffness_n_m.len()
-                    );
-                    for (a, b) in via
-                        .mesh_stiffness_n_m
-                        .iter()
-                        .zip(&direct.mesh_stiffness_n_m)
-                    {
-                        assert!((a - b).abs() <= 1e-12 * b.abs(), "{a} vs {b}");
-                    }
+                    let (b, f) = stage_difference(&via, &direct);
+                    worst_basis = worst_basis.max(b);
+                    worst_force = worst_force.max(f);
                 }
                 // the interval end as Simulation::advance has it
                 let dphi = iv.dphi(dt);
