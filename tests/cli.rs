@@ -111,3 +111,71 @@ fn bench_raises_the_steps_where_the_flexible_shafts_need_them() {
     assert_eq!(v["substeps"].as_u64(), Some(2));
     assert_eq!(v["rhs_evaluations_per_sample"].as_u64(), Some(8));
 }
+
+/// A run into a non-empty directory (an earlier run's results) is refused with exit code 2
+/// and leaves the directory as it was; `--force` writes into it (issue 17).
+#[test]
+fn run_refuses_a_non_empty_out_dir_without_force() {
+    let dir = std::env::temp_dir().join(format!("gt_cli_force_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("keep.txt"), "earlier results").unwrap();
+    let d = dir.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", "--duration", "0.02", "--settle", "0.01", "--no-bag"];
+        args.extend_from_slice(&["--out", d]);
+        args.extend_from_slice(extra);
+        gt(&args)
+    };
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("not empty") && err.contains("--force"),
+        "{err}"
+    );
+    assert!(!dir.join("summary.json").exists());
+    let o = run(&["--force"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.join("summary.json").exists());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("keep.txt")).unwrap(),
+        "earlier results"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// What a run keeps does not grow with its duration: the peak resident memory of a 6 s run
+/// is within 20 % of a 0.3 s one (the forces of every sample kept for the plots and spectra
+/// took 24 bytes per sample, 1.2 MB per simulated second, before; issue 17).
+#[test]
+fn run_memory_does_not_grow_with_the_duration() {
+    let peak = |duration: &str| {
+        let dir =
+            std::env::temp_dir().join(format!("gt_cli_rss_{duration}_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let o = gt(&[
+            "run",
+            "--duration",
+            duration,
+            "--settle",
+            "0.01",
+            "--no-bag",
+            "--csv-every",
+            "1000000",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        v["peak_rss_mb"].as_f64().expect("procfs on Linux")
+    };
+    let (short, long) = (peak("0.3"), peak("6"));
+    assert!(
+        long <= 1.2 * short,
+        "peak RSS {long:.1} MB at 6 s vs {short:.1} MB at 0.3 s"
+    );
+}

@@ -75,9 +75,13 @@ pub(crate) struct RunArgs {
     /// Simulated duration [s].
     #[arg(long)]
     pub(crate) duration: f64,
-    /// Output directory.
+    /// Output directory (new or empty, unless --force).
     #[arg(long)]
     pub(crate) out: PathBuf,
+    /// Write into a non-empty output directory: the files of an earlier run there are
+    /// replaced.
+    #[arg(long)]
+    pub(crate) force: bool,
     /// Leading time [s] excluded from statistics (start transient).
     #[arg(long, default_value_t = 0.02)]
     pub(crate) settle: f64,

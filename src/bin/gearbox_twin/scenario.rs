@@ -13,7 +13,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde_json::json;
 
-use gearbox_twin::analysis::spectrum::{self, Spectrum};
+use gearbox_twin::analysis::spectrum::{AveragedSpectrum, Spectrum};
 use gearbox_twin::geometry::CharacteristicFrequencies;
 use gearbox_twin::model::{Half, MeshKind};
 use gearbox_twin::outputs::SummarySink;
@@ -32,6 +32,7 @@ use super::{UsageError, build_model, check_duration, load_config};
 
 /// `run`: reads the input schedule and the config, then [`run_scenario`].
 pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
+    check_out_dir(&a.out, a.force)?;
     let schedule = match &a.inputs {
         None => Vec::new(),
         Some(p) => {
@@ -52,6 +53,26 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
     })
 }
 
+/// A run writes into a new or empty directory; into a non-empty one (an earlier run's
+/// results, say) only with `force`, so that nothing is overwritten by accident.
+fn check_out_dir(out: &Path, force: bool) -> Result<()> {
+    let non_empty = match fs::read_dir(out) {
+        Ok(mut entries) => entries.next().is_some(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
+        Err(e) => {
+            return Err(UsageError(format!("--out {}: {e}", out.display())).into());
+        }
+    };
+    if non_empty && !force {
+        return Err(UsageError(format!(
+            "--out {}: the directory is not empty (an earlier run's results?); give --force to write into it",
+            out.display()
+        ))
+        .into());
+    }
+    Ok(())
+}
+
 /// What to run and write.
 struct RunRequest<'a> {
     cfg: &'a ValidConfig,
@@ -69,6 +90,40 @@ struct RunRequest<'a> {
     schedule: &'a [InputChange],
 }
 
+/// Simulated time shown by the mesh-force time plot [s].
+const PLOT_WINDOW_S: f64 = 0.01;
+
+/// Segment of the planet-1 force spectra [s] (at least 64 samples, at most the run).
+const SPECTRUM_SEGMENT_S: f64 = 0.1;
+
+/// The first samples of planet 1's forces, for the time plot.
+struct PlotWindow {
+    cap: usize,
+    t: Vec<f64>,
+    sp1: Vec<f64>,
+    rp1: Vec<f64>,
+}
+
+impl PlotWindow {
+    fn new(cap: usize) -> PlotWindow {
+        PlotWindow {
+            cap,
+            t: Vec::with_capacity(cap),
+            sp1: Vec::with_capacity(cap),
+            rp1: Vec::with_capacity(cap),
+        }
+    }
+
+    /// Keeps the sample while the window is not full.
+    fn push(&mut self, t: f64, sp1: f64, rp1: f64) {
+        if self.t.len() < self.cap {
+            self.t.push(t);
+            self.sp1.push(sp1);
+            self.rp1.push(rp1);
+        }
+    }
+}
+
 /// Collects the time series written to CSV and used for plots and spectra.
 struct RunSink<W: Write> {
     summary: SummarySink,
@@ -78,9 +133,12 @@ struct RunSink<W: Write> {
     every: usize,
     skip: u64,
     line: String,
-    sp1: Vec<f64>,
-    rp1: Vec<f64>,
-    t: Vec<f64>,
+    /// The first [`PLOT_WINDOW_S`] after the settle of planet 1's sun–planet and ring–planet
+    /// forces (the time plot) and their spectra, averaged as the samples come: what is kept
+    /// does not grow with the duration.
+    shown: PlotWindow,
+    sp1_spectrum: AveragedSpectrum,
+    rp1_spectrum: AveragedSpectrum,
     err: Option<std::io::Error>,
     /// Mesh indices of planet 1's sun–planet and ring–planet (left or single) meshes.
     sp1_index: usize,
@@ -96,9 +154,13 @@ impl<W: Write> OutputSink for RunSink<W> {
         }
         if s.index > self.skip {
             self.summary.sample(s);
-            self.t.push(s.time_s);
-            self.sp1.push(s.mesh_force_n[self.sp1_index]);
-            self.rp1.push(s.mesh_force_n[self.rp1_index]);
+            let (sp1, rp1) = (
+                s.mesh_force_n[self.sp1_index],
+                s.mesh_force_n[self.rp1_index],
+            );
+            self.shown.push(s.time_s, sp1, rp1);
+            self.sp1_spectrum.push(sp1);
+            self.rp1_spectrum.push(rp1);
         }
         if (s.index as usize).is_multiple_of(self.every) && self.err.is_none() {
             format_csv_line(&mut self.line, s);
@@ -293,8 +355,16 @@ impl<W: Write> Runner<W> {
 }
 
 /// Set-up: the CSV with its header, the bag, and the simulation of `model` with its sink.
-fn set_up(req: &RunRequest<'_>, model: Model) -> Result<Runner<std::io::BufWriter<fs::File>>> {
+fn set_up(
+    req: &RunRequest<'_>,
+    model: Model,
+    total: usize,
+) -> Result<Runner<std::io::BufWriter<fs::File>>> {
     let fs_hz = req.cfg.solver.sample_rate_hz;
+    let skip = (req.settle * fs_hz) as u64;
+    // the samples after the settle, which the statistics, the plot and the spectra see
+    let recorded = total.saturating_sub(skip as usize);
+    let segment = ((fs_hz * SPECTRUM_SEGMENT_S).min(recorded as f64) as usize).max(64);
     let (sp1_index, rp1_index) = (
         planet1_mesh(&model, MeshKind::SunPlanet),
         planet1_mesh(&model, MeshKind::RingPlanet),
@@ -310,11 +380,11 @@ fn set_up(req: &RunRequest<'_>, model: Model) -> Result<Runner<std::io::BufWrite
         summary: SummarySink::new(sim.model()),
         csv: outputs.csv,
         every: req.every,
-        skip: (req.settle * fs_hz) as u64,
+        skip,
         line: String::with_capacity(1024),
-        sp1: Vec::new(),
-        rp1: Vec::new(),
-        t: Vec::new(),
+        shown: PlotWindow::new((PLOT_WINDOW_S * fs_hz) as usize),
+        sp1_spectrum: AveragedSpectrum::new(fs_hz, segment, recorded),
+        rp1_spectrum: AveragedSpectrum::new(fs_hz, segment, recorded),
         err: None,
         sp1_index,
         rp1_index,
@@ -346,8 +416,8 @@ fn run_scenario(req: &RunRequest<'_>) -> Result<()> {
         model.planet_count(),
         w,
     );
-    let mut runner = set_up(req, model)?;
     let total = (duration * fs_hz).round() as usize;
+    let mut runner = set_up(req, model, total)?;
     let bar = progress_bar(total);
     let t0 = Instant::now();
     check_schedule(req.schedule, total)?;
@@ -371,7 +441,7 @@ fn run_scenario(req: &RunRequest<'_>) -> Result<()> {
     }
     sink.csv.flush()?;
     sink.summary.finish();
-    let spectra = Planet1Spectra::new(&sink, fs_hz);
+    let spectra = Planet1Spectra::new(&sink);
     let finished = Finished {
         sim: &sim,
         sink: &sink,
@@ -419,11 +489,10 @@ struct Planet1Spectra {
 }
 
 impl Planet1Spectra {
-    fn new<W: Write>(sink: &RunSink<W>, fs_hz: f64) -> Planet1Spectra {
-        let seg = (fs_hz * 0.1).min(sink.sp1.len() as f64) as usize;
+    fn new<W: Write>(sink: &RunSink<W>) -> Planet1Spectra {
         Planet1Spectra {
-            sun: spectrum::averaged_spectrum(&sink.sp1, fs_hz, seg.max(64)),
-            ring: spectrum::averaged_spectrum(&sink.rp1, fs_hz, seg.max(64)),
+            sun: sink.sp1_spectrum.finish(),
+            ring: sink.rp1_spectrum.finish(),
         }
     }
 }
@@ -502,6 +571,7 @@ fn summary_json<W: Write>(req: &RunRequest<'_>, r: &Finished<'_, W>) -> serde_js
         "final_energies": r.sim.energies(),
         "real_time_factor": duration / wall,
         "wall_s": wall,
+        "peak_rss_mb": peak_rss_mb(),
         "bag": r.bag.map(|i| json!({
             "path": "bag",
             "message_count": i.message_count,
@@ -510,6 +580,21 @@ fn summary_json<W: Write>(req: &RunRequest<'_>, r: &Finished<'_, W>) -> serde_js
                 .collect::<serde_json::Map<_, _>>(),
         })),
     })
+}
+
+/// The process's peak resident memory [MB] (`VmHWM` of `/proc/self/status`; `None` where
+/// there is no procfs).
+fn peak_rss_mb() -> Option<f64> {
+    let status = fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb / 1024.0)
 }
 
 /// The plots' common title: speed, load, backlash and first TE harmonic of the config.
@@ -531,12 +616,11 @@ fn plot_title(cfg: &GearboxConfig) -> String {
 /// planet 1's sun–planet and ring–planet forces.
 fn write_plots<W: Write>(req: &RunRequest<'_>, r: &Finished<'_, W>) -> Result<()> {
     let (out, sink) = (req.out, r.sink);
-    let fs_hz = req.cfg.solver.sample_rate_hz;
     let mesh_names = r.sim.model().mesh_names();
     let (sp1_name, rp1_name) = (&mesh_names[sink.sp1_index], &mesh_names[sink.rp1_index]);
     let title = plot_title(req.cfg);
-    let nshow = ((0.01 * fs_hz) as usize).min(sink.t.len());
-    let tms: Vec<f64> = sink.t[..nshow].iter().map(|t| t * 1e3).collect();
+    let shown = &sink.shown;
+    let tms: Vec<f64> = shown.t.iter().map(|t| t * 1e3).collect();
     LineChart {
         title: format!("Mesh forces, planet 1 — {title}"),
         x_label: "time [ms]".into(),
@@ -545,12 +629,12 @@ fn write_plots<W: Write>(req: &RunRequest<'_>, r: &Finished<'_, W>) -> Result<()
             Series {
                 label: sp1_name.clone(),
                 x: &tms,
-                y: &sink.sp1[..nshow],
+                y: &shown.sp1,
             },
             Series {
                 label: rp1_name.clone(),
                 x: &tms,
-                y: &sink.rp1[..nshow],
+                y: &shown.rp1,
             },
         ],
         log_y: false,
@@ -635,7 +719,7 @@ mod tests {
                     + 3.0 * (2.0 * std::f64::consts::PI * 3000.0 * t).sin()
             })
             .collect();
-        let spec = spectrum::averaged_spectrum(&x, fs, 1000);
+        let spec = gearbox_twin::analysis::spectrum::averaged_spectrum(&x, fs, 1000);
         assert!((measured_mesh_frequency(&spec, 1000.0) - 1050.0).abs() <= 10.0);
         // the band lies above the Nyquist frequency: no line
         assert_eq!(measured_mesh_frequency(&spec, 20_000.0), 0.0);

@@ -102,6 +102,84 @@ pub fn averaged_spectrum(x: &[f64], fs: f64, segment: usize) -> Spectrum {
     a
 }
 
+/// [`averaged_spectrum`] fed sample by sample: the same spectrum, bit for bit, while holding
+/// one segment of samples instead of the whole signal (so that a long run's memory does not
+/// grow with its duration). The signal's length must be known in advance (it sets the
+/// segment as [`averaged_spectrum`] does).
+#[derive(Debug, Clone)]
+pub struct AveragedSpectrum {
+    fs: f64,
+    seg: usize,
+    /// The last `seg` samples (a ring, oldest at `next` once full).
+    ring: Vec<f64>,
+    next: usize,
+    /// Samples fed so far.
+    n: usize,
+    acc: Option<Spectrum>,
+    count: usize,
+    scratch: Vec<f64>,
+}
+
+impl AveragedSpectrum {
+    /// An average over half-overlapping segments of `segment` samples of a signal of `len`
+    /// samples at `fs` (the segment is cut to the signal as in [`averaged_spectrum`]).
+    pub fn new(fs: f64, segment: usize, len: usize) -> AveragedSpectrum {
+        let seg = segment.min(len).max(2);
+        AveragedSpectrum {
+            fs,
+            seg,
+            ring: Vec::with_capacity(seg),
+            next: 0,
+            n: 0,
+            acc: None,
+            count: 0,
+            scratch: Vec::with_capacity(seg),
+        }
+    }
+
+    /// Feeds the next sample.
+    pub fn push(&mut self, x: f64) {
+        if self.ring.len() < self.seg {
+            self.ring.push(x);
+        } else {
+            self.ring[self.next] = x;
+            self.next = (self.next + 1) % self.seg;
+        }
+        self.n += 1;
+        // a segment ends at every seg/2 samples once the first is full (starts 0, seg/2, …)
+        if self.n >= self.seg && (self.n - self.seg).is_multiple_of(self.seg / 2) {
+            self.scratch.clear();
+            self.scratch.extend_from_slice(&self.ring[self.next..]);
+            self.scratch.extend_from_slice(&self.ring[..self.next]);
+            let s = amplitude_spectrum(&self.scratch, self.fs);
+            match self.acc.as_mut() {
+                None => self.acc = Some(s),
+                Some(a) => {
+                    for (p, q) in a.amplitude.iter_mut().zip(&s.amplitude) {
+                        *p += q;
+                    }
+                }
+            }
+            self.count += 1;
+        }
+    }
+
+    /// The average of the segments fed (the spectrum of all samples when not one segment
+    /// was complete, as [`averaged_spectrum`]).
+    pub fn finish(&self) -> Spectrum {
+        let mut a = match &self.acc {
+            Some(a) => a.clone(),
+            None => amplitude_spectrum(&self.ring, self.fs),
+        };
+        if self.count > 1 {
+            for p in a.amplitude.iter_mut() {
+                *p /= self.count as f64;
+            }
+        }
+        a
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -118,5 +196,26 @@ mod tests {
         // Hann scalloping loss at most 1.42 dB off-bin
         let a = s.amplitude_near(7200.0, 1);
         assert!(a > 3.0 * 0.84 && a < 3.0 * 1.001, "{a}");
+    }
+
+    /// The streaming average equals the batch one bit for bit (the same segments, summed in
+    /// the same order) for lengths that are and are not a whole number of half segments,
+    /// and for a signal shorter than the segment.
+    #[test]
+    fn streaming_average_equals_the_batch_average() {
+        let fs = 51200.0;
+        for (len, segment) in [(5000, 1024), (4096, 1024), (777, 100), (50, 64), (3, 64)] {
+            let x: Vec<f64> = (0..len)
+                .map(|i| (0.37 * i as f64).sin() + 0.2 * (1.9 * i as f64).cos())
+                .collect();
+            let batch = averaged_spectrum(&x, fs, segment);
+            let mut s = AveragedSpectrum::new(fs, segment, len);
+            for &v in &x {
+                s.push(v);
+            }
+            let stream = s.finish();
+            assert_eq!(stream.frequency_hz, batch.frequency_hz, "{len} {segment}");
+            assert_eq!(stream.amplitude, batch.amplitude, "{len} {segment}");
+        }
     }
 }
