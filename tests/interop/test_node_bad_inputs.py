@@ -123,6 +123,14 @@ def test_input_flood_is_reported_and_harmless(rig):
     assert len(msgs) > 20
     for a, b in zip(msgs, msgs[1:]):
         assert b.first_sample_index == a.first_sample_index + a.samples_per_channel
+
+    # The flood state ends by itself once the flood is over: no further input is needed
+    # (the diagnostics close the 1 s rate windows; it stuck until the next message before).
+    def flood_over():
+        vals, st = latest_inputs(rig)
+        return st is not None and st.message != "input flood"
+
+    assert spin_until(rig.node, flood_over, 4.0), latest_inputs(rig)
     rig.torque.publish(float64(RATED_TORQUE_N_M))
     spin_for(rig.node, 0.5)
 

@@ -106,6 +106,12 @@ pub(super) async fn diagnostics_loop(t: &Tasks<'_>, publisher: &Publisher<Diagno
             copy
         };
         let rates = window.rates(now, &st);
+        // a flood ends without further messages too
+        let max_rate = t.input_limits(0).max_rate;
+        t.input_state
+            .lock()
+            .expect("input lock")
+            .roll_window(now, max_rate, t.log);
         let msg = diagnostics(t.fq_name, t.mode, &st, rates, t.input_state, t.config_state);
         if let Err(e) = publisher.publish(msg) {
             t.log.warn(&format!("diagnostics publish failed: {e:?}"));

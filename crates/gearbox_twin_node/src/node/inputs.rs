@@ -44,30 +44,42 @@ pub(super) struct InputLimits {
 }
 
 impl InputState {
-    /// Counts one message on `kind`; at the end of each 1 s window, checks the rates of both
-    /// topics and warns when one starts to flood.
+    /// Counts one message on `kind` (after closing the rate window if it is over).
     fn count_message(&mut self, kind: usize, now: Instant, max_rate: f64, log: &Logger) {
         self.received[kind] += 1;
-        // Flood detection over 1 s windows.
-        let start = *self.window_start.get_or_insert(now);
-        if now.duration_since(start) >= Duration::from_secs(1) {
-            for (k, topic) in KIND_NAMES.iter().enumerate() {
-                let rate = self.window_count[k] as f64 / now.duration_since(start).as_secs_f64();
-                let flooding = rate > max_rate;
-                if flooding && !self.flooding[k] {
-                    self.flood_events += 1;
-                    log.warn(&format!(
-                        "input flood on {}: {rate:.0} messages/s (limit inputs.max_rate_hz = {max_rate}); \
-                         only the latest value per physics chunk takes effect",
-                        topic
-                    ));
-                }
-                self.flooding[k] = flooding;
-                self.window_count[k] = 0;
-            }
-            self.window_start = Some(now);
-        }
+        self.roll_window(now, max_rate, log);
         self.window_count[kind] += 1;
+    }
+
+    /// Flood detection over 1 s windows: when the window that began with the first message
+    /// after the last one is over at `now`, checks the rates of both topics in it, warns when
+    /// one starts to flood, and starts the next window. Called for every message and by the
+    /// diagnostics every second, so that a flood state ends within two seconds of the last
+    /// message of the flood, whether more messages come or not.
+    pub(super) fn roll_window(&mut self, now: Instant, max_rate: f64, log: &Logger) {
+        let Some(start) = self.window_start else {
+            self.window_start = Some(now);
+            return;
+        };
+        let elapsed = now.duration_since(start);
+        if elapsed < Duration::from_secs(1) {
+            return;
+        }
+        for (k, topic) in KIND_NAMES.iter().enumerate() {
+            let rate = self.window_count[k] as f64 / elapsed.as_secs_f64();
+            let flooding = rate > max_rate;
+            if flooding && !self.flooding[k] {
+                self.flood_events += 1;
+                log.warn(&format!(
+                    "input flood on {}: {rate:.0} messages/s (limit inputs.max_rate_hz = {max_rate}); \
+                     only the latest value per physics chunk takes effect",
+                    topic
+                ));
+            }
+            self.flooding[k] = flooding;
+            self.window_count[k] = 0;
+        }
+        self.window_start = Some(now);
     }
 
     /// Counts a rejected value of `kind`; warns at most once per second and topic (the rest

@@ -115,6 +115,31 @@ fn a_flood_is_detected_at_the_end_of_a_one_second_window() {
     assert_eq!(status.message, "input flood");
 }
 
+/// A flood state ends with the next window that holds no flood, without any message: the
+/// diagnostics close the windows every second (issue 17: it stuck until the next input).
+#[test]
+fn a_flood_state_ends_without_further_messages() {
+    let log = quiet();
+    let mut s = InputState::default();
+    let t0 = Instant::now() - Duration::from_secs(10);
+    s.window_start = Some(t0);
+    s.window_count = [20, 0];
+    // the diagnostics' tick closes the flooded window ...
+    s.roll_window(t0 + Duration::from_millis(1100), 5.0, &log);
+    assert_eq!((s.flooding, s.flood_events), ([true, false], 1));
+    // ... a tick within the next second changes nothing ...
+    s.roll_window(t0 + Duration::from_millis(1500), 5.0, &log);
+    assert_eq!(s.flooding, [true, false]);
+    // ... and the next one, with no message in its window, ends the flood
+    s.roll_window(t0 + Duration::from_millis(2200), 5.0, &log);
+    assert_eq!((s.flooding, s.flood_events), ([false, false], 1));
+    let status = input_status("/gt", &Stats::default(), &s);
+    assert_eq!(
+        (status.level, status.message.as_str()),
+        (DiagnosticStatus::OK, "ok")
+    );
+}
+
 #[test]
 fn parameter_events_are_counted_for_the_configuration_status() {
     let log = quiet();
