@@ -23,7 +23,8 @@ mod step;
 mod tests;
 
 use interval::{
-    Interval, IntervalEnd, IntervalStart, LOCAL_BASES, LocalBases, SampleRhs, excitation_at,
+    Interval, IntervalEnd, IntervalStart, LOCAL_BASES, LocalBases, Nominal, SampleRhs,
+    excitation_at,
 };
 pub use plan::{STABILITY_FRACTION, plan_fixed_steps, plan_rattle_steps, steps_per_sample};
 use stage_trig::StageTrig;

@@ -4,17 +4,24 @@
 
 use super::*;
 
+/// The scalar nominal state of the simulation at a sample boundary (the body angles are
+/// held in `body_angle` / `end_angle`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Nominal {
+    pub(super) mesh_angle: f64,
+    pub(super) carrier_angle: f64,
+    pub(super) speed: f64,
+    pub(super) torque: f64,
+    pub(super) time_s: f64,
+}
+
 /// The nominal state at the end of a sample interval, with the input ramp that leads there.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct IntervalEnd {
     pub(super) iv: Interval,
     /// Nominal sun angle advanced over the interval [rad].
     pub(super) dphi: f64,
-    pub(super) mesh_angle: f64,
-    pub(super) carrier_angle: f64,
-    pub(super) speed: f64,
-    pub(super) torque: f64,
-    pub(super) time_s: f64,
+    pub(super) at: Nominal,
 }
 
 /// Linear ramp of the inputs over one sample interval.

@@ -20,15 +20,14 @@ impl Simulation {
             } else {
                 self.integrate_fixed(&end, dt);
             }
-            let start = self.nominal_now();
-            self.move_to(&end);
+            let start = self.swap_nominal(&end.at);
             // a failed sample leaves the simulation at the last good one: the state, the
             // nominal angles, the inputs in force, the time and the index
             if let Err(e) = self
                 .check_state(runaway)
                 .and_then(|_| self.evaluate_sample())
             {
-                self.move_back(&start);
+                self.swap_nominal(&start);
                 self.rollback();
                 return Err(e);
             }
@@ -68,11 +67,13 @@ impl Simulation {
         IntervalEnd {
             iv,
             dphi,
-            mesh_angle: wrap_tau(self.mesh_angle + self.model.mesh_angle_ratio() * dphi),
-            carrier_angle: wrap_tau(self.carrier_angle + self.model.ratios().carrier * dphi),
-            speed: self.speed + dw,
-            torque: self.torque + dtq,
-            time_s: (self.index + 1) as f64 * dt,
+            at: Nominal {
+                mesh_angle: wrap_tau(self.mesh_angle + self.model.mesh_angle_ratio() * dphi),
+                carrier_angle: wrap_tau(self.carrier_angle + self.model.ratios().carrier * dphi),
+                speed: self.speed + dw,
+                torque: self.torque + dtq,
+                time_s: (self.index + 1) as f64 * dt,
+            },
         }
     }
 
@@ -165,13 +166,13 @@ impl Simulation {
                 // state with steady inputs (as `evaluate_end_at`)
                 sys.end = Some(IntervalStart {
                     iv: Interval {
-                        w0: end.speed,
+                        w0: end.at.speed,
                         alpha: 0.0,
-                        t0: end.torque,
+                        t0: end.at.torque,
                         tdot: 0.0,
                     },
-                    time_s: end.time_s,
-                    mesh_angle: end.mesh_angle,
+                    time_s: end.at.time_s,
+                    mesh_angle: end.at.mesh_angle,
                     angles: &self.end_angle,
                 });
             }
@@ -184,49 +185,31 @@ impl Simulation {
             stepper.step(&mut sys, tau, h, tau_end, state);
         }
         sys.trig
-            .end_sample(end.dphi, end.mesh_angle, &self.end_angle);
+            .end_sample(end.dphi, end.at.mesh_angle, &self.end_angle);
         if stepper.stats.steps_with_events != events_before {
             self.refine_until = self.index + 1 + CONTACT_HOLD_SAMPLES;
         }
     }
 
-    /// The nominal state now (the start of the next interval), for [`Simulation::move_back`].
-    fn nominal_now(&self) -> IntervalEnd {
-        IntervalEnd {
-            iv: Interval {
-                w0: self.speed,
-                alpha: 0.0,
-                t0: self.torque,
-                tdot: 0.0,
-            },
-            dphi: 0.0,
+    /// Moves the nominal state to `to` (the scalars, and the body angles by swapping
+    /// `body_angle` with `end_angle`, which holds those of `to`) and returns the one it
+    /// left, with whose angles `end_angle` now holds: called again with it, it undoes the
+    /// move.
+    fn swap_nominal(&mut self, to: &Nominal) -> Nominal {
+        let from = Nominal {
             mesh_angle: self.mesh_angle,
             carrier_angle: self.carrier_angle,
             speed: self.speed,
             torque: self.torque,
             time_s: self.time_s,
-        }
-    }
-
-    /// Undoes [`Simulation::move_to`]: back to the nominal state `start` (the body angles
-    /// `move_to` swapped out are in `end_angle`).
-    fn move_back(&mut self, start: &IntervalEnd) {
+        };
         std::mem::swap(&mut self.body_angle, &mut self.end_angle);
-        self.mesh_angle = start.mesh_angle;
-        self.carrier_angle = start.carrier_angle;
-        self.speed = start.speed;
-        self.torque = start.torque;
-        self.time_s = start.time_s;
-    }
-
-    /// Moves the nominal angles and the inputs in force to the interval end.
-    fn move_to(&mut self, end: &IntervalEnd) {
-        self.mesh_angle = end.mesh_angle;
-        std::mem::swap(&mut self.body_angle, &mut self.end_angle);
-        self.carrier_angle = end.carrier_angle;
-        self.speed = end.speed;
-        self.torque = end.torque;
-        self.time_s = end.time_s;
+        self.mesh_angle = to.mesh_angle;
+        self.carrier_angle = to.carrier_angle;
+        self.speed = to.speed;
+        self.torque = to.torque;
+        self.time_s = to.time_s;
+        from
     }
 
     /// The health check before anything leaves: a non-finite state or a displacement beyond

@@ -263,20 +263,22 @@ pub fn run_config(cfg: &ValidConfig, settings: &RunSettings) -> Result<RunMetric
             time_s: 0.0,
             reason: format!("model does not build: {e}"),
         })?;
-    let cfg = model.config().clone();
-    let fs = cfg.solver.sample_rate_hz;
-    let w = cfg.operating.input_speed_rpm * std::f64::consts::PI / 30.0;
-    let run = RunFacts {
-        fs,
-        freqs: CharacteristicFrequencies::new(
-            model.ratios(),
-            cfg.gears.sun_teeth,
-            model.planet_count(),
-            w,
-        ),
-        ideal_mesh_force_n: model.ideal_mesh_force_n(cfg.operating.load_torque_n_m),
-        load_sharing_window_s: cfg.outputs.load_sharing_window_s,
+    let run = {
+        let cfg = model.config();
+        let w = cfg.operating.input_speed_rpm * std::f64::consts::PI / 30.0;
+        RunFacts {
+            fs: cfg.solver.sample_rate_hz,
+            freqs: CharacteristicFrequencies::new(
+                model.ratios(),
+                cfg.gears.sun_teeth,
+                model.planet_count(),
+                w,
+            ),
+            ideal_mesh_force_n: model.ideal_mesh_force_n(cfg.operating.load_torque_n_m),
+            load_sharing_window_s: cfg.outputs.load_sharing_window_s,
+        }
     };
+    let fs = run.fs;
     let mut sim = Simulation::new(model);
     let model = sim.model().clone();
     let settle = (settings.settle_s * fs).round() as usize;
