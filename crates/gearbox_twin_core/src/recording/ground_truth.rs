@@ -12,7 +12,7 @@ use crate::messages::gearbox_twin_msgs::{ConditionFeatures, Fault, FaultState};
 use crate::messages::std_msgs::Header;
 use crate::model::Model;
 use crate::sample::SampleView;
-use crate::sensors::{ChannelKind, SensorBank};
+use crate::sensors::{ChannelKind, sensor_channels};
 
 /// One window of acceleration samples for the `features` topic.
 #[derive(Debug, Clone)]
@@ -48,16 +48,12 @@ pub(crate) struct FeatureAccumulator {
 
 impl FeatureAccumulator {
     pub(crate) fn new(model: &Arc<Model>, fs: f64, window_s: f64) -> FeatureAccumulator {
-        let channels: Vec<(usize, String)> = SensorBank::new(model)
-            .map(|b| {
-                b.channels()
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, c)| c.kind == ChannelKind::Acceleration)
-                    .map(|(i, c)| (i, c.name.clone()))
-                    .collect()
-            })
-            .unwrap_or_default();
+        let channels: Vec<(usize, String)> = sensor_channels(&model.config().sensors)
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.kind == ChannelKind::Acceleration)
+            .map(|(i, c)| (i, c.name.clone()))
+            .collect();
         FeatureAccumulator {
             model: Arc::clone(model),
             target: ((window_s * fs).round() as usize).max(2),

@@ -40,21 +40,72 @@ pub struct VibrationChannels {
 }
 
 impl VibrationChannels {
-    /// The channels of `model` with its configured sensors.
+    /// The channels of `model` with its configured sensors (from the config: no sensor
+    /// bank is built).
     pub fn of(model: &Model) -> VibrationChannels {
-        match SensorBank::new(model) {
-            Some(bank) => VibrationChannels {
-                names: bank.channels().iter().map(|c| c.name.clone()).collect(),
-                frame_ids: bank.channels().iter().map(|c| c.frame_id.clone()).collect(),
-                units: bank.channels().iter().map(|c| c.unit.to_string()).collect(),
-            },
-            None => VibrationChannels {
-                names: model.acceleration_channel_names().to_vec(),
-                frame_ids: model.acceleration_frame_ids().to_vec(),
-                units: vec!["m/s^2".to_string(); model.acceleration_channel_names().len()],
-            },
+        let cfg = &model.config().sensors;
+        if !(cfg.accelerometers.is_empty() && cfg.tachometers.is_empty()) {
+            let channels = sensor_channels(cfg);
+            return VibrationChannels {
+                names: channels.iter().map(|c| c.name.clone()).collect(),
+                frame_ids: channels.iter().map(|c| c.frame_id.clone()).collect(),
+                units: channels.iter().map(|c| c.unit.to_string()).collect(),
+            };
+        }
+        VibrationChannels {
+            names: model.acceleration_channel_names().to_vec(),
+            frame_ids: model.acceleration_frame_ids().to_vec(),
+            units: vec!["m/s^2".to_string(); model.acceleration_channel_names().len()],
         }
     }
+}
+
+/// The measuring axes of an accelerometer with channel-name suffixes: a triaxial one gives
+/// radial, tangential and axial channels, any other one its own direction.
+fn accelerometer_axes(d: Direction) -> &'static [(Direction, &'static str)] {
+    match d {
+        Direction::Triaxial => &[
+            (Direction::Radial, "_radial"),
+            (Direction::Tangential, "_tangential"),
+            (Direction::Axial, "_axial"),
+        ],
+        Direction::Radial => &[(Direction::Radial, "")],
+        Direction::Tangential => &[(Direction::Tangential, "")],
+        Direction::Axial => &[(Direction::Axial, "")],
+    }
+}
+
+/// The channels the sensors of `cfg` give, in the order of their values
+/// ([`SensorBank::values`]): every accelerometer's axes ([`accelerometer_axes`]), then the
+/// tachometers.
+pub fn sensor_channels(cfg: &SensorsConfig) -> Vec<SensorChannel> {
+    let mut channels = Vec::new();
+    for a in &cfg.accelerometers {
+        let frame = a.frame_id.clone().unwrap_or_else(|| a.name.clone());
+        for (_, suffix) in accelerometer_axes(a.direction) {
+            channels.push(SensorChannel {
+                name: format!("{}{suffix}", a.name),
+                frame_id: frame.clone(),
+                kind: ChannelKind::Acceleration,
+                unit: "m/s^2",
+            });
+        }
+    }
+    for t in &cfg.tachometers {
+        channels.push(SensorChannel {
+            name: t.name.clone(),
+            frame_id: t.frame_id.clone().unwrap_or_else(|| t.name.clone()),
+            kind: match t.signal {
+                TachSignal::Pulse => ChannelKind::TachPulse,
+                TachSignal::Angle => ChannelKind::ShaftAngle,
+            },
+            unit: match t.signal {
+                TachSignal::Pulse => "1",
+                TachSignal::Angle => "rad",
+            },
+        });
+    }
+    channels
 }
 
 /// What a channel measures.
@@ -111,44 +162,18 @@ impl SensorBank {
         let fs = model.config().solver.sample_rate_hz;
         let housing = HousingPath::new(model, &cfg.housing, fs);
         let mut accels = Vec::new();
-        let mut channels = Vec::new();
         for a in &cfg.accelerometers {
-            let frame = a.frame_id.clone().unwrap_or_else(|| a.name.clone());
-            let dirs: &[(Direction, &str)] = match a.direction {
-                Direction::Triaxial => &[
-                    (Direction::Radial, "_radial"),
-                    (Direction::Tangential, "_tangential"),
-                    (Direction::Axial, "_axial"),
-                ],
-                d => &[(d, "")][..],
-            };
-            for (d, suffix) in dirs {
+            for (d, _) in accelerometer_axes(a.direction) {
                 let stream = accels.len() as u64;
                 accels.push(AccelChannel::new(a, *d, &cfg.housing, fs, cfg.seed, stream));
-                channels.push(SensorChannel {
-                    name: format!("{}{suffix}", a.name),
-                    frame_id: frame.clone(),
-                    kind: ChannelKind::Acceleration,
-                    unit: "m/s^2",
-                });
             }
         }
-        let mut tachs = Vec::new();
-        for t in &cfg.tachometers {
-            tachs.push(TachChannel::new(model, t));
-            channels.push(SensorChannel {
-                name: t.name.clone(),
-                frame_id: t.frame_id.clone().unwrap_or_else(|| t.name.clone()),
-                kind: match t.signal {
-                    TachSignal::Pulse => ChannelKind::TachPulse,
-                    TachSignal::Angle => ChannelKind::ShaftAngle,
-                },
-                unit: match t.signal {
-                    TachSignal::Pulse => "1",
-                    TachSignal::Angle => "rad",
-                },
-            });
-        }
+        let tachs = cfg
+            .tachometers
+            .iter()
+            .map(|t| TachChannel::new(model, t))
+            .collect();
+        let channels = sensor_channels(cfg);
         Some(SensorBank {
             values: vec![0.0; channels.len()],
             sigma: cfg.housing.path_width_deg.to_radians(),
