@@ -106,7 +106,7 @@ solver:
   runaway_displacement_m: 0.01
   start_from_static_equilibrium: true
   locate_contact_events: true  # split steps at contact onset/loss (docs/solver.md)
-  contact_substeps: 4          # steps per sample while the teeth rattle (after contact events; RK4 under `auto`; docs/solver.md)
+  contact_substeps: 3          # steps per sample while the teeth rattle (after contact events; RK4 under `auto`; docs/solver.md)
   local_contact_correction: true  # correct steps with contact events through the switching meshes' rows (docs/solver.md)
 
 outputs:

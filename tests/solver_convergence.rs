@@ -4,7 +4,7 @@
 //! the suite stays fast (`gearbox_twin convergence --duration 0.1` runs the full study).
 
 use gearbox_twin::convergence::{
-    back_flank_scenario, compare, compare_impacting, compare_statistics, impacting_scenario,
+    back_flank_scenario, compare, compare_impacting, compare_on_attractor, impacting_scenario,
 };
 use gearbox_twin::{GearboxConfig, Inputs, Model, SampleView, Simulation};
 
@@ -173,28 +173,37 @@ fn larger_transmission_errors_meet_the_impacting_criteria() {
 }
 
 /// With back-flank contact (1 % load with the paper's unbalance, 50 µm transmission error,
-/// 40 µm backlash on both meshes) the motion is chaotic: the reference disagrees with itself
-/// pointwise (issue 13). The criteria there are long-window statistics, each compared with the
-/// reference's own spread (a tenth of the tolerance, a 1 nm initial perturbation) as the
-/// floor: force percentiles, RMS, contact-loss and back-flank fractions, impact rate and
-/// spectral envelope (`gearbox_twin convergence --statistics` on the case runs it).
+/// 40 µm backlash on both meshes) the motion is a chaotic transient of 0.1-0.5 s, whose
+/// length depends on perturbations of 1e-8 (for the reference too: Dormand–Prince at seven
+/// tolerances from 1e-6 to 1e-9 was still in it at 0.2 s in four runs and had left it in
+/// three), followed by one periodic rattle (RMS force 45.5 kN, contact loss 32 %), the same
+/// for every solver tried (docs/solver.md, *Truth where the motion is chaotic*). Over a
+/// window that includes the transient the statistics are bimodal and compare nothing; on
+/// the attractor they are reproducible: production against the reference over 0.1 s after
+/// 0.6 s (`gearbox_twin convergence --attractor --settle 0.6` on the case runs it).
 #[test]
-fn back_flank_rattle_statistics_agree_with_the_reference_within_its_spread() {
+fn back_flank_rattle_on_its_attractor_agrees_with_the_reference() {
     let cfg = back_flank_scenario(&GearboxConfig::embedded_default()).unwrap();
-    let r = compare_statistics(&cfg, 1e-8, 0.05, 0.15).unwrap();
+    let r = compare_on_attractor(&cfg, 1e-8, 0.6, 0.1).unwrap();
     // the regime is the intended one: back-flank contact and contact loss
     assert!(r.reference.back_flank_fraction > 0.01, "{r:?}");
     assert!(r.reference.contact_loss_fraction > 0.1, "{r:?}");
-    let (d, s) = (r.difference.entries(), r.reference_spread.entries());
-    for ((name, e), (_, floor)) in d.iter().zip(s.iter()) {
-        // within twice the reference's own spread, or within 2 % where the spread is smaller
-        assert!(
-            *e <= (2.0 * floor).max(STAT_TOLERANCE),
-            "{name}: {e} against the spread {floor}: {r:?}"
-        );
+    // both runs are on the attractor: their half-windows agree (measured ≤ 0.16 %; the
+    // transient's 50 ms windows differ by 3-10 % in RMS force)
+    for (who, halves) in [
+        ("production", &r.production_halves),
+        ("reference", &r.reference_halves),
+    ] {
+        for (name, e) in halves.entries() {
+            assert!(e < 0.01, "{who} not on the attractor: {name} {e}: {r:?}");
+        }
+    }
+    // production against the reference there (measured ≤ 0.06 %)
+    for (name, e) in r.difference.entries() {
+        assert!(e < ATTRACTOR_TOLERANCE, "{name}: {e}: {r:?}");
     }
 }
 
-/// The accuracy to which [`back_flank_rattle_statistics_agree_with_the_reference_within_its_spread`]
-/// holds each statistic where the reference's own spread is smaller (docs/solver.md).
-const STAT_TOLERANCE: f64 = 0.02;
+/// The accuracy to which [`back_flank_rattle_on_its_attractor_agrees_with_the_reference`]
+/// holds each statistic (docs/solver.md).
+const ATTRACTOR_TOLERANCE: f64 = 0.005;

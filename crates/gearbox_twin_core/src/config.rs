@@ -406,7 +406,7 @@ pub struct SolverConfig {
 }
 
 fn default_contact_substeps() -> u32 {
-    4
+    3
 }
 
 fn default_true() -> bool {

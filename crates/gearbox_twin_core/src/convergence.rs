@@ -535,6 +535,54 @@ fn record_stats(
     dur_s: f64,
     perturb: bool,
 ) -> Result<ForceStatistics, ConvergenceError> {
+    let w = record_window(cfg, settle_s, dur_s, perturb)?;
+    Ok(statistics(&w.record, &w.contact, w.fs, w.fm))
+}
+
+/// The mesh forces and contact states of one run over `dur_s` after `settle_s`.
+struct Window {
+    record: Record,
+    contact: Vec<Vec<crate::mesh::ContactState>>,
+    fs: f64,
+    fm: f64,
+}
+
+impl Window {
+    /// The samples `[from, to)` of the window.
+    fn part(&self, from: usize, to: usize) -> Window {
+        let force: Vec<Vec<f64>> = self
+            .record
+            .force
+            .iter()
+            .map(|f| f[from..to].to_vec())
+            .collect();
+        let separated = force
+            .iter()
+            .map(|f| f.iter().filter(|x| **x == 0.0).count() as u64);
+        Window {
+            record: Record {
+                separated: separated.collect(),
+                force,
+                accel: Vec::new(),
+                n: (to - from) as u64,
+            },
+            contact: self.contact.iter().map(|c| c[from..to].to_vec()).collect(),
+            fs: self.fs,
+            fm: self.fm,
+        }
+    }
+
+    fn statistics(&self) -> ForceStatistics {
+        statistics(&self.record, &self.contact, self.fs, self.fm)
+    }
+}
+
+fn record_window(
+    cfg: &ValidConfig,
+    settle_s: f64,
+    dur_s: f64,
+    perturb: bool,
+) -> Result<Window, ConvergenceError> {
     let model = Model::new(cfg)?;
     let nm = model.meshes().len();
     let labels = model.dof_labels().to_vec();
@@ -569,7 +617,78 @@ fn record_stats(
         r.n += 1;
     })?;
     let fm = cfg.gears.sun_teeth as f64 * cfg.operating.input_speed_rpm / 60.0;
-    Ok(statistics(&r, &contact, fs, fm))
+    Ok(Window {
+        record: r,
+        contact,
+        fs,
+        fm,
+    })
+}
+
+/// [`compare_on_attractor`]: the statistics of the production solver and of the reference
+/// over one window, and how much each run's two half-windows differ (small on a periodic
+/// attractor, large in a chaotic transient).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct AttractorReport {
+    /// Settle before the window [s].
+    pub settle_s: f64,
+    /// Window [s].
+    pub duration_s: f64,
+    /// Reference relative tolerance.
+    pub reference_tolerance: f64,
+    /// Production statistics over the window.
+    pub production: ForceStatistics,
+    /// Reference statistics over the window.
+    pub reference: ForceStatistics,
+    /// Production against reference.
+    pub difference: StatisticsDifference,
+    /// Production: second half of the window against the first.
+    pub production_halves: StatisticsDifference,
+    /// Reference: second half of the window against the first.
+    pub reference_halves: StatisticsDifference,
+}
+
+/// The long-run statistics of `cfg`, production against the reference at `tol`, over
+/// `dur_s` after `settle_s`, with each run's half-window difference as the test that it has
+/// left its transient. The back-flank scenario ([`back_flank_scenario`]) rattles chaotically
+/// for 0.1-0.5 s (how long depends on perturbations of 1e-8, for the reference too) and then
+/// settles on one periodic rattle, the same for every solver tried (docs/solver.md).
+pub fn compare_on_attractor(
+    cfg: &ValidConfig,
+    tol: f64,
+    settle_s: f64,
+    dur_s: f64,
+) -> Result<AttractorReport, ConvergenceError> {
+    let halves = |w: &Window| {
+        let n = w.record.n as usize;
+        StatisticsDifference::of(
+            &w.part(n / 2, n).statistics(),
+            &w.part(0, n / 2).statistics(),
+        )
+    };
+    let p = record_window(
+        &with_method(cfg, false, cfg.solver.substeps, tol)?,
+        settle_s,
+        dur_s,
+        false,
+    )?;
+    let r = record_window(
+        &with_method(cfg, true, cfg.solver.substeps, tol)?,
+        settle_s,
+        dur_s,
+        false,
+    )?;
+    let (production, reference) = (p.statistics(), r.statistics());
+    Ok(AttractorReport {
+        settle_s,
+        duration_s: dur_s,
+        reference_tolerance: tol,
+        difference: StatisticsDifference::of(&production, &reference),
+        production_halves: halves(&p),
+        reference_halves: halves(&r),
+        production,
+        reference,
+    })
 }
 
 /// Long-window statistical comparison of the config's production solver with the reference

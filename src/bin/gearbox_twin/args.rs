@@ -106,9 +106,15 @@ pub(crate) struct ConvergenceArgs {
     /// Fixed steps per sample to test (default: the config's).
     #[arg(long)]
     pub(crate) substeps: Option<u32>,
-    /// Compared duration [s] (after a 0.05 s settle).
+    /// Compared duration [s] (after the settle).
     #[arg(long, default_value_t = 0.1)]
     pub(crate) duration: f64,
+    /// Leading simulated time excluded from the comparison [s]. The back-flank rattle of
+    /// `convergence::back_flank_scenario` is a chaotic transient of 0.1-0.5 s before a
+    /// periodic attractor: `--statistics --settle 0.6` compares on the attractor
+    /// (docs/solver.md).
+    #[arg(long, default_value_t = 0.05)]
+    pub(crate) settle: f64,
     /// Reference relative tolerance.
     #[arg(long, default_value_t = 1e-9)]
     pub(crate) tolerance: f64,
@@ -122,6 +128,12 @@ pub(crate) struct ConvergenceArgs {
     /// config itself (e.g. config/paper/te_50um.yaml), with the reference's spread.
     #[arg(long)]
     pub(crate) as_impacting: bool,
+    /// Instead, the statistics of the config itself on its long-run attractor: production
+    /// against the reference over the window after `--settle` (give one past the transient,
+    /// e.g. 0.6 s for the back-flank case), with each run's half-window difference (small on
+    /// a periodic attractor, large while the transient lasts).
+    #[arg(long, conflicts_with_all = ["statistics", "as_impacting"])]
+    pub(crate) attractor: bool,
 }
 
 // Arguments of `gearbox_twin shaft-modes`.

@@ -191,6 +191,13 @@ pub(crate) fn paper_report(a: &PaperReportArgs) -> Result<()> {
 pub(crate) fn convergence(a: &ConvergenceArgs) -> Result<()> {
     use gearbox_twin::convergence as cv;
     check_duration(a.duration)?;
+    if !(a.settle.is_finite() && a.settle >= 0.0) {
+        return Err(UsageError(format!(
+            "--settle {}: must be a finite time ≥ 0 s",
+            a.settle
+        ))
+        .into());
+    }
     let base = load_config(&a.cfg)?;
     let sub = a.substeps.unwrap_or(base.solver.substeps);
     let with_sub = || {
@@ -199,18 +206,24 @@ pub(crate) fn convergence(a: &ConvergenceArgs) -> Result<()> {
     };
     if a.statistics {
         let base = with_sub()?;
-        let r = cv::compare_statistics(&base, a.tolerance, 0.05, a.duration)?;
+        let r = cv::compare_statistics(&base, a.tolerance, a.settle, a.duration)?;
+        outln!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    if a.attractor {
+        let base = with_sub()?;
+        let r = cv::compare_on_attractor(&base, a.tolerance, a.settle, a.duration)?;
         outln!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());
     }
     if a.as_impacting {
         let base = with_sub()?;
-        let r = cv::compare_impacting(&base, a.tolerance, 0.05, a.duration)?;
+        let r = cv::compare_impacting(&base, a.tolerance, a.settle, a.duration)?;
         outln!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());
     }
     let imp = cv::impacting_scenario(&base).map_err(|e| UsageError(e.to_string()))?;
-    let r = cv::compare(&base, &imp, sub, a.tolerance, 0.05, a.duration)?;
+    let r = cv::compare(&base, &imp, sub, a.tolerance, a.settle, a.duration)?;
     outln!("{}", serde_json::to_string_pretty(&r)?);
     Ok(())
 }
@@ -258,6 +271,7 @@ pub(crate) fn bench(a: &BenchArgs) -> Result<()> {
             "extra_rhs_evaluations": ev.extra_rhs,
             "local_corrections": ev.local_corrections,
             "local_elements": ev.local_elements,
+            "unseen_switches": ev.unseen_switches,
             "full_resteps": ev.full_resteps,
             // per output sample, over the whole run (warm-up included)
             "events_per_sample": ev.splits as f64 / sim.sample_index().max(1) as f64,

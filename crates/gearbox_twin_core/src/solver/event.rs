@@ -34,6 +34,10 @@ pub struct EventStats {
     pub local_elements: u64,
     /// Steps with events redone on the full state (the local correction not applicable).
     pub full_resteps: u64,
+    /// Elements whose natural branch at the end of a locally corrected step differs from
+    /// the branch the correction left them on: a switch caused by the correction in an
+    /// element that the held step did not see switch (not located).
+    pub unseen_switches: u64,
 }
 
 impl EventStats {
@@ -49,6 +53,7 @@ impl EventStats {
             local_corrections: self.local_corrections + other.local_corrections,
             local_elements: self.local_elements + other.local_elements,
             full_resteps: self.full_resteps + other.full_resteps,
+            unseen_switches: self.unseen_switches + other.unseen_switches,
         }
     }
 }
@@ -230,11 +235,18 @@ impl EventRk {
             // local correction's dropped coupling would act over a whole unrefined step
         }
         self.stats.steps_with_events += 1;
-        if self.held_stages && self.local && sys.local_supported() {
-            self.local_correct(sys, tau, tau_end, q, v, a);
+        if self.held_stages
+            && self.local
+            && sys.local_supported()
+            && self.local_correct(sys, tau, tau_end, q, v, a)
+        {
             sys.rhs_end(tau_end, q, v, a);
             self.stats.extra_rhs += 1;
             sys.modes(modes);
+            // `end_modes` holds the branches the correction left
+            for (m, e) in modes.iter().zip(&self.end_modes) {
+                self.stats.unseen_switches += (m != e) as u64;
+            }
             return;
         }
         self.stats.full_resteps += 1;
@@ -375,9 +387,11 @@ impl EventRk {
     }
 
     /// The local correction of a held step `[ta, tb]` (start in `q0, v0, a0`, end in `q, v`
-    /// with the held right-hand side `a`): every element marked in `changed` is integrated
-    /// with its partner as a [`Group`] in the coordinates of their rows, and the response to
-    /// their force impulses is added to `q, v`.
+    /// with the held right-hand side `a`): the elements marked in `changed` and their
+    /// partners are integrated as one [`Group`] in the coordinates of their rows, and the
+    /// response to their force impulses is added to `q, v`; `end_modes` receives the
+    /// branches the correction ends on. False (nothing changed) when the group would exceed
+    /// [`super::MAX_GROUP`] elements.
     fn local_correct<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
@@ -386,36 +400,27 @@ impl EventRk {
         q: &mut [f64],
         v: &mut [f64],
         a: &[f64],
-    ) {
-        let m = self.frozen.len();
-        let h = tb - ta;
+    ) -> bool {
         let gr = &mut *self.group;
-        let done = &mut self.next;
-        done.fill(0);
-        let mut elements = 0;
-        for i in 0..m {
-            if !self.changed[i] || done[i] != 0 {
-                continue;
-            }
-            gr.gather(
-                sys,
-                (i, ta),
-                [&self.q0, &self.v0, &self.a0, q, v, a],
-                &self.frozen,
-                done,
-            );
-            gr.integrate(
-                sys,
-                ta,
-                h,
-                &mut self.stats,
-                (&mut self.event_times, &mut self.event_count),
-            );
-            gr.apply_impulses(sys, q, v);
-            elements += gr.len;
+        let states = [&self.q0[..], &self.v0, &self.a0, q, v, a];
+        if !gr.gather(sys, ta, states, &self.frozen, &self.changed) {
+            return false;
+        }
+        gr.integrate(
+            sys,
+            ta,
+            tb - ta,
+            &mut self.stats,
+            (&mut self.event_times, &mut self.event_count),
+        );
+        gr.apply_impulses(sys, q, v);
+        self.end_modes.copy_from_slice(&self.frozen);
+        for (x, &e) in gr.members().iter().enumerate() {
+            self.end_modes[e] = gr.branch_of(x);
         }
         self.stats.local_corrections += 1;
-        self.stats.local_elements += elements as u64;
+        self.stats.local_elements += gr.len as u64;
+        true
     }
 
     /// Interpolates the frozen step `[ta, tb]` (start in `q0, v0, a0`, end in `q1, v1, a1`)

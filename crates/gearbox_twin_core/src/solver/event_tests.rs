@@ -265,3 +265,163 @@ fn local_correction_matches_the_analytical_impact() {
         }
     }
 }
+
+/// Two bouncers `A` and `C` (mass `m` each) that hit a free middle body `B` (mass `m`) from
+/// both sides: element 0 between `A` and `B` (deflection `q_A − q_B`, row `[1, −1, 0]`),
+/// element 1 between `B` and `C` (`q_B − q_C`, row `[0, 1, −1]`). They share `B`, so their
+/// mobility is coupled (`W_01 = −1/m`), and with mirror-image starts they switch together.
+struct Chain {
+    k: f64,
+    c: f64,
+    m: f64,
+    force: [f64; 2],
+}
+
+impl Chain {
+    const ROWS: [[f64; 3]; 2] = [[1.0, -1.0, 0.0], [0.0, 1.0, -1.0]];
+
+    fn dot(r: &[f64; 3], x: &[f64]) -> f64 {
+        r.iter().zip(x).map(|(a, b)| a * b).sum()
+    }
+
+    fn raw(&self, i: usize, q: &[f64], v: &[f64]) -> f64 {
+        self.k * Self::dot(&Self::ROWS[i], q) + self.c * Self::dot(&Self::ROWS[i], v)
+    }
+
+    fn apply(&self, f: [f64; 2], a: &mut [f64]) {
+        for (x, ax) in a.iter_mut().enumerate() {
+            *ax = -(Self::ROWS[0][x] * f[0] + Self::ROWS[1][x] * f[1]) / self.m;
+        }
+    }
+}
+
+impl SwitchedSystem for Chain {
+    fn rhs(&mut self, _t: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
+        let mut f = [0.0; 2];
+        for (i, fi) in f.iter_mut().enumerate() {
+            if Self::dot(&Self::ROWS[i], q) > 0.0 {
+                *fi = self.raw(i, q, v).max(0.0);
+            }
+        }
+        self.force = f;
+        self.apply(f, a);
+    }
+    fn rhs_frozen(&mut self, t: f64, q: &[f64], v: &[f64], a: &mut [f64], frozen: &[Mode]) {
+        self.rhs(t, q, v, a);
+        let mut f = [0.0; 2];
+        for (i, fi) in f.iter_mut().enumerate() {
+            if frozen[i] == 1 {
+                *fi = self.raw(i, q, v);
+            }
+        }
+        self.apply(f, a);
+    }
+    fn modes(&self, out: &mut [Mode]) {
+        for (o, f) in out.iter_mut().zip(self.force) {
+            *o = (f > 0.0) as Mode;
+        }
+    }
+    fn switching(&mut self, i: usize, mode: Mode, _t: f64, q: &[f64], v: &[f64]) -> (f64, Mode) {
+        let g = Self::dot(&Self::ROWS[i], q).min(self.raw(i, q, v) / self.k);
+        (if mode == 1 { g } else { -g }, (g > 0.0) as Mode)
+    }
+    fn local_supported(&self) -> bool {
+        true
+    }
+    fn element_projection(&self, i: usize, x: &[f64]) -> f64 {
+        Self::dot(&Self::ROWS[i], x)
+    }
+    fn element_mobility(&self, i: usize, j: usize) -> f64 {
+        Self::dot(&Self::ROWS[i], &Self::ROWS[j]) / self.m
+    }
+    fn element_terms(&mut self, _i: usize, _tau: f64) -> ElementTerms {
+        ElementTerms {
+            k: self.k,
+            e: 0.0,
+            k_rate: 0.0,
+            e_rate: 0.0,
+            b_drive: 0.0,
+            b_back: f64::INFINITY,
+            c: self.c,
+            k_mean: self.k,
+        }
+    }
+    fn apply_element_impulse(&self, i: usize, p1: f64, p2: f64, q: &mut [f64], v: &mut [f64]) {
+        for x in 0..3 {
+            q[x] -= Self::ROWS[i][x] * p2 / self.m;
+            v[x] -= Self::ROWS[i][x] * p1 / self.m;
+        }
+    }
+}
+
+/// The local correction of two coupled elements that switch in the same steps (both sides
+/// of the [`Chain`] hit the middle body at once), against the analytical solution: by
+/// symmetry `B` stays at rest, so each side is a [`Bouncer`] against a fixed wall
+/// ([`exact`] with the mass `m`). All of a step's switching elements are integrated as one
+/// group: corrected separately, each side would see `B` recoil freely within the event
+/// steps (effective mass `m / 2` instead of `m`); with only one of them in the group the
+/// test fails.
+#[test]
+fn coupled_elements_switching_together_are_corrected_as_one_group() {
+    let (k, c, m) = (1e6, 40.0, 1.0);
+    let (q0, v0) = (-1.234e-4, 0.1);
+    let ex = exact(
+        &Bouncer {
+            k,
+            c,
+            m,
+            last_force: 0.0,
+        },
+        q0,
+        v0,
+    );
+    let t_end = 5e-3;
+    let q_exact = ex.q_release + ex.v_release * (t_end - ex.t_release);
+    let run = |tab: Tableau, steps: usize| {
+        let mut sys = Chain {
+            k,
+            c,
+            m,
+            force: [0.0; 2],
+        };
+        let h = t_end / steps as f64;
+        let mut rk = EventRk::new(3, 2, tab);
+        rk.held_stages = true;
+        let (mut q, mut v, mut a) = (vec![q0, 0.0, -q0], vec![v0, 0.0, -v0], vec![0.0; 3]);
+        let mut modes = [0; 2];
+        sys.rhs(0.0, &q, &v, &mut a);
+        sys.modes(&mut modes);
+        for s in 0..steps {
+            let tau = s as f64 * h;
+            let state = StepState {
+                q: &mut q,
+                v: &mut v,
+                a: &mut a,
+                modes: &mut modes,
+            };
+            rk.step(&mut sys, tau, h, tau + h, state);
+        }
+        assert_eq!(rk.stats.full_resteps, 0, "{:?}", rk.stats);
+        assert!(rk.stats.local_corrections >= 2, "{:?}", rk.stats);
+        (q, v)
+    };
+    for tab in [RK4, MERSON] {
+        let n1 = 60;
+        let (qa, va) = run(tab, n1);
+        let (qb, vb) = run(tab, 2 * n1);
+        // the middle body stays at rest and the sides stay mirror images
+        for (q, v) in [(&qa, &va), (&qb, &vb)] {
+            assert!(q[1].abs() < 1e-12 && v[1].abs() < 1e-9, "{q:?} {v:?}");
+            assert!((q[0] + q[2]).abs() < 1e-12, "{q:?}");
+        }
+        let (e1, e2) = ((qa[0] - q_exact).abs(), (qb[0] - q_exact).abs());
+        assert!((e1 / e2).log2() > 3.5, "{}: {e1:e} {e2:e}", tab.name);
+        assert!(
+            (va[0] - ex.v_release).abs() < 1e-6 * v0,
+            "{}: {} vs {}",
+            tab.name,
+            va[0],
+            ex.v_release
+        );
+    }
+}

@@ -5,16 +5,18 @@ use super::root::illinois;
 use super::{EVENT_TIME_TOLERANCE, MAX_SPLITS_PER_STEP, SIMULTANEOUS_EVENT_FRACTION};
 use super::{ElementTerms, EventStats, Mode, SwitchedSystem};
 
-/// Sub-steps of the local correction per step (classic RK4 on the element impulses).
-pub const LOCAL_SUBSTEPS: usize = 4;
+/// Sub-steps of the local correction per step (classic RK4 on the element impulses; one: the
+/// rattle step, `h / 3` of a sample, resolves the contact pulses, docs/solver.md).
+pub const LOCAL_SUBSTEPS: usize = 1;
 /// Local time grid points per step: the sub-step ends and midpoints.
 const LOCAL_NODES: usize = 2 * LOCAL_SUBSTEPS + 1;
 /// Located local switches per group and step before the rest is integrated without
 /// location.
 const MAX_LOCAL_SPLITS: usize = 32;
-/// Elements of one local group: a switching element and its partner
-/// ([`SwitchedSystem::element_partner`], the other helix half of a herringbone mesh).
-pub const MAX_GROUP: usize = 2;
+/// Elements of the local group of one step: every switching element and its partner
+/// ([`SwitchedSystem::element_partner`], the other helix half of a herringbone mesh). A step
+/// with more is redone on the full state (a five-planet herringbone gearbox has 20 meshes).
+pub const MAX_GROUP: usize = 20;
 
 /// A per-element quantity of a group.
 type Gv = [f64; MAX_GROUP];
@@ -84,27 +86,47 @@ fn hermite(s: f64, h: f64) -> [f64; 4] {
 // the loops run over parallel per-element arrays of the group
 #[allow(clippy::needless_range_loop)]
 impl Group {
-    /// Sets the group up for switching element `i` (with its partner, if any) at the start
-    /// `ta` of a held step: their row projections of the step's ends (`states`: `q0, v0, a0`
-    /// at the start, `q1, v1, a1` at the end), mobilities, constant terms and held branches
-    /// (`frozen`), the impulses zero and no node evaluated. Marks the members in `done`.
+    /// Sets the group up at the start `ta` of a held step: every element marked in
+    /// `changed` (its natural branch left the held one in the step) and its partner, with
+    /// their row projections of the step's ends (`states`: `q0, v0, a0` at the start,
+    /// `q1, v1, a1` at the end), mobilities, constant terms and held branches (`frozen`),
+    /// the impulses zero and no node evaluated. False (and nothing set) when they are more
+    /// than [`MAX_GROUP`].
+    ///
+    /// All of a step's switching elements form one group because they are coupled through
+    /// the bodies they share (the sun meshes with every planet, each planet with the sun and
+    /// the ring): integrated as separate groups, each would see the others' held motion, not
+    /// their impacts (docs/solver.md, *One group per step*).
     pub(super) fn gather<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
-        (i, ta): (usize, f64),
+        ta: f64,
         states: [&[f64]; 6],
         frozen: &[Mode],
-        done: &mut [Mode],
-    ) {
-        self.idx[0] = i;
-        self.len = 1;
-        if let Some(j) = sys.element_partner(i) {
-            self.idx[1] = j;
-            self.len = 2;
+        changed: &[bool],
+    ) -> bool {
+        self.len = 0;
+        for i in 0..changed.len() {
+            if !changed[i] || self.idx[..self.len].contains(&i) {
+                continue;
+            }
+            let partner = sys
+                .element_partner(i)
+                .filter(|j| !self.idx[..self.len].contains(j));
+            let add = 1 + partner.is_some() as usize;
+            if self.len + add > MAX_GROUP {
+                self.len = 0;
+                return false;
+            }
+            self.idx[self.len] = i;
+            self.len += 1;
+            if let Some(j) = partner {
+                self.idx[self.len] = j;
+                self.len += 1;
+            }
         }
         for x in 0..self.len {
             let e = self.idx[x];
-            done[e] = 1;
             self.ends[x] = [
                 sys.element_projection(e, states[0]),
                 sys.element_projection(e, states[1]),
@@ -123,6 +145,17 @@ impl Group {
             self.p2[x] = 0.0;
         }
         self.node_valid = [false; LOCAL_NODES];
+        true
+    }
+
+    /// The elements of the group.
+    pub(super) fn members(&self) -> &[usize] {
+        &self.idx[..self.len]
+    }
+
+    /// The local branch of the group's `x`-th element at the end of [`Group::integrate`].
+    pub(super) fn branch_of(&self, x: usize) -> Mode {
+        self.branch[x]
     }
 
     /// Adds the response to the group's impulses to the state `q, v`.
@@ -159,6 +192,37 @@ impl Group {
             }
         }
         t
+    }
+
+    /// `(k, e)` of the group's element `x` alone at the fraction `s` of the step (as
+    /// [`Group::terms_at`]).
+    fn term_of<S: SwitchedSystem>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        h: f64,
+        s: f64,
+        x: usize,
+    ) -> [f64; 2] {
+        let scaled = s * (LOCAL_NODES - 1) as f64;
+        if scaled >= (LOCAL_NODES - 1) as f64 {
+            self.fill_node(sys, ta, h, LOCAL_NODES - 1);
+            return self.terms[LOCAL_NODES - 1][x];
+        }
+        let node = scaled as usize;
+        self.fill_node(sys, ta, h, node);
+        if node as f64 == scaled {
+            return self.terms[node][x];
+        }
+        self.fill_node(sys, ta, h, node + 1);
+        let dh = h / (LOCAL_NODES - 1) as f64;
+        let [h00, h10, h01, h11] = hermite(scaled - node as f64, dh);
+        let (a, b) = (&self.terms[node][x], &self.terms[node + 1][x]);
+        let (ra, rb) = (&self.rates[node][x], &self.rates[node + 1][x]);
+        [
+            h00 * a[0] + h10 * ra[0] + h01 * b[0] + h11 * rb[0],
+            h00 * a[1] + h10 * ra[1] + h01 * b[1] + h11 * rb[1],
+        ]
     }
 
     /// Evaluates the time terms at local node `node` unless cached.
@@ -218,6 +282,10 @@ impl Group {
     fn derivative(&self, kt: &Kt, s: f64, h: f64, p1: &Gv, p2: &Gv) -> Gv {
         let mut d = [0.0; MAX_GROUP];
         for (x, dx) in d.iter_mut().enumerate().take(self.len) {
+            if self.branch[x] == 0 && self.held[x] == 0 {
+                // no force on either side
+                continue;
+            }
             let t = self.et(kt, x);
             let [dq, dv, z, zd] = self.deflection(&t, x, s, h, p1, p2);
             *dx = t.branch_force(self.branch[x], dq + z, dv + zd)
@@ -289,20 +357,34 @@ impl Group {
         } = search;
         let len = part.s1 - part.s0;
         let hp = len * h;
+        // element x's correction `ζ = −W P2`, `ζ̇ = −W P1` on the part's Hermite of the
+        // impulses is the Hermite of its end values: four dot products, then O(1) per trial
+        let row = |p: &Gv| -> f64 { -(0..self.len).map(|y| self.w[x][y] * p[y]).sum::<f64>() };
+        let zq = [
+            row(&part.p.1),
+            row(&part.p.0),
+            row(&part.p_end.1),
+            row(&part.p_end.0),
+        ];
+        let zv = [
+            row(&part.p.0),
+            row(&part.d0),
+            row(&part.p_end.0),
+            row(&part.d1),
+        ];
         let eval = |gr: &mut Group, sys: &mut S, s: f64| {
             let u = (s - part.s0) / len;
             let [h00, h10, h01, h11] = hermite(u, hp);
-            let (mut p1, mut p2) = (part.p.0, part.p.1);
-            for y in 0..gr.len {
-                p1[y] =
-                    h00 * part.p.0[y] + h10 * part.d0[y] + h01 * part.p_end.0[y] + h11 * part.d1[y];
-                p2[y] = h00 * part.p.1[y]
-                    + h10 * part.p.0[y]
-                    + h01 * part.p_end.1[y]
-                    + h11 * part.p_end.0[y];
-            }
-            let kt = gr.terms_at(sys, ta, h, s);
-            gr.switching(&kt, x, s, h, &p1, &p2).0
+            let z = h00 * zq[0] + h10 * zq[1] + h01 * zq[2] + h11 * zq[3];
+            let zd = h00 * zv[0] + h10 * zv[1] + h01 * zv[2] + h11 * zv[3];
+            let [k, e] = gr.term_of(sys, ta, h, s, x);
+            let mut t = gr.consts[x];
+            (t.k, t.e) = (k, e);
+            let [hq0, hq1, hq2, hq3] = hermite(s, h);
+            let en = &gr.ends[x];
+            let dq = hq0 * en[0] + hq1 * en[1] + hq2 * en[3] + hq3 * en[4] + t.e;
+            let dv = hq0 * en[1] + hq1 * en[2] + hq2 * en[4] + hq3 * en[5];
+            t.switching(gr.branch[x], dq + z, dv + zd).0
         };
         let t0 = self.terms_at(sys, ta, h, part.s0);
         let (lo, mut glo) = (
@@ -417,8 +499,22 @@ impl Group {
                     best = best.min(r);
                 }
                 // integrate to the switch on the old local branches, then switch
+                // the impulses at the switch on the old local branches: the part's cubic
+                // Hermite (the interpolant the switch was located on; a second RK4 from
+                // `s0` to the switch cost a third of the local work for no measurable gain)
                 if best > s0 && !quiet {
-                    (self.p1, self.p2) = self.rk4(sys, ta, h, s0, best);
+                    let len = part.s1 - part.s0;
+                    let [h00, h10, h01, h11] = hermite((best - part.s0) / len, len * h);
+                    for y in 0..n {
+                        self.p1[y] = h00 * part.p.0[y]
+                            + h10 * part.d0[y]
+                            + h01 * part.p_end.0[y]
+                            + h11 * part.d1[y];
+                        self.p2[y] = h00 * part.p.1[y]
+                            + h10 * part.p.0[y]
+                            + h01 * part.p_end.1[y]
+                            + h11 * part.p_end.0[y];
+                    }
                 }
                 for x in 0..n {
                     fresh[x] = root[x] <= best + SIMULTANEOUS_EVENT_FRACTION;
