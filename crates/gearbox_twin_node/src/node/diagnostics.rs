@@ -258,8 +258,11 @@ pub(super) fn input_status(fq_name: &str, st: &Stats, is: &InputState) -> Diagno
         .map(|i| (i.input_speed_rad_s, i.load_torque_n_m))
         .unwrap_or((f64::NAN, f64::NAN));
     let flooding = is.flooding.iter().any(|x| *x);
+    let recent = is
+        .last_rejected_at
+        .is_some_and(|t| t.elapsed() < super::inputs::REJECTION_WARN_WINDOW);
     DiagnosticStatus {
-        level: if is.rejected > 0 || flooding {
+        level: if recent || flooding {
             DiagnosticStatus::WARN
         } else {
             DiagnosticStatus::OK
@@ -267,10 +270,16 @@ pub(super) fn input_status(fq_name: &str, st: &Stats, is: &InputState) -> Diagno
         name: format!("{fq_name}: inputs"),
         message: if flooding {
             "input flood".into()
-        } else if is.rejected > 0 {
+        } else if recent {
             format!(
                 "{} inputs rejected; last: {}",
                 is.rejected, is.last_rejection
+            )
+        } else if is.rejected > 0 {
+            format!(
+                "ok ({} inputs rejected since start, none in the last {} s)",
+                is.rejected,
+                super::inputs::REJECTION_WARN_WINDOW.as_secs()
             )
         } else {
             "ok".into()
@@ -284,6 +293,7 @@ pub(super) fn input_status(fq_name: &str, st: &Stats, is: &InputState) -> Diagno
             kv("received_input_speed", is.received[0]),
             kv("received_load_torque", is.received[1]),
             kv("rejected_inputs", is.rejected),
+            kv("unreadable_inputs", is.unreadable),
             kv("last_rejection", &is.last_rejection),
             kv("flood_events", is.flood_events),
         ],

@@ -15,6 +15,10 @@ use gearbox_twin_core::messages::std_msgs::Float64;
 use super::{Logger, Tasks};
 use crate::physics::Targets;
 
+/// How long after the last rejected input the inputs status stays WARN (then OK again, with
+/// the count since start kept in its values).
+pub(super) const REJECTION_WARN_WINDOW: Duration = Duration::from_secs(10);
+
 /// The topic names of the two inputs, by kind (0: speed, 1: torque).
 pub(super) const KIND_NAMES: [&str; 2] = ["input_speed", "load_torque"];
 
@@ -23,6 +27,12 @@ pub(super) const KIND_NAMES: [&str; 2] = ["input_speed", "load_torque"];
 pub(super) struct InputState {
     pub(super) rejected: u64,
     pub(super) last_rejection: String,
+    /// When the last value was rejected (the inputs status warns for
+    /// [`REJECTION_WARN_WINDOW`] after it).
+    pub(super) last_rejected_at: Option<Instant>,
+    /// Messages whose payload could not be read as a `std_msgs/Float64` (counted in
+    /// `rejected` too).
+    pub(super) unreadable: u64,
     pub(super) flood_events: u64,
     pub(super) received: [u64; 2],
     pub(super) window_start: Option<Instant>,
@@ -84,8 +94,9 @@ impl InputState {
 
     /// Counts a rejected value of `kind`; warns at most once per second and topic (the rest
     /// are counted and named in the next warning).
-    fn reject(&mut self, kind: usize, problem: String, now: Instant, log: &Logger) {
+    pub(super) fn reject(&mut self, kind: usize, problem: String, now: Instant, log: &Logger) {
         self.rejected += 1;
+        self.last_rejected_at = Some(now);
         self.last_rejection = problem.clone();
         let due =
             self.last_warn[kind].is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
@@ -112,6 +123,13 @@ pub(super) fn input_problem(kind: usize, value: f64, limit: f64) -> Option<Strin
     let unit = if kind == 0 { "rad/s" } else { "N·m" };
     if !value.is_finite() {
         Some(format!("{} = {value} is not finite", KIND_NAMES[kind]))
+    } else if value != 0.0 && !value.is_normal() {
+        // a subnormal (|x| < 2.2e-308) is no physical speed or torque: it is what the 8
+        // bytes of another type's payload (a sequence length, a string) read as
+        Some(format!(
+            "{} = {value:e} is subnormal (not a std_msgs/Float64 value from a real sender?)",
+            KIND_NAMES[kind]
+        ))
     } else if value < 0.0 {
         Some(format!("{} = {value} {unit} is negative", KIND_NAMES[kind]))
     } else if value > limit {
@@ -164,9 +182,14 @@ pub(super) async fn input_loop(t: &Tasks<'_>, sub: &Subscription<Float64>, kind:
                 let limits = t.input_limits(kind);
                 handle_input(kind, m.data, limits, t.input_state, t.targets, t.log)
             }
-            Err(e) => t
-                .log
-                .warn(&format!("{} read error: {e:?}", KIND_NAMES[kind])),
+            Err(e) => {
+                // counted and rate-limited like a rejected value; the target is kept
+                let now = Instant::now();
+                let mut st = t.input_state.lock().expect("input lock");
+                st.unreadable += 1;
+                let problem = format!("unreadable {} message: {e:?}", KIND_NAMES[kind]);
+                st.reject(kind, problem, now, t.log);
+            }
         }
     }
 }

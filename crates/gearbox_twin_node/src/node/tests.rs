@@ -12,7 +12,7 @@ use super::Logger;
 use super::diagnostics::{
     Rates, Window, config_status, diagnostics, input_status, solver_status, timing_status,
 };
-use super::inputs::{InputLimits, InputState, handle_input, input_problem};
+use super::inputs::{InputLimits, InputState, REJECTION_WARN_WINDOW, handle_input, input_problem};
 use super::parameters::{ConfigState, ParamEvent};
 use crate::args::LogLevel;
 use crate::params::TimeMode;
@@ -138,6 +138,51 @@ fn a_flood_state_ends_without_further_messages() {
         (status.level, status.message.as_str()),
         (DiagnosticStatus::OK, "ok")
     );
+}
+
+/// The inputs status warns while rejections are recent and returns to OK
+/// [`REJECTION_WARN_WINDOW`] after the last one, keeping the count (issue 17: one rejected
+/// value left it WARN for the rest of the run).
+#[test]
+fn the_inputs_status_warns_only_while_rejections_are_recent() {
+    let log = quiet();
+    let mut s = InputState::default();
+    s.reject(
+        0,
+        "input_speed = -1 rad/s is negative".into(),
+        Instant::now(),
+        &log,
+    );
+    let status = input_status("/gt", &Stats::default(), &s);
+    assert_eq!(status.level, DiagnosticStatus::WARN);
+    assert_eq!(
+        status.message,
+        "1 inputs rejected; last: input_speed = -1 rad/s is negative"
+    );
+    // the same rejection, longer ago than the window
+    s.last_rejected_at = Some(Instant::now() - REJECTION_WARN_WINDOW - Duration::from_secs(1));
+    let status = input_status("/gt", &Stats::default(), &s);
+    assert_eq!(status.level, DiagnosticStatus::OK);
+    assert_eq!(
+        status.message,
+        "ok (1 inputs rejected since start, none in the last 10 s)"
+    );
+    let rejected = status
+        .values
+        .iter()
+        .find(|v| v.key == "rejected_inputs")
+        .unwrap();
+    assert_eq!(rejected.value, "1");
+}
+
+/// A subnormal value is what another type's payload read as a Float64 gives (an 8 MB
+/// sequence's length read as 4.9e-318, issue 17); zero stays a valid input.
+#[test]
+fn subnormal_inputs_are_rejected_and_zero_is_not() {
+    let p = input_problem(0, 4.9e-318, 100.0).unwrap();
+    assert!(p.contains("subnormal"), "{p}");
+    assert!(input_problem(0, 0.0, 100.0).is_none());
+    assert!(input_problem(1, f64::MIN_POSITIVE, 100.0).is_none());
 }
 
 #[test]
