@@ -17,7 +17,8 @@
 //!   external-clock time.
 //!
 //! Input changes (the target speed and torque) are read at every chunk boundary; the engine
-//! applies its slew limit. A reset restarts the sample index at 0 while stamps keep increasing.
+//! applies its slew limit. A reset starts a new epoch: the sample index restarts at 0, the
+//! stamps never go back (the epoch starts where the data already stamped ends).
 //!
 //! This file holds the types the node shares with the thread; the thread's loop and its stages
 //! are in `run.rs`, the tests in `tests.rs`.

@@ -370,17 +370,30 @@ impl PhysicsThread {
         self.stats.lock().expect("stats lock").paused = st.pacing.paused_since.is_some();
     }
 
-    /// `Command::Reset`: the simulation restarts from its initial state; stamps keep
-    /// increasing.
+    /// `Command::Reset`: the simulation restarts from its initial state (a new epoch); stamps
+    /// never go back. In realtime mode the data already computed reaches `realtime.lead_s`
+    /// beyond the wall clock, so the new epoch starts where that data ends, and its data is
+    /// released when its stamps are real (not at the reset instant, which would overlap the
+    /// old data by the lead). A reset while paused restarts the pause at the reset: the
+    /// resume shifts the new epoch by the time paused since then only.
     fn reset(&mut self, st: &mut LoopState) {
         st.batcher.flush();
         let sim_ns = (self.sim.time_s() * 1e9) as i64;
+        // the end of the data stamped so far
+        let data_end_ns = st.pacing.epoch_ns + sim_ns;
+        let now_ns = unix_now_ns();
         let epoch_ns = match st.pacing.mode {
-            TimeMode::Realtime => unix_now_ns(),
-            TimeMode::Fast => st.pacing.epoch_ns + sim_ns,
-            TimeMode::External => st.pacing.clock_ns.unwrap_or(st.pacing.epoch_ns + sim_ns),
+            TimeMode::Realtime => now_ns.max(data_end_ns),
+            TimeMode::Fast => data_end_ns,
+            TimeMode::External => st.pacing.clock_ns.unwrap_or(data_end_ns).max(data_end_ns),
         };
         self.restart(st, epoch_ns);
+        if st.pacing.mode == TimeMode::Realtime && epoch_ns > now_ns {
+            st.pacing.anchor_wall += Duration::from_nanos((epoch_ns - now_ns) as u64);
+        }
+        if st.pacing.paused_since.is_some() {
+            st.pacing.paused_since = Some(Instant::now());
+        }
     }
 
     /// Restarts the simulation from its initial state, stamped from `epoch_ns` on (a reset,

@@ -227,3 +227,89 @@ fn fault_state_follows_changes_and_features_are_finite() {
     );
     assert!((m.window_s - 1.0).abs() < 1e-9);
 }
+
+/// The vibration batches of a realtime run, as (release instant, stamp of the first sample
+/// [ns], stamp just past the last sample [ns], first sample index), until `n` arrived.
+fn realtime_batches(
+    orx: &mpsc::Receiver<Release>,
+    n: usize,
+    into: &mut Vec<(Instant, i64, i64, u64)>,
+) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let target = into.len() + n;
+    while into.len() < target && Instant::now() < deadline {
+        let r = orx.recv_timeout(Duration::from_secs(30)).expect("output");
+        if let Output::Vibration(v) = r.output {
+            let at = r.at.expect("realtime data carries a release instant");
+            let stamp = v.header.stamp.to_nanos();
+            let dt_ns = (v.samples_per_channel as f64 / v.sample_rate_hz * 1e9).round() as i64;
+            into.push((at, stamp, stamp + dt_ns, v.first_sample_index));
+        }
+    }
+    assert_eq!(into.len(), target, "batches within 60 s");
+}
+
+/// Issue 17: a reset while running started the new epoch at the reset instant, about the lead
+/// (here 50 ms) before the end of the data already computed, so sample times went back. Now
+/// the stamps never go back: the new epoch (first_sample_index 1) starts where the old data
+/// ends, and its release instants follow its stamps.
+#[test]
+fn a_reset_while_running_never_moves_the_stamps_back() {
+    let (ctx, orx, _stats, h) = start(TimeMode::Realtime);
+    let mut b = Vec::new();
+    realtime_batches(&orx, 5, &mut b);
+    ctx.send(Command::Reset).unwrap();
+    realtime_batches(&orx, 15, &mut b);
+    ctx.send(Command::Shutdown).unwrap();
+    h.join().unwrap();
+    // the run starts with first_sample_index 1 too: the new epoch's first batch is the next
+    let restart = 1 + b[1..]
+        .iter()
+        .position(|x| x.3 == 1)
+        .expect("a batch of the new epoch (first_sample_index 1)");
+    assert!(restart >= 5, "{b:?}");
+    for w in b.windows(2) {
+        assert!(
+            w[1].1 >= w[0].2 - 1,
+            "stamps went back by {} ns: {b:?}",
+            w[0].2 - w[1].1
+        );
+    }
+    // after the reset, release instants advance as the stamps do
+    let (at0, s0, _, _) = b[restart];
+    for &(at, s, _, _) in &b[restart + 1..] {
+        let wall = at.saturating_duration_since(at0).as_secs_f64();
+        let sim = (s - s0) as f64 * 1e-9;
+        assert!((wall - sim).abs() <= 0.0051, "{wall} s vs {sim} s");
+    }
+}
+
+/// Issue 17: a reset while paused, then resume, published nothing for as long as the pause
+/// had lasted before the reset. Now the new epoch's data comes as soon as it is real after
+/// the resume.
+#[test]
+fn a_reset_while_paused_adds_no_silence_after_the_resume() {
+    let (ctx, orx, _stats, h) = start(TimeMode::Realtime);
+    let mut b = Vec::new();
+    realtime_batches(&orx, 3, &mut b);
+    ctx.send(Command::Pause(true)).unwrap();
+    std::thread::sleep(Duration::from_millis(600));
+    ctx.send(Command::Reset).unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    let resumed = Instant::now();
+    ctx.send(Command::Pause(false)).unwrap();
+    let mut after = Vec::new();
+    while after.iter().all(|x: &(Instant, i64, i64, u64)| x.3 != 1) {
+        realtime_batches(&orx, 1, &mut after);
+    }
+    ctx.send(Command::Shutdown).unwrap();
+    h.join().unwrap();
+    let first = after.iter().find(|x| x.3 == 1).unwrap();
+    let wait = first.0.saturating_duration_since(resumed).as_secs_f64();
+    // the first batch's data is a batch period long (plus the lead's chunk granularity);
+    // before the fix it came 0.6 s later
+    assert!(
+        wait < 0.3,
+        "first batch after the resume released {wait} s later"
+    );
+}
