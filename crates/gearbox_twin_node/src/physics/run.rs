@@ -33,6 +33,12 @@ struct Pacing {
     epoch_ns: i64,
     /// The latest reading of the external clock [ns] (time_mode external).
     clock_ns: Option<i64>,
+    /// The forward step of the external clock before its latest one [ns]. The smaller of it
+    /// and the latest is the publisher's usual step, added to the catch-up bound so that a
+    /// slow publisher (1 Hz, say) is no jump (its first step is: one step tells nothing).
+    clock_step_ns: i64,
+    /// The latest forward step [ns].
+    last_step_ns: i64,
     /// The wall-clock instant of simulated time `anchor_sim` (realtime).
     anchor_wall: Instant,
     /// The simulated time [s] at `anchor_wall`.
@@ -190,6 +196,8 @@ impl PhysicsThread {
             mode,
             epoch_ns,
             clock_ns: None,
+            clock_step_ns: 0,
+            last_step_ns: 0,
             anchor_wall: Instant::now(),
             anchor_sim: self.sim.time_s(),
             paused_since: None,
@@ -296,6 +304,8 @@ impl PhysicsThread {
             st.pacing.anchor_wall = now - Duration::from_secs_f64(chunk_dt);
             st.pacing.anchor_sim = self.sim.time_s();
             let epoch_ns = st.pacing.epoch_ns + (lag * 1e9) as i64;
+            // a batch never spans the slip (its stamp is its first sample's)
+            st.batcher.flush();
             st.set_epoch(epoch_ns);
         } else if lag > batch_period && !st.pacing.lagging {
             stats.overruns += 1;
@@ -307,8 +317,31 @@ impl PhysicsThread {
     }
 
     /// External-clock pacing: due once the clock has passed the next chunk's end; otherwise
-    /// look again in 100 ms (or at the next command).
-    fn external_wait(&self, st: &LoopState, chunk_dt: f64) -> Option<Duration> {
+    /// look again in 100 ms (or at the next command). When the clock is more than
+    /// `realtime.max_lag_s` (plus the clock's usual step) ahead of the simulation (a clock
+    /// stepped forward, or an engine slower than the clock) the catch-up is bounded the way a realtime slip is: a WARN, the
+    /// epoch moved so that the next chunk ends at the clock (stamps jump forward, sample
+    /// indices stay contiguous), counted in `slips`.
+    fn external_wait(&self, st: &mut LoopState, chunk_dt: f64) -> Option<Duration> {
+        let sim_ns = (self.sim.time_s() * 1e9) as i64;
+        if let Some(c) = st.pacing.clock_ns {
+            let ahead_s = (c - st.pacing.epoch_ns - sim_ns) as f64 * 1e-9;
+            let usual_step = st.pacing.clock_step_ns.min(st.pacing.last_step_ns);
+            let bound = self.settings.max_lag_s + usual_step as f64 * 1e-9;
+            if ahead_s > bound {
+                self.stats.lock().expect("stats lock").slips += 1;
+                let _ = self.send(Output::Warning(format!(
+                    "external /clock is {ahead_s:.3} s ahead of the simulation (limit \
+                     realtime.max_lag_s = {} s): skipping ahead instead of catching up; stamps \
+                     jump forward, sample indices stay contiguous",
+                    self.settings.max_lag_s
+                )));
+                // a batch never spans the jump (its stamp is its first sample's); then
+                // one chunk is due now (rounded so that it is, not one nanosecond short)
+                st.batcher.flush();
+                st.set_epoch(c - sim_ns - (chunk_dt * 1e9).ceil() as i64 - 1);
+            }
+        }
         let p = &st.pacing;
         let ready = p
             .clock_ns
@@ -319,6 +352,31 @@ impl PhysicsThread {
         } else {
             Some(Duration::from_millis(100))
         }
+    }
+
+    /// `Command::Clock`: the external clock's new value. The first one anchors the epoch. A
+    /// clock that steps back (a bag played again, a simulator reset) would otherwise stall the
+    /// node until it passed its old value: the simulation starts a new epoch at the new clock
+    /// instead, as `~/reset` does (a WARN; `first_sample_index` restarts at 1).
+    fn clock(&mut self, st: &mut LoopState, ns: i64) {
+        match st.pacing.clock_ns {
+            None => st.set_epoch(ns - (self.sim.time_s() * 1e9) as i64),
+            Some(prev) if ns < prev => {
+                let _ = self.send(Output::Warning(format!(
+                    "external /clock jumped back by {:.3} s: the simulation restarts from its \
+                     initial state at the new clock (a new epoch: first_sample_index restarts)",
+                    (prev - ns) as f64 * 1e-9
+                )));
+                st.batcher.flush();
+                st.pacing.clock_ns = Some(ns);
+                self.restart(st, ns);
+            }
+            Some(prev) => {
+                st.pacing.clock_step_ns = st.pacing.last_step_ns;
+                st.pacing.last_step_ns = ns - prev;
+            }
+        }
+        st.pacing.clock_ns = Some(ns);
     }
 
     /// Stage 3a: carries out the pending commands in order, then hands over what they
@@ -334,12 +392,7 @@ impl PhysicsThread {
                     }
                     return false;
                 }
-                Command::Clock(ns) => {
-                    if st.pacing.clock_ns.is_none() {
-                        st.set_epoch(ns - (self.sim.time_s() * 1e9) as i64);
-                    }
-                    st.pacing.clock_ns = Some(ns);
-                }
+                Command::Clock(ns) => self.clock(st, ns),
                 Command::Pause(p) => self.pause(st, p),
                 Command::Reset => self.reset(st),
                 Command::Reconfigure(model) => self.reconfigure(st, *model),

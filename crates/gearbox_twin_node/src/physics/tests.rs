@@ -313,3 +313,99 @@ fn a_reset_while_paused_adds_no_silence_after_the_resume() {
         "first batch after the resume released {wait} s later"
     );
 }
+
+/// Drains the outputs for `for_ms` ms: the vibration batches as (stamp [ns], first sample
+/// index, simulated seconds) and the warnings.
+fn drain(orx: &mpsc::Receiver<Release>, for_ms: u64) -> (Vec<(i64, u64, f64)>, Vec<String>) {
+    let (mut vib, mut warn) = (Vec::new(), Vec::new());
+    let end = Instant::now() + Duration::from_millis(for_ms);
+    while let Some(left) = end.checked_duration_since(Instant::now()) {
+        match orx.recv_timeout(left).map(|r| r.output) {
+            Ok(Output::Vibration(v)) => vib.push((
+                v.header.stamp.to_nanos(),
+                v.first_sample_index,
+                v.samples_per_channel as f64 / v.sample_rate_hz,
+            )),
+            Ok(Output::Warning(w)) => warn.push(w),
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    (vib, warn)
+}
+
+/// Issue 17: an external /clock that stepped back stalled the node silently until it passed
+/// its old value. Now the step back is a WARN and a new epoch at the new clock.
+#[test]
+fn an_external_clock_stepped_back_starts_a_new_epoch() {
+    let (ctx, orx, _stats, h) = start(TimeMode::External);
+    ctx.send(Command::Clock(1_000_000_000)).unwrap();
+    ctx.send(Command::Clock(1_100_000_000)).unwrap();
+    let (before, _) = drain(&orx, 3000);
+    assert!(!before.is_empty(), "data before the jump");
+    ctx.send(Command::Clock(500_000_000)).unwrap();
+    ctx.send(Command::Clock(560_000_000)).unwrap();
+    let (after, warnings) = drain(&orx, 3000);
+    ctx.send(Command::Shutdown).unwrap();
+    h.join().unwrap();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("jumped back by 0.600 s")),
+        "{warnings:?}"
+    );
+    let first = after.first().expect("data after the step back (no stall)");
+    assert_eq!(first.1, 1, "a new epoch: {after:?}");
+    assert!(first.0 >= 500_000_000 && first.0 < 560_000_000, "{after:?}");
+    let simulated: f64 = after.iter().map(|b| b.2).sum();
+    assert!(
+        simulated <= 0.06 + 1e-9,
+        "followed the new clock: {simulated} s"
+    );
+}
+
+/// Issue 17: an external /clock stepped forward by 30 s made the node compute 21 s of data in
+/// a burst. Now the catch-up is bounded by `realtime.max_lag_s` (a WARN, stamps jump
+/// forward, indices stay contiguous).
+#[test]
+fn an_external_clock_stepped_forward_is_skipped_not_caught_up() {
+    let (ctx, orx, stats, h) = start(TimeMode::External);
+    ctx.send(Command::Clock(1_000_000_000)).unwrap();
+    ctx.send(Command::Clock(1_050_000_000)).unwrap();
+    let (before, _) = drain(&orx, 3000);
+    ctx.send(Command::Clock(31_050_000_000)).unwrap();
+    let (mut after, mut warnings) = drain(&orx, 500);
+    // the clock goes on from its new value
+    ctx.send(Command::Clock(31_100_000_000)).unwrap();
+    let (more, w) = drain(&orx, 3000);
+    after.extend(more);
+    warnings.extend(w);
+    ctx.send(Command::Shutdown).unwrap();
+    h.join().unwrap();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("ahead of the simulation")),
+        "{warnings:?}"
+    );
+    assert_eq!(stats.lock().unwrap().slips, 1);
+    let all: Vec<_> = before.iter().chain(&after).copied().collect();
+    let k = all
+        .iter()
+        .position(|b| b.0 > 31_000_000_000)
+        .expect("data after the jump");
+    assert!(k > 0, "{all:?}");
+    let (prev, first) = (all[k - 1], all[k]);
+    // contiguous indices; the batch before the jump ends at the old clock (a batch never
+    // spans the jump), the first after it starts at the new one
+    assert_eq!(
+        first.1,
+        prev.1 + (prev.2 * 51200.0).round() as u64,
+        "{all:?}"
+    );
+    assert!(prev.0 + (prev.2 * 1e9) as i64 <= 1_060_000_000, "{all:?}");
+    assert!(first.0 >= 31_040_000_000, "{all:?}");
+    let after: Vec<_> = all[k..].to_vec();
+    let simulated: f64 = after.iter().map(|b| b.2).sum();
+    assert!(simulated < 0.1, "caught up {simulated} s of data");
+}
