@@ -394,7 +394,17 @@ impl BagWriter {
         let base = dir
             .file_name()
             .map_or("bag".into(), |n| n.to_string_lossy().into_owned());
-        let file_name = format!("{base}_0.mcap");
+        Self::create_file(dir, &format!("{base}_0.mcap"), opts)
+    }
+
+    /// The storage file `file_name` in the existing directory `dir` (created or replaced),
+    /// for [`BagWriter::create`] and the recovery of a damaged bag.
+    pub(crate) fn create_file(
+        dir: &Path,
+        file_name: &str,
+        opts: BagOptions,
+    ) -> Result<BagWriter, BagError> {
+        let file_name = file_name.to_string();
         let path = dir.join(&file_name);
         let file = fs::File::create(&path).map_err(io_err(&path))?;
         let mcap = mcap::WriteOptions::new()
@@ -604,6 +614,14 @@ impl BagReader {
             )));
         }
         let meta = dir.join("metadata.yaml");
+        if !meta.exists() {
+            return Err(BagError::Metadata(format!(
+                "{}: no metadata.yaml (a recording that was killed before it finished? \
+                 `gearbox_twin bag recover {}` rebuilds it from the complete records)",
+                dir.display(),
+                dir.display()
+            )));
+        }
         let text = fs::read_to_string(&meta).map_err(io_err(&meta))?;
         let file: MetadataFile = serde_saphyr::from_str(&text)
             .map_err(|e| BagError::Metadata(format!("{}: {e}", meta.display())))?;

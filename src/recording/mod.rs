@@ -4,6 +4,7 @@
 //! - [`batch`], [`ground_truth`]: engine samples → the node's messages ([`batch::Batcher`]),
 //!   from [`gearbox_twin_core::recording`].
 //! - [`bag`]: a generic rosbag2 (MCAP storage) writer and reader.
+//! - [`recover`]: a bag whose writer was killed, rebuilt from its complete records.
 //! - [`NodeRecorder`]: the node's topics in a bag, for `gearbox_twin run`.
 //!
 //! Adding a topic to offline bags is one call: implement [`bag::RosMessage`] for its struct
@@ -13,6 +14,7 @@
 pub use gearbox_twin_core::recording::*;
 
 pub mod bag;
+pub mod recover;
 
 use std::path::Path;
 

@@ -65,6 +65,24 @@ pub(crate) enum Command {
     PaperReport(PaperReportArgs),
     /// Measure the real-time factor on one thread.
     Bench(BenchArgs),
+    /// rosbag2 bag tools.
+    Bag {
+        #[command(subcommand)]
+        cmd: BagCommand,
+    },
+}
+
+/// `gearbox_twin bag …`.
+#[derive(Subcommand)]
+pub(crate) enum BagCommand {
+    /// Rebuild a bag whose recording was killed before it finished (no metadata.yaml, the
+    /// MCAP cut in a chunk): every message up to the first incomplete record is kept, the MCAP
+    /// is rewritten with its summary and index and metadata.yaml is written, as `ros2 bag
+    /// reindex` does; the damaged file is kept as `<name>.damaged`. Prints a JSON report.
+    Recover {
+        /// The bag directory (e.g. `OUT/bag` of `gearbox_twin run --out OUT`).
+        dir: PathBuf,
+    },
 }
 
 // Arguments of `gearbox_twin run`.

@@ -321,3 +321,24 @@ pub(crate) fn shaft_modes(a: &ShaftModesArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// `bag recover DIR`: rebuild a killed recording's bag; a JSON report on stdout.
+pub(crate) fn bag_recover(dir: &std::path::Path) -> Result<()> {
+    let (info, r) = gearbox_twin::recording::recover::recover(dir)?;
+    let report = serde_json::json!({
+        "dir": dir,
+        "file": r.file,
+        "damaged_copy": r.damaged_copy,
+        "messages": r.messages,
+        "topics": r.topics,
+        "duration_s": r.duration_s,
+        "stopped_at": r.stopped_at,
+        "messages_per_topic": info
+            .topics_with_message_count
+            .iter()
+            .map(|t| (t.topic_metadata.name.clone(), t.message_count))
+            .collect::<std::collections::BTreeMap<_, _>>(),
+    });
+    outln!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(())
+}

@@ -104,6 +104,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Convergence(a) => commands::convergence(&a),
         Command::Bench(a) => commands::bench(&a),
         Command::Run(a) => scenario::run_command(&a),
+        Command::Bag {
+            cmd: args::BagCommand::Recover { dir },
+        } => commands::bag_recover(&dir),
     }
 }
 
