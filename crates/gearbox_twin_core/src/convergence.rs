@@ -556,12 +556,10 @@ impl Window {
             .iter()
             .map(|f| f[from..to].to_vec())
             .collect();
-        let separated = force
-            .iter()
-            .map(|f| f.iter().filter(|x| **x == 0.0).count() as u64);
         Window {
             record: Record {
-                separated: separated.collect(),
+                // not used by the statistics (they count the contact states)
+                separated: vec![0; force.len()],
                 force,
                 accel: Vec::new(),
                 n: (to - from) as u64,

@@ -96,7 +96,7 @@ impl Group {
     /// All of a step's switching elements form one group because they are coupled through
     /// the bodies they share (the sun meshes with every planet, each planet with the sun and
     /// the ring): integrated as separate groups, each would see the others' held motion, not
-    /// their impacts (docs/solver.md, *One group per step*).
+    /// their impacts (docs/solver.md, *One local group per step*).
     pub(super) fn gather<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
@@ -498,10 +498,11 @@ impl Group {
                     root[x] = r;
                     best = best.min(r);
                 }
-                // integrate to the switch on the old local branches, then switch
-                // the impulses at the switch on the old local branches: the part's cubic
-                // Hermite (the interpolant the switch was located on; a second RK4 from
-                // `s0` to the switch cost a third of the local work for no measurable gain)
+                // the impulses at the switch on the old local branches, then the switch:
+                // the part's cubic Hermite (the interpolant the switch was located on). A
+                // second RK4 from `s0` to the switch cost a third of the local work; at three
+                // rattle steps per sample it changed the impacting errors by under 0.01 %
+                // (docs/solver.md)
                 if best > s0 && !quiet {
                     let len = part.s1 - part.s0;
                     let [h00, h10, h01, h11] = hermite((best - part.s0) / len, len * h);

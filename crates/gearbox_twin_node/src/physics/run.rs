@@ -319,9 +319,9 @@ impl PhysicsThread {
     /// External-clock pacing: due once the clock has passed the next chunk's end; otherwise
     /// look again in 100 ms (or at the next command). When the clock is more than
     /// `realtime.max_lag_s` (plus the clock's usual step) ahead of the simulation (a clock
-    /// stepped forward, or an engine slower than the clock) the catch-up is bounded the way a realtime slip is: a WARN, the
-    /// epoch moved so that the next chunk ends at the clock (stamps jump forward, sample
-    /// indices stay contiguous), counted in `slips`.
+    /// stepped forward, or an engine slower than the clock), the catch-up is bounded the way
+    /// a realtime slip is: a WARN, the epoch moved so that the next chunk ends at the clock
+    /// (stamps jump forward, sample indices stay contiguous), counted in `slips`.
     fn external_wait(&self, st: &mut LoopState, chunk_dt: f64) -> Option<Duration> {
         let sim_ns = (self.sim.time_s() * 1e9) as i64;
         if let Some(c) = st.pacing.clock_ns {
