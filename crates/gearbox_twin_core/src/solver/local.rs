@@ -58,6 +58,24 @@ struct Part {
     d1: Gv,
 }
 
+impl Part {
+    /// The impulses `(P1, P2)` of the first `n` elements at the fraction `s` of the step (of
+    /// size `h`) on the part's cubic Hermite (`P1` with `ΔF`, `P2` with `P1`).
+    fn impulses_at(&self, s: f64, h: f64, n: usize) -> (Gv, Gv) {
+        let len = self.s1 - self.s0;
+        let [h00, h10, h01, h11] = hermite((s - self.s0) / len, len * h);
+        let (mut p1, mut p2) = (self.p.0, self.p.1);
+        for y in 0..n {
+            p1[y] = h00 * self.p.0[y] + h10 * self.d0[y] + h01 * self.p_end.0[y] + h11 * self.d1[y];
+            p2[y] = h00 * self.p.1[y]
+                + h10 * self.p.0[y]
+                + h01 * self.p_end.1[y]
+                + h11 * self.p_end.0[y];
+        }
+        (p1, p2)
+    }
+}
+
 /// What [`Group::locate`] looks for: the switch of element `x`, whose switching function
 /// is `g_end ≤ 0` at the part's end, no later than `limit`.
 #[derive(Debug, Clone, Copy)]
@@ -504,18 +522,7 @@ impl Group {
                 // rattle steps per sample it changed the impacting errors by under 0.01 %
                 // (docs/solver.md)
                 if best > s0 && !quiet {
-                    let len = part.s1 - part.s0;
-                    let [h00, h10, h01, h11] = hermite((best - part.s0) / len, len * h);
-                    for y in 0..n {
-                        self.p1[y] = h00 * part.p.0[y]
-                            + h10 * part.d0[y]
-                            + h01 * part.p_end.0[y]
-                            + h11 * part.d1[y];
-                        self.p2[y] = h00 * part.p.1[y]
-                            + h10 * part.p.0[y]
-                            + h01 * part.p_end.1[y]
-                            + h11 * part.p_end.0[y];
-                    }
+                    (self.p1, self.p2) = part.impulses_at(best, h, n);
                 }
                 for x in 0..n {
                     fresh[x] = root[x] <= best + SIMULTANEOUS_EVENT_FRACTION;
