@@ -47,7 +47,7 @@ pub enum BagError {
     Usage(String),
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BagError + '_ {
+pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BagError + '_ {
     move |source| BagError::Io {
         path: path.to_path_buf(),
         source,

@@ -13,7 +13,9 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use super::bag::{BagError, BagInfo, BagOptions, BagWriter, MessageType, QosProfile, TopicId};
+use super::bag::{
+    BagError, BagInfo, BagOptions, BagWriter, MessageType, QosProfile, TopicId, io_err,
+};
 
 /// What [`recover`] found and wrote.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -30,13 +32,6 @@ pub struct Recovery {
     pub stopped_at: Option<String>,
     /// Log time span of the recovered messages [s].
     pub duration_s: f64,
-}
-
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BagError + '_ {
-    move |source| BagError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
 }
 
 /// The one MCAP storage file of bag directory `dir`.
