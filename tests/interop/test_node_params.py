@@ -1,7 +1,8 @@
-"""Parameters from rclpy through the node's parameter services (rcl_interfaces
-SetParameters / GetParameters / ListParameters): valid sets apply, invalid ones are refused
-with a reason, structural ones and time_mode are refused at run time, and every refusal is
-logged to /rosout and counted in /diagnostics."""
+"""Parameters from rclpy through the node's parameter services (all six rcl_interfaces
+services): valid sets apply, invalid ones are refused with a reason, structural ones and
+time_mode are refused at run time (unless set to the value in force), atomic sets are all or
+nothing, every parameter is described (description with unit, range, read_only), and every
+refusal is logged to /rosout and counted in /diagnostics."""
 
 import pytest
 
@@ -19,17 +20,27 @@ from node_helpers import (
 def rig(ros_venv, private_netns):
     from diagnostic_msgs.msg import DiagnosticArray
     from rcl_interfaces.msg import Log
-    from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+    from rcl_interfaces.srv import (
+        DescribeParameters,
+        GetParameterTypes,
+        GetParameters,
+        ListParameters,
+        SetParameters,
+        SetParametersAtomically,
+    )
 
     def endpoints(r):
         r.set = r.node.create_client(SetParameters, f"{r.gb.fq_name}/set_parameters")
         r.get = r.node.create_client(GetParameters, f"{r.gb.fq_name}/get_parameters")
         r.list = r.node.create_client(ListParameters, f"{r.gb.fq_name}/list_parameters")
+        r.describe = r.node.create_client(DescribeParameters, f"{r.gb.fq_name}/describe_parameters")
+        r.types = r.node.create_client(GetParameterTypes, f"{r.gb.fq_name}/get_parameter_types")
+        r.atomic = r.node.create_client(SetParametersAtomically, f"{r.gb.fq_name}/set_parameters_atomically")
         r.rosout = Collector(r.node, Log, "/rosout", qos=reliable_qos(100))
         r.diag = Collector(r.node, DiagnosticArray, "/diagnostics", keep=20)
 
     for r in node_rig("param", "param_probe", endpoints):
-        for c in (r.set, r.get, r.list):
+        for c in (r.set, r.get, r.list, r.describe, r.types, r.atomic):
             assert spin_until(r.node, c.service_is_ready, 15.0), f"{c.srv_name} not ready"
         yield r
 
@@ -113,14 +124,14 @@ def test_valid_sets_apply(rig):
     [
         ("gearbox.meshes.sun_planet.backlash_m", -1.0, "backlash"),
         ("gearbox.meshes.sun_planet.backlash_m", "wide", "type"),
-        ("publish.energy_rate_hz", -3.0, "within"),
+        ("publish.energy_rate_hz", -3.0, "must be in [0.1, 1000]"),
         ("publish.energy_rate_hz", float("nan"), "finite"),
         ("gearbox.gears.sun_teeth", 50, "structural"),
         ("gearbox.gears.planet_angles_deg.1", 91.0, "structural"),
         ("time_mode", "fast", "read-only"),
         ("realtime.sched_fifo_priority", 10, "read-only"),
         ("realtime.lock_memory", True, "read-only"),
-        ("realtime.lead_s", 0.5, "within"),
+        ("realtime.lead_s", 0.5, "must be in [0, 0.2]"),
         ("no_such_parameter", 1.0, "undeclared"),
     ],
 )
@@ -150,3 +161,103 @@ def test_refusals_are_logged_and_in_diagnostics(rig):
         return False
 
     assert spin_until(rig.node, diag_counts, 5.0)
+
+
+def describe(r, names):
+    from rcl_interfaces.srv import DescribeParameters
+
+    req = DescribeParameters.Request()
+    req.names = list(names)
+    return call(r, r.describe, req).descriptors
+
+
+def test_every_parameter_is_described(rig):
+    """Issue 17 item 6: ros2-client's placeholder "(description missing, not implemented)"
+    is gone; descriptions carry units, ranges come from the validation, structural and
+    start-only parameters are read_only."""
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import ListParameters
+
+    names = list(call(rig, rig.list, ListParameters.Request()).result.names)
+    ds = describe(rig, names)
+    assert [d.name for d in ds] == names
+    for d in ds:
+        assert d.description and "not implemented" not in d.description, d.name
+    by = {d.name: d for d in ds}
+    b = by["gearbox.meshes.sun_planet.backlash_m"]
+    assert "[m]" in b.description and b.type == ParameterType.PARAMETER_DOUBLE, b
+    assert len(b.floating_point_range) == 1
+    assert (b.floating_point_range[0].from_value, b.floating_point_range[0].to_value) == (0.0, 2e-3)
+    assert not b.read_only
+    teeth = by["gearbox.gears.sun_teeth"]
+    assert teeth.read_only and teeth.type == ParameterType.PARAMETER_INTEGER
+    assert teeth.integer_range[0].from_value == 6
+    for n in ("time_mode", "realtime.sched_fifo_priority", "realtime.lock_memory", "gearbox.bodies.dof_set"):
+        assert by[n].read_only, n
+    lead = by["realtime.lead_s"]
+    assert "[s]" in lead.description and lead.floating_point_range[0].to_value == 0.2
+    assert by["use_sim_time"].type == ParameterType.PARAMETER_BOOL
+    # as rclcpp: a name that is not a parameter gives an empty answer
+    assert describe(rig, ["time_mode", "no_such_parameter"]) == []
+
+
+def test_parameter_types(rig):
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import GetParameterTypes
+
+    req = GetParameterTypes.Request()
+    req.names = ["gearbox.meshes.sun_planet.backlash_m", "gearbox.gears.sun_teeth", "time_mode",
+                 "realtime.lock_memory", "no_such_parameter"]
+    assert list(call(rig, rig.types, req).types) == [
+        ParameterType.PARAMETER_DOUBLE,
+        ParameterType.PARAMETER_INTEGER,
+        ParameterType.PARAMETER_STRING,
+        ParameterType.PARAMETER_BOOL,
+        ParameterType.PARAMETER_NOT_SET,
+    ]
+
+
+def test_read_only_parameters_accept_their_value_in_force(rig):
+    """A dumped parameter file loads back: structural and start-only parameters set to the
+    value in force succeed and change nothing (issue 17 item 6)."""
+    for name in ("gearbox.gears.sun_teeth", "time_mode", "gearbox.gears.planet_angles_deg.1"):
+        before = get_param(rig, name)
+        value = {1: before.bool_value, 2: before.integer_value, 3: before.double_value,
+                 4: before.string_value}[before.type]
+        r = set_param(rig, name, value)
+        assert r.successful, (name, r.reason)
+        assert get_param(rig, name) == before
+
+
+def test_atomic_sets_are_all_or_nothing(rig):
+    from rcl_interfaces.msg import Parameter
+    from rcl_interfaces.srv import SetParametersAtomically
+
+    def atomic(pairs):
+        req = SetParametersAtomically.Request()
+        for n, v in pairs:
+            p = Parameter()
+            p.name, p.value = n, pvalue(v)
+            req.parameters.append(p)
+        return call(rig, rig.atomic, req).result
+
+    a, b = "publish.joint_state_rate_hz", "gearbox.meshes.ring_planet.backlash_m"
+    before = (get_param(rig, a), get_param(rig, b))
+    r = atomic([(a, 25.0), (b, 6e-5), ("publish.energy_rate_hz", -1.0)])
+    assert not r.successful and "publish.energy_rate_hz" in r.reason, r.reason
+    assert (get_param(rig, a), get_param(rig, b)) == before, "a refused atomic set changed something"
+    r = atomic([(a, 25.0), (b, 6e-5)])
+    assert r.successful, r.reason
+    assert get_param(rig, a).double_value == 25.0 and get_param(rig, b).double_value == 6e-5
+
+
+def test_list_by_prefix_and_depth(rig):
+    from rcl_interfaces.srv import ListParameters
+
+    req = ListParameters.Request()
+    req.prefixes, req.depth = ["publish"], 2
+    res = call(rig, rig.list, req).result
+    assert set(res.names) == {"publish.vibration_batch_s", "publish.mesh_force_rate_hz",
+                              "publish.mesh_force_batch_s", "publish.energy_rate_hz",
+                              "publish.joint_state_rate_hz", "publish.features_window_s"}, res.names
+    assert list(res.prefixes) == ["publish"]

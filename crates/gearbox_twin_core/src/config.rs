@@ -14,6 +14,7 @@ use std::fmt;
 
 use crate::geometry::Arrangement;
 
+pub mod docs;
 pub mod faults;
 pub mod fidelity;
 pub mod path;
@@ -65,7 +66,7 @@ impl ConfigError {
 }
 
 /// Kind of gear teeth.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum GearType {
     /// Straight teeth (helix angle ignored, one mesh per gear pair).
@@ -77,7 +78,19 @@ pub enum GearType {
 }
 
 /// Degrees of freedom of one body, in the order of the state vector.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Dof {
     /// Translation along x (transverse) [m].
@@ -108,7 +121,7 @@ impl Dof {
 }
 
 /// Top-level configuration.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GearboxConfig {
     /// Gear-set geometry.
@@ -139,7 +152,7 @@ pub struct GearboxConfig {
 }
 
 /// Gear-set geometry (paper Table 3).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GearsConfig {
     /// Which member is held: `star` (carrier fixed) or `planetary` (ring fixed). Structural.
@@ -169,7 +182,7 @@ pub struct GearsConfig {
 }
 
 /// Inertia of one rigid body.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BodyConfig {
     /// Mass [kg].
@@ -184,7 +197,7 @@ pub struct BodyConfig {
 }
 
 /// Preset DOF sets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum DofSet {
     /// All six DOFs per body (42 for the paper's star gearbox).
@@ -207,7 +220,7 @@ impl DofSet {
 }
 
 /// Bodies of the gear set.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BodiesConfig {
     /// DOF set applied to every body that does not list its own. Structural.
@@ -224,7 +237,7 @@ pub struct BodiesConfig {
 
 /// Stiffness and damping of one support, per DOF of the supported point
 /// `[x, y, z, rx, ry, rz]` in N/m (translations) and N·m/rad (rotations).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SupportConfig {
     /// Stiffness per DOF `[kx, ky, kz, krx, kry, krz]`.
@@ -241,7 +254,7 @@ pub struct SupportConfig {
 }
 
 /// All supports.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SupportsConfig {
     /// Sun to housing (floating sun: soft spline support). The sun's rz entry is ignored:
@@ -263,7 +276,7 @@ pub struct SupportsConfig {
 }
 
 /// One harmonic of a Fourier series in the mesh angle: `amplitude · sin(j Φ + phase)`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Harmonic {
     /// Harmonic order j ≥ 1 of the mesh frequency.
@@ -275,7 +288,7 @@ pub struct Harmonic {
 }
 
 /// One mesh type (sun–planet or ring–planet), per helix half.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MeshConfig {
     /// Mean mesh stiffness along the normal line of action, per helix half [N/m];
@@ -297,7 +310,7 @@ pub struct MeshConfig {
 }
 
 /// Both mesh types.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MeshesConfig {
     /// Sun–planet (external) meshes.
@@ -308,7 +321,7 @@ pub struct MeshesConfig {
 
 /// Unbalance of one body: either given directly (mass × eccentricity) or as a multiple of
 /// the permissible unbalance of the balance grade (paper Eqs. 21-22, Table 5).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BodyUnbalance {
     /// Unbalance m·e [kg m]; when null, `multiple_of_permissible` is used.
@@ -321,7 +334,7 @@ pub struct BodyUnbalance {
 }
 
 /// Rotating unbalance of the bodies.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UnbalanceConfig {
     /// Balance quality grade G [mm/s] (G6.3 → 6.3).
@@ -338,7 +351,7 @@ pub struct UnbalanceConfig {
 }
 
 /// Operating point.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OperatingConfig {
     /// Input (sun) speed [rpm] at start.
@@ -356,7 +369,7 @@ pub struct OperatingConfig {
 }
 
 /// Time integration method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SolverMethod {
     /// Kutta–Merson at `substeps`, or RK4 at twice that where that is cheaper once both are
@@ -372,7 +385,7 @@ pub enum SolverMethod {
 }
 
 /// Time integration settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SolverConfig {
     /// Output sample rate [Hz] (the vibration sample rate).
@@ -414,7 +427,7 @@ fn default_true() -> bool {
 }
 
 /// Output processing.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OutputsConfig {
     /// Window of the load-sharing coefficients [s].

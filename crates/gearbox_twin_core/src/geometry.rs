@@ -113,7 +113,9 @@ impl GearSetGeometry {
 }
 
 /// Which member of the gear set is held by the housing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Arrangement {
     /// Carrier fixed (star gearbox): sun input, ring output, planets spin on fixed pins.

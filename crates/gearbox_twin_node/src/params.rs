@@ -3,8 +3,12 @@
 //! YAML files (`<node>: ros__parameters: ...`) and `-p` overrides over the embedded default,
 //! and validated again on every run-time set.
 
+use gearbox_twin_core::config::docs::Bound;
 use gearbox_twin_core::config::path::Value;
 use ros2_client::ParameterValue;
+use ros2_client::parameters::{NumericRange, ParameterDescriptor};
+
+use gearbox_twin_core::config::docs;
 
 use gearbox_twin_core::config::{GearboxConfig, ValidConfig};
 use gearbox_twin_core::model::Model;
@@ -42,51 +46,170 @@ impl TimeMode {
     }
 }
 
-/// The node's own settings (everything that is not engine physics). ROS parameter names in
-/// brackets.
+/// One node setting as a ROS parameter: its name, what it means (with its unit), its range,
+/// and whether it can change at run time. [`SETTINGS`] lists them all; the node's
+/// `describe_parameters` answers from it and [`NodeSettings::set`] checks its ranges.
+#[derive(Debug, Clone, Copy)]
+pub struct SettingDoc {
+    /// ROS parameter name.
+    pub name: &'static str,
+    /// One line: meaning, unit and default.
+    pub description: &'static str,
+    /// The admitted values of a numeric setting.
+    pub bound: Option<Bound>,
+    /// Applied at start only: refused at run time (unless set to the value in force).
+    pub read_only: bool,
+}
+
+const fn setting(name: &'static str, description: &'static str, lo: f64, hi: f64) -> SettingDoc {
+    SettingDoc {
+        name,
+        description,
+        bound: Some(Bound::Closed { lo, hi }),
+        read_only: false,
+    }
+}
+
+/// The node's own settings, in the order [`NodeSettings::parameters`] declares them.
+pub const SETTINGS: &[SettingDoc] = &[
+    SettingDoc {
+        name: "time_mode",
+        description: "How simulated time relates to the wall clock: realtime (paced to the wall \
+                      clock, wall-clock stamps), fast (as fast as possible, simulated time \
+                      published on /clock) or external (follows someone else's /clock). \
+                      Default realtime.",
+        bound: None,
+        read_only: true,
+    },
+    SettingDoc {
+        name: "frame_id",
+        description: "Header frame of the batches. Default gearbox_housing.",
+        bound: None,
+        read_only: false,
+    },
+    setting(
+        "publish.vibration_batch_s",
+        "Length of one vibration batch [s]. Default 0.02.",
+        1e-3,
+        1.0,
+    ),
+    setting(
+        "publish.mesh_force_rate_hz",
+        "Sample rate of the published mesh forces [Hz]; the engine's samples are decimated by \
+         round(sample_rate / this). Default 5120.",
+        1.0,
+        1e6,
+    ),
+    setting(
+        "publish.mesh_force_batch_s",
+        "Length of one mesh-force batch [s]. Default 0.01 (a load change shows sooner; offline \
+         bags keep 0.02, where latency does not matter).",
+        1e-3,
+        1.0,
+    ),
+    setting(
+        "publish.energy_rate_hz",
+        "Rate of the energies messages [Hz]. Default 10.",
+        0.1,
+        1000.0,
+    ),
+    setting(
+        "publish.joint_state_rate_hz",
+        "Rate of the joint_states messages [Hz]. Default 50.",
+        0.1,
+        1000.0,
+    ),
+    setting(
+        "publish.features_window_s",
+        "Window of one features message (condition indicators of the acceleration channels) \
+         [s]; one message per window. Default 1.",
+        0.05,
+        60.0,
+    ),
+    setting(
+        "realtime.chunk_s",
+        "Simulated time advanced between two looks at commands and the clock [s]; bounds the \
+         input-to-output latency. Default 0.005.",
+        1e-4,
+        0.1,
+    ),
+    setting(
+        "realtime.max_lag_s",
+        "In realtime mode, the lag behind the wall clock beyond which the node stops catching \
+         up and re-anchors its clock (a slip) [s]; in external mode, with the last clock steps, \
+         how far /clock may jump forward before the jump is treated as a slip. Default 0.25.",
+        0.01,
+        60.0,
+    ),
+    setting(
+        "realtime.lead_s",
+        "In realtime mode, how far ahead of the wall clock the physics computes [s]; its data \
+         is still published only when it has happened, so a stall shorter than the lead delays \
+         nothing, and an input change takes effect up to the lead later. Default 0.02.",
+        0.0,
+        0.2,
+    ),
+    SettingDoc {
+        name: "realtime.sched_fifo_priority",
+        description: "0: normal scheduling (default); 1-99: run the physics thread under \
+                      SCHED_FIFO at this priority (needs root or CAP_SYS_NICE; a warning \
+                      otherwise). Read at start.",
+        bound: Some(Bound::Integer { lo: 0, hi: 99 }),
+        read_only: true,
+    },
+    SettingDoc {
+        name: "realtime.lock_memory",
+        description: "Lock the process's pages in RAM (mlockall) at start, so that the kernel \
+                      cannot page out what the physics thread touches (needs CAP_IPC_LOCK or a \
+                      large enough ulimit -l; a warning otherwise). Default false. Read at start.",
+        bound: None,
+        read_only: true,
+    },
+    setting(
+        "inputs.max_rate_hz",
+        "Input message rate per topic beyond which a flood is reported [1/s] (only the latest \
+         value per physics chunk takes effect anyway). Default 200.",
+        1.0,
+        1e6,
+    ),
+];
+
+/// The entry of [`SETTINGS`] named `name`.
+pub fn setting_doc(name: &str) -> Option<&'static SettingDoc> {
+    SETTINGS.iter().find(|d| d.name == name)
+}
+
+/// The node's own settings (everything that is not engine physics). Each field is the
+/// setting of [`SETTINGS`] named in brackets, where its meaning, unit and range are.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeSettings {
-    /// [`time_mode`] realtime | fast | external. Default realtime. Read-only at run time.
+    /// [`time_mode`]
     pub time_mode: TimeMode,
-    /// [`frame_id`] header frame of the batches. Default `gearbox_housing`.
+    /// [`frame_id`]
     pub frame_id: String,
-    /// [`publish.vibration_batch_s`] length of one vibration batch [s]. Default 0.02.
+    /// [`publish.vibration_batch_s`]
     pub vibration_batch_s: f64,
-    /// [`publish.mesh_force_rate_hz`] sample rate of published mesh forces [Hz]; the engine's
-    /// samples are decimated by round(sample_rate / this). Default 5120.
+    /// [`publish.mesh_force_rate_hz`]
     pub mesh_force_rate_hz: f64,
-    /// [`publish.mesh_force_batch_s`] length of one mesh-force batch [s]. Default 0.01 (a
-    /// load change shows sooner; offline bags keep 0.02, where latency does not matter).
+    /// [`publish.mesh_force_batch_s`]
     pub mesh_force_batch_s: f64,
-    /// [`publish.energy_rate_hz`] rate of `energies` messages [Hz]. Default 10.
+    /// [`publish.energy_rate_hz`]
     pub energy_rate_hz: f64,
-    /// [`publish.joint_state_rate_hz`] rate of `joint_states` messages [Hz]. Default 50.
+    /// [`publish.joint_state_rate_hz`]
     pub joint_state_rate_hz: f64,
-    /// [`publish.features_window_s`] window of one `features` message (condition indicators
-    /// of the acceleration channels) [s]; one message per window. Default 1.
+    /// [`publish.features_window_s`]
     pub features_window_s: f64,
-    /// [`realtime.chunk_s`] simulated time advanced between two looks at commands and the
-    /// clock [s]; bounds the input-to-output latency. Default 0.005.
+    /// [`realtime.chunk_s`]
     pub chunk_s: f64,
-    /// [`realtime.max_lag_s`] in realtime mode, the lag behind the wall clock beyond which the
-    /// node stops catching up and re-anchors its clock (a "slip") [s]. Default 0.25.
+    /// [`realtime.max_lag_s`]
     pub max_lag_s: f64,
-    /// [`realtime.lead_s`] in realtime mode, how far ahead of the wall clock the physics
-    /// computes [s]. Its data is still published only when it has happened, so a stall of the
-    /// physics thread shorter than the lead (a preempted or stolen CPU) delays nothing; the
-    /// price is that an input change takes effect up to the lead later. Default 0.02.
+    /// [`realtime.lead_s`]
     pub lead_s: f64,
-    /// [`realtime.sched_fifo_priority`] 0: normal scheduling (default); 1-99: run the physics
-    /// thread under SCHED_FIFO at this priority (needs root or CAP_SYS_NICE; refused with a
-    /// warning otherwise). Read at start.
+    /// [`realtime.sched_fifo_priority`]
     pub sched_fifo_priority: i64,
-    /// [`realtime.lock_memory`] lock the process's pages in RAM (`mlockall(MCL_CURRENT)`) at
-    /// start, so that the kernel cannot page out the code and data the physics thread touches
-    /// (needs CAP_IPC_LOCK or a large enough `ulimit -l`; otherwise a warning). Default false
-    /// (opt-in, like SCHED_FIFO). Read at start.
+    /// [`realtime.lock_memory`]
     pub lock_memory: bool,
-    /// [`inputs.max_rate_hz`] input message rate per topic beyond which a flood is reported
-    /// [1/s] (only the latest value per physics chunk takes effect anyway). Default 200.
+    /// [`inputs.max_rate_hz`]
     pub max_input_rate_hz: f64,
 }
 
@@ -117,16 +240,6 @@ fn as_f64(v: &ParameterValue) -> Option<f64> {
         ParameterValue::Integer(i) => Some(*i as f64),
         _ => None,
     }
-}
-
-fn in_range(name: &str, v: f64, lo: f64, hi: f64) -> Result<f64, String> {
-    if !v.is_finite() {
-        return Err(format!("{name} = {v} must be finite"));
-    }
-    if v < lo || v > hi {
-        return Err(format!("{name} = {v} must be within [{lo}, {hi}]"));
-    }
-    Ok(v)
 }
 
 impl NodeSettings {
@@ -174,18 +287,21 @@ impl NodeSettings {
 
     /// Does `name` belong to the node settings?
     pub fn is_setting(name: &str) -> bool {
-        NodeSettings::default()
-            .parameters()
-            .iter()
-            .any(|(n, _)| n == name)
+        setting_doc(name).is_some()
     }
 
-    /// Set one setting from a parameter value, checking type and range.
+    /// Set one setting from a parameter value, checking its type and its range in
+    /// [`SETTINGS`].
     pub fn set(&mut self, name: &str, value: &ParameterValue) -> Result<(), String> {
-        let num = |lo: f64, hi: f64| -> Result<f64, String> {
+        let doc = setting_doc(name).ok_or_else(|| format!("unknown parameter '{name}'"))?;
+        let num = || -> Result<f64, String> {
             let v =
                 as_f64(value).ok_or_else(|| format!("{name} must be a number, got {value:?}"))?;
-            in_range(name, v, lo, hi)
+            match doc.bound {
+                _ if !v.is_finite() => Err(format!("{name} = {v} must be finite")),
+                Some(b) if !b.admits(v) => Err(format!("{name} = {v} {}", b.rule_text())),
+                _ => Ok(v),
+            }
         };
         match name {
             "time_mode" => match value {
@@ -200,15 +316,15 @@ impl NodeSettings {
                 ParameterValue::String(s) => self.frame_id = s.clone(),
                 _ => return Err(format!("frame_id must be a string, got {value:?}")),
             },
-            "publish.vibration_batch_s" => self.vibration_batch_s = num(1e-3, 1.0)?,
-            "publish.mesh_force_rate_hz" => self.mesh_force_rate_hz = num(1.0, 1e6)?,
-            "publish.mesh_force_batch_s" => self.mesh_force_batch_s = num(1e-3, 1.0)?,
-            "publish.energy_rate_hz" => self.energy_rate_hz = num(0.1, 1000.0)?,
-            "publish.joint_state_rate_hz" => self.joint_state_rate_hz = num(0.1, 1000.0)?,
-            "publish.features_window_s" => self.features_window_s = num(0.05, 60.0)?,
-            "realtime.chunk_s" => self.chunk_s = num(1e-4, 0.1)?,
-            "realtime.max_lag_s" => self.max_lag_s = num(0.01, 60.0)?,
-            "realtime.lead_s" => self.lead_s = num(0.0, 0.2)?,
+            "publish.vibration_batch_s" => self.vibration_batch_s = num()?,
+            "publish.mesh_force_rate_hz" => self.mesh_force_rate_hz = num()?,
+            "publish.mesh_force_batch_s" => self.mesh_force_batch_s = num()?,
+            "publish.energy_rate_hz" => self.energy_rate_hz = num()?,
+            "publish.joint_state_rate_hz" => self.joint_state_rate_hz = num()?,
+            "publish.features_window_s" => self.features_window_s = num()?,
+            "realtime.chunk_s" => self.chunk_s = num()?,
+            "realtime.max_lag_s" => self.max_lag_s = num()?,
+            "realtime.lead_s" => self.lead_s = num()?,
             "realtime.lock_memory" => match value {
                 ParameterValue::Boolean(b) => self.lock_memory = *b,
                 _ => return Err(format!("{name} must be a boolean, got {value:?}")),
@@ -221,7 +337,7 @@ impl NodeSettings {
                     ));
                 }
             },
-            "inputs.max_rate_hz" => self.max_input_rate_hz = num(1.0, 1e6)?,
+            "inputs.max_rate_hz" => self.max_input_rate_hz = num()?,
             _ => return Err(format!("unknown parameter '{name}'")),
         }
         Ok(())
@@ -385,6 +501,89 @@ impl NodeConfig {
         } else {
             Err(format!("unknown parameter '{name}'"))
         }
+    }
+
+    /// Is `name` applied at start only: a structural engine field (tooth counts, planet
+    /// count, degrees of freedom) or a node setting read at start (`time_mode`, …)?
+    pub fn is_read_only(name: &str) -> bool {
+        match name.strip_prefix(GEARBOX_PREFIX) {
+            Some(path) => GearboxConfig::is_structural(path),
+            None => setting_doc(name).is_some_and(|d| d.read_only),
+        }
+    }
+
+    /// The value of parameter `name` in force.
+    pub fn value_of(&self, name: &str) -> Option<ParameterValue> {
+        self.parameters()
+            .into_iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v)
+    }
+
+    /// The descriptors of `names` (`describe_parameters`), `None` for a name that is not a
+    /// parameter of the configuration. The description and unit come from the config's doc comments
+    /// ([`gearbox_twin_core::config::docs`]) or from [`SETTINGS`]; the range from the rule
+    /// the validation tests on the configuration in force, as an exact closed interval.
+    pub fn descriptors(&self, names: &[String]) -> Vec<Option<ParameterDescriptor>> {
+        let values: std::collections::HashMap<String, ParameterValue> =
+            self.parameters().into_iter().collect();
+        let rules = docs::field_rules(&self.gearbox);
+        names
+            .iter()
+            .map(|name| {
+                let value = values.get(name)?;
+                let (description, bound) = match name.strip_prefix(GEARBOX_PREFIX) {
+                    Some(path) => {
+                        let mut d = docs::description(path)?;
+                        if path == FAULTS_PATH {
+                            d.push_str(
+                                " One string parameter: the fault list as YAML or JSON text.",
+                            );
+                        }
+                        (d, rules.get(path).copied())
+                    }
+                    None => {
+                        let doc = setting_doc(name)?;
+                        (doc.description.to_string(), doc.bound)
+                    }
+                };
+                let read_only = Self::is_read_only(name);
+                // the range says a closed interval; the rules whose exact interval reads
+                // oddly (5e-324 for "> 0") are also said in words
+                let constraints = match bound {
+                    Some(b @ (Bound::Positive | Bound::Open { .. })) => b.rule_text(),
+                    _ => String::new(),
+                };
+                let range = match (bound, value) {
+                    (Some(Bound::Integer { lo, hi }), ParameterValue::Integer(_)) => {
+                        NumericRange::IntegerRange {
+                            from_value: lo,
+                            to_value: hi,
+                            step: 1,
+                        }
+                    }
+                    (Some(b), ParameterValue::Double(_)) => match b.closed_f64() {
+                        Some((lo, hi)) => NumericRange::FloatingPointRange {
+                            from_value: lo,
+                            to_value: hi,
+                            step: 0.0,
+                        },
+                        None => NumericRange::NotSpecified,
+                    },
+                    _ => NumericRange::NotSpecified,
+                };
+                Some(ParameterDescriptor {
+                    name: name.clone(),
+                    param_type: value.to_parameter_type(),
+                    description,
+                    additional_constraints: constraints,
+                    read_only,
+                    // a null field (`mean_stiffness_n_m: null`, …) takes its type when set
+                    dynamic_typing: *value == ParameterValue::NotSet,
+                    range,
+                })
+            })
+            .collect()
     }
 
     /// All parameters with their current values: node settings, then engine leaves.

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::{ConfigError, GearboxConfig};
 
 /// A member of the gear set, written `sun`, `ring`, `carrier` or `planet1` … `planetN`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(try_from = "String", into = "String")]
 pub enum Member {
     /// The sun gear.
@@ -55,7 +55,7 @@ impl Member {
 }
 
 /// Fault kinds (see the module table for the meaning of `severity`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum FaultKind {
     /// Tooth root crack: local mesh stiffness loss while the tooth is in contact.
@@ -104,7 +104,7 @@ fn default_extent() -> f64 {
 }
 
 /// One configured fault (an entry of the `faults:` list).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FaultConfig {
     /// Label used in the ground truth; default `kind@member[#tooth]`.

@@ -10,7 +10,9 @@ use crate::shaft::{
 };
 
 /// Which model of the gear bodies and their shafts the engine builds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Fidelity {
     /// Rigid bodies on lumped supports (the engine's lumped-parameter model).
@@ -23,7 +25,7 @@ pub enum Fidelity {
 }
 
 /// `model:` section of the gearbox config. Structural (it changes the state).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelConfig {
     /// `rigid` (default), `flexible_reduced` or `flexible_full`.
@@ -53,7 +55,7 @@ impl Default for ModelConfig {
 }
 
 /// One shaft per member kind (every planet gets the planet shaft).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MemberShaftsConfig {
     /// Sun and its input (quill) shaft.
@@ -66,13 +68,13 @@ pub struct MemberShaftsConfig {
 
 /// A member's shaft line. Stations are segment ends (station 0 = the first segment's start);
 /// the shaft axis is the gear axis (`+z`), and the gear node sits at the body centre.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MemberShaftConfig {
     /// Station of the gear: the body's mass and inertias (`bodies.*`) become a rigid disk
     /// there.
     pub gear_station: usize,
-    /// Default material of the segments.
+    /// Shaft material: the default of the segments.
     pub material: MaterialConfig,
     /// Uniform segments in order (see [`SegmentConfig`]).
     pub segments: Vec<SegmentConfig>,
@@ -84,10 +86,10 @@ pub struct MemberShaftConfig {
     pub rayleigh: RayleighConfig,
 }
 
-/// A bearing between a shaft station and the housing, in the member's support frame (global
+/// Shaft bearing: between a shaft station and the housing, in the member's support frame (global
 /// `x, y, z` for sun and ring; radial, tangential, axial for a planet, as the rigid planet
 /// bearings).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ShaftBearingConfig {
     /// Support name: as given for sun and ring (`sun_support`, `input_shaft`,

@@ -3,6 +3,7 @@
 //! unbalance entry per planet, …), then the rules of the faults, the sensors and the model
 //! fidelity ([`super::faults`], [`super::sensors`], [`super::fidelity`]).
 
+use super::docs::Bound;
 use super::{ConfigError, GearType, GearboxConfig, Harmonic, ValidConfig};
 
 impl GearboxConfig {
@@ -268,12 +269,12 @@ fn operating(c: &GearboxConfig) -> Result<(), ConfigError> {
     let o = &c.operating;
     positive("operating.max_input_speed_rad_s", o.max_input_speed_rad_s)?;
     positive("operating.max_load_torque_n_m", o.max_load_torque_n_m)?;
-    let w = o.input_speed_rpm * std::f64::consts::PI / 30.0;
-    range("operating.input_speed_rpm", w, 0.0, o.max_input_speed_rad_s).map_err(|_| {
+    let max_rpm = o.max_input_speed_rad_s * 30.0 / std::f64::consts::PI;
+    range("operating.input_speed_rpm", o.input_speed_rpm, 0.0, max_rpm).map_err(|_| {
         ConfigError::invalid(
             "operating.input_speed_rpm",
             o.input_speed_rpm,
-            "must be >= 0 and within operating.max_input_speed_rad_s",
+            &format!("must be >= 0 and within operating.max_input_speed_rad_s ({max_rpm} rpm)"),
         )
     })?;
     range(
@@ -291,20 +292,8 @@ fn operating(c: &GearboxConfig) -> Result<(), ConfigError> {
 fn solver_and_outputs(c: &GearboxConfig) -> Result<(), ConfigError> {
     let sv = &c.solver;
     range("solver.sample_rate_hz", sv.sample_rate_hz, 100.0, 1e6)?;
-    if !(1..=1000).contains(&sv.contact_substeps) {
-        return Err(ConfigError::invalid(
-            "solver.contact_substeps",
-            sv.contact_substeps,
-            "must be in 1..=1000",
-        ));
-    }
-    if !(1..=1000).contains(&sv.substeps) {
-        return Err(ConfigError::invalid(
-            "solver.substeps",
-            sv.substeps,
-            "must be in 1..=1000",
-        ));
-    }
+    int_range("solver.contact_substeps", sv.contact_substeps, 1, 1000)?;
+    int_range("solver.substeps", sv.substeps, 1, 1000)?;
     range(
         "solver.reference_tolerance",
         sv.reference_tolerance,
@@ -332,48 +321,44 @@ pub(super) fn finite(path: &str, v: f64) -> Result<(), ConfigError> {
 }
 
 fn positive(path: &str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(path, v, "must be finite and > 0"))
-    }
+    bounded(path, v, Bound::Positive)
 }
 
 fn non_negative(path: &str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(path, v, "must be finite and >= 0"))
-    }
+    bounded(path, v, Bound::NonNegative)
 }
 
 fn range(path: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(
-            path,
-            v,
-            &format!("must be in [{lo}, {hi}]"),
-        ))
-    }
+    bounded(path, v, Bound::Closed { lo, hi })
 }
 
 fn pos_int(path: &str, v: u32, min: u32) -> Result<(), ConfigError> {
-    if v >= min {
+    int_range(path, v, min, u32::MAX)
+}
+
+/// An integer field in `lo..=hi`.
+pub(super) fn int_range(path: &str, v: u32, lo: u32, hi: u32) -> Result<(), ConfigError> {
+    bounded(
+        path,
+        f64::from(v),
+        Bound::Integer {
+            lo: i64::from(lo),
+            hi: i64::from(hi),
+        },
+    )
+}
+
+/// `v` obeys `bound` (which the rule recording of [`super::docs`] notes).
+pub(super) fn bounded(path: &str, v: f64, bound: Bound) -> Result<(), ConfigError> {
+    super::docs::note(path, bound);
+    if bound.admits(v) {
         Ok(())
     } else {
-        Err(ConfigError::invalid(path, v, &format!("must be >= {min}")))
+        Err(ConfigError::invalid(path, v, &bound.rule_text()))
     }
 }
 
 fn harmonic(path: &str, h: &Harmonic) -> Result<(), ConfigError> {
-    if h.order == 0 || h.order > 20 {
-        return Err(ConfigError::invalid(
-            &format!("{path}.order"),
-            h.order,
-            "must be in 1..=20",
-        ));
-    }
+    int_range(&format!("{path}.order"), h.order, 1, 20)?;
     finite(&format!("{path}.phase_deg"), h.phase_deg)
 }

@@ -3,10 +3,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::docs::Bound;
 use crate::config::{ConfigError, GearboxConfig};
 
 /// One structural resonance of the housing, excited locally through the path.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HousingMode {
     /// Natural frequency [Hz].
@@ -18,7 +19,7 @@ pub struct HousingMode {
 }
 
 /// The housing (transmission path) model.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HousingConfig {
     /// Casing mass [kg]; default 150 (cast aluminium casing of a 3.6 MW star gearbox).
@@ -78,7 +79,7 @@ impl Default for HousingConfig {
 }
 
 /// Measuring direction of an accelerometer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Direction {
     /// Radial (outward from the gear axis).
@@ -111,7 +112,7 @@ fn default_ppr() -> u32 {
 }
 
 /// A housing accelerometer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AccelerometerConfig {
     /// Channel name (unique).
@@ -147,7 +148,7 @@ pub struct AccelerometerConfig {
 }
 
 /// Which shaft a tachometer watches.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Shaft {
     /// The input (sun) shaft.
@@ -157,7 +158,7 @@ pub enum Shaft {
 }
 
 /// What a tachometer delivers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum TachSignal {
     /// 1.0 on the sample at or just after each pulse mark passes, else 0.
@@ -167,7 +168,7 @@ pub enum TachSignal {
 }
 
 /// A tachometer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TachometerConfig {
     /// Channel name (unique).
@@ -185,7 +186,7 @@ pub struct TachometerConfig {
 }
 
 /// The `sensors:` section.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SensorsConfig {
     /// Noise seed; default 0.
@@ -224,20 +225,12 @@ fn inv(path: String, value: String, rule: &str) -> ConfigError {
 
 /// `v` finite and > 0.
 fn pos(p: String, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(inv(p, v.to_string(), "must be finite and > 0"))
-    }
+    super::rules::bounded(&p, v, Bound::Positive)
 }
 
 /// `v` finite and in the open interval `(lo, hi)`.
 fn ratio(p: String, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v > lo && v < hi {
-        Ok(())
-    } else {
-        Err(inv(p, v.to_string(), &format!("must be in ({lo}, {hi})")))
-    }
+    super::rules::bounded(&p, v, Bound::Open { lo, hi })
 }
 
 /// `sensors.housing`: the casing, its mounts, the path and the local modes (below the
@@ -268,13 +261,11 @@ fn validate_housing(h: &HousingConfig, fs: f64) -> Result<(), ConfigError> {
         0.0,
         360.0,
     )?;
-    if !(h.path_floor.is_finite() && (0.0..=1.0).contains(&h.path_floor)) {
-        return Err(inv(
-            "sensors.housing.path_floor".into(),
-            h.path_floor.to_string(),
-            "must be in [0, 1]",
-        ));
-    }
+    super::rules::bounded(
+        "sensors.housing.path_floor",
+        h.path_floor,
+        Bound::Closed { lo: 0.0, hi: 1.0 },
+    )?;
     for (i, m) in h.local_modes.iter().enumerate() {
         let p = format!("sensors.housing.local_modes.{i}");
         ratio(format!("{p}.frequency_hz"), m.frequency_hz, 0.0, 0.5 * fs)?;
@@ -312,15 +303,29 @@ fn validate_accelerometers<'a>(
         }
         pos(format!("{p}.sensitivity"), a.sensitivity)?;
         pos(format!("{p}.range_m_s2"), a.range_m_s2)?;
-        if !(a.noise_density_m_s2_rthz.is_finite() && a.noise_density_m_s2_rthz >= 0.0) {
-            return Err(inv(
-                format!("{p}.noise_density_m_s2_rthz"),
-                a.noise_density_m_s2_rthz.to_string(),
-                "must be finite and >= 0",
-            ));
-        }
+        super::rules::bounded(
+            &format!("{p}.noise_density_m_s2_rthz"),
+            a.noise_density_m_s2_rthz,
+            Bound::NonNegative,
+        )?;
+        // 0 is "no filter": the admitted values are [0, fs/2)
+        let nyquist = 0.5 * fs;
+        let cutoff = format!("{p}.cutoff_hz");
+        super::docs::note(
+            &cutoff,
+            Bound::Closed {
+                lo: 0.0,
+                hi: nyquist.next_down(),
+            },
+        );
         if a.cutoff_hz != 0.0 {
-            ratio(format!("{p}.cutoff_hz"), a.cutoff_hz, 0.0, 0.5 * fs)?;
+            if !(a.cutoff_hz.is_finite() && a.cutoff_hz > 0.0 && a.cutoff_hz < nyquist) {
+                return Err(inv(
+                    cutoff,
+                    a.cutoff_hz.to_string(),
+                    &format!("must be 0 (no filter) or in (0, {nyquist})"),
+                ));
+            }
             if !(a.filter_order >= 2 && a.filter_order <= 8 && a.filter_order % 2 == 0) {
                 return Err(inv(
                     format!("{p}.filter_order"),
@@ -348,13 +353,7 @@ fn validate_tachometers<'a>(
             ));
         }
         names.push(&t.name);
-        if !(1..=1024).contains(&t.pulses_per_rev) {
-            return Err(inv(
-                format!("{p}.pulses_per_rev"),
-                t.pulses_per_rev.to_string(),
-                "must be in 1..=1024",
-            ));
-        }
+        super::rules::int_range(&format!("{p}.pulses_per_rev"), t.pulses_per_rev, 1, 1024)?;
     }
     Ok(())
 }

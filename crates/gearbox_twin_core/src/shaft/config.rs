@@ -15,7 +15,7 @@ use super::element::TimoshenkoElement;
 use super::section::{CircularSection, Material};
 
 /// Isotropic material. Give exactly one of `poissons_ratio` and `shear_modulus_pa`.
-#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialConfig {
     /// Young's modulus `E` [Pa]; required, > 0.
@@ -30,8 +30,8 @@ pub struct MaterialConfig {
     pub density_kg_m3: f64,
 }
 
-/// A uniform shaft segment between two consecutive stations.
-#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
+/// Shaft segment: uniform, between two consecutive stations.
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentConfig {
     /// Segment length [m]; > 0.
@@ -59,7 +59,7 @@ fn one() -> usize {
 /// A rigid disk at a station, given either directly (`mass_kg`, `polar_inertia_kg_m2`,
 /// `diametral_inertia_kg_m2`) or by geometry (`outer_diameter_m`, `width_m`, optional
 /// `inner_diameter_m`, `density_kg_m3`), not both.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DiskConfig {
     /// Station index the disk sits at.
@@ -91,7 +91,7 @@ pub struct DiskConfig {
 /// A linear bearing/support between a station and the rigid ground (housing). Reaction on
 /// the shaft `f = −K q − C q̇` with, laterally, `[fx; fy] = −[kxx kxy; kyx kyy] [x; y]`.
 /// Stiffnesses ≥ 0 on the diagonal; cross terms any finite sign. All default 0.
-#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct BearingConfig {
     /// Station index.
@@ -127,7 +127,9 @@ pub struct BearingConfig {
 }
 
 /// One nodal degree of freedom (see [`super::DOF_PER_NODE`] for the ordering).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize, serde::Serialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Dof {
     /// Lateral displacement `x` [m].
@@ -159,7 +161,7 @@ impl Dof {
 }
 
 /// Rigid constraint: the listed DOFs of a station are held at zero (eliminated).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ConstraintConfig {
     /// Station index.
@@ -170,7 +172,9 @@ pub struct ConstraintConfig {
 
 /// Rayleigh damping `C_R = α M_rotor + β K_shaft` (rotor mass incl. disks, shaft stiffness
 /// without bearings).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, Deserialize, serde::Serialize, schemars::JsonSchema,
+)]
 #[serde(deny_unknown_fields, default)]
 pub struct RayleighConfig {
     /// Mass-proportional coefficient `α` [1/s]; default 0, ≥ 0.
@@ -180,7 +184,7 @@ pub struct RayleighConfig {
 }
 
 /// Settings of the modal analysis.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct AnalysisConfig {
     /// Undamped non-rotating modes retained per DOF group (x–z plane, y–z plane, axial,
@@ -205,10 +209,10 @@ impl Default for AnalysisConfig {
 
 /// Complete description of one shaft line: a chain of Timoshenko segments with disks,
 /// bearings, rigid constraints and damping. All rotate at one spin speed `Ω`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ShaftLineConfig {
-    /// Default material of the segments.
+    /// Shaft material: the default of the segments.
     pub material: MaterialConfig,
     /// Segments from left (station 0) to right; at least one.
     pub segments: Vec<SegmentConfig>,

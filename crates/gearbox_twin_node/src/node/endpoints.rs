@@ -11,6 +11,8 @@ use ros2_client::{
 };
 use rustdds::Topic;
 
+use super::param_services::ParameterServers;
+
 use gearbox_twin_core::messages::diagnostic_msgs::DiagnosticArray;
 use gearbox_twin_core::messages::gearbox_twin_msgs::{
     ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
@@ -25,7 +27,7 @@ use crate::services::{SetBoolRequest, SetBoolResponse, TriggerRequest, TriggerRe
 
 /// Reliable, volatile, keep-last `depth`: the QoS of the data topics, the inputs and the
 /// services.
-fn qos_reliable(depth: usize) -> QosProfile {
+pub(super) fn qos_reliable(depth: usize) -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::Wait(Duration::from_millis(50)))
         .durability(Durability::Volatile)
@@ -33,7 +35,7 @@ fn qos_reliable(depth: usize) -> QosProfile {
 }
 
 /// The ros2-client name of a resolved (absolute) name.
-fn abs_name(resolved: &str) -> anyhow::Result<Name> {
+pub(super) fn abs_name(resolved: &str) -> anyhow::Result<Name> {
     let (ns, base) = NameResolver::split(resolved);
     Name::new(&ns, &base).map_err(|e| anyhow!("invalid name {resolved}: {e}"))
 }
@@ -78,6 +80,8 @@ pub(super) struct RuntimeEndpoints {
     pub(super) pause: Server<SetBoolRequest, SetBoolResponse>,
     /// `/diagnostics`.
     pub(super) diagnostics: Publisher<DiagnosticArray>,
+    /// The six rcl_interfaces parameter services.
+    pub(super) parameters: ParameterServers,
 }
 
 /// All endpoints of the node, by who uses them.
@@ -205,6 +209,7 @@ impl Endpoints {
             .map_err(e("load_torque"))?;
         let (clock_pub, clock_sub) = clock_endpoints(node, resolver, mode)?;
         let (reset, pause) = servers(node, resolver)?;
+        let parameters = ParameterServers::create(node, resolver)?;
         Ok(Endpoints {
             output: OutputEndpoints {
                 data: DataPublishers {
@@ -220,6 +225,7 @@ impl Endpoints {
                 reset,
                 pause,
                 diagnostics,
+                parameters,
             },
         })
     }

@@ -38,6 +38,7 @@ mod endpoints;
 mod inputs;
 mod logger;
 mod output;
+mod param_services;
 mod parameters;
 mod services;
 mod startup;
@@ -143,7 +144,7 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
         config_state: &config_state,
         finished: &shared.finished,
     };
-    let exit_reason = tasks.run(spinner, endpoints.runtime, param_rx)?;
+    let exit_reason = tasks.run(spinner, endpoints.runtime, param_rx, &node)?;
 
     log.info(&format!("shutting down ({exit_reason})"));
     shared.running.store(false, Ordering::SeqCst);
@@ -270,7 +271,11 @@ impl NodeParts<'_> {
         &self,
         handler: ParamHandler,
     ) -> anyhow::Result<(ros2_client::Node, Endpoints, Spinner)> {
-        let mut options = NodeOptions::new().enable_rosout(!self.args.disable_rosout);
+        // the parameter services are the node's own (`param_services`): ros2-client's
+        // describe nothing
+        let mut options = NodeOptions::new()
+            .enable_rosout(!self.args.disable_rosout)
+            .start_parameter_services(false);
         for (name, value) in self.cfg.parameters() {
             options = options.declare_parameter(&name, value);
         }
@@ -386,12 +391,13 @@ impl Tasks<'_> {
         spinner: Spinner,
         e: RuntimeEndpoints,
         param_events: tokio::sync::mpsc::UnboundedReceiver<ParamEvent>,
+        node: &ros2_client::Node,
     ) -> anyhow::Result<&'static str> {
         let rt = tokio::runtime::Builder::new_current_thread()
             .enable_all()
             .build()
             .context("tokio runtime")?;
-        Ok(rt.block_on(self.serve(spinner, e, param_events)))
+        Ok(rt.block_on(self.serve(spinner, e, param_events, node)))
     }
 
     /// Runs the spinner and the node's tasks until one of them ends or a signal arrives;
@@ -401,6 +407,7 @@ impl Tasks<'_> {
         spinner: Spinner,
         e: RuntimeEndpoints,
         param_events: tokio::sync::mpsc::UnboundedReceiver<ParamEvent>,
+        node: &ros2_client::Node,
     ) -> &'static str {
         let log = self.log;
         tokio::select! {
@@ -410,6 +417,7 @@ impl Tasks<'_> {
             _ = self.clock_loop(e.clock.as_ref()) => "clock stream ended",
             _ = services::reset_loop(self, &e.reset) => "reset service ended",
             _ = services::pause_loop(self, &e.pause) => "pause service ended",
+            _ = param_services::serve(self, node, &e.parameters) => "parameter services ended",
             _ = parameters::parameter_events(param_events, self.config_state, log) => "parameter channel closed",
             _ = diagnostics::diagnostics_loop(self, &e.diagnostics) => "diagnostics ended",
             _ = self.physics_watch() => "physics thread ended",

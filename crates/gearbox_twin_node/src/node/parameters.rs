@@ -112,10 +112,27 @@ impl ParamHandler {
             }))
     }
 
+    /// Is `name` read-only and `value` its value in force? Such a set succeeds and changes
+    /// nothing, so that a dumped parameter file (`ros2 param dump`) loads back.
+    fn unchanged_read_only(&self, name: &str, value: &ParameterValue) -> bool {
+        NodeConfig::is_read_only(name)
+            && self
+                .cfg
+                .lock()
+                .expect("config lock")
+                .value_of(name)
+                .as_ref()
+                == Some(value)
+    }
+
     /// The validator: would `name = value` apply to the configuration in force?
     pub(super) fn validate(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
         if !self.running.load(Ordering::SeqCst) {
             return Ok(()); // declared values were validated while loading
+        }
+        if self.unchanged_read_only(name, value) {
+            *self.validated.lock().expect("validated lock") = None;
+            return Ok(());
         }
         let (mut trial, generation) = {
             let c = self.cfg.lock().expect("config lock");
@@ -176,6 +193,12 @@ impl ParamHandler {
     /// (after the budget trial of an engine change in realtime mode).
     pub(super) fn set(&self, name: &str, value: &ParameterValue) -> Result<(), String> {
         if !self.running.load(Ordering::SeqCst) {
+            return Ok(());
+        }
+        if self.unchanged_read_only(name, value) {
+            let _ = self.events.send(ParamEvent::Applied(format!(
+                "{name} unchanged (read-only, set to the value in force)"
+            )));
             return Ok(());
         }
         let mut c = self.cfg.lock().expect("config lock");

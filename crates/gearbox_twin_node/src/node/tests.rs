@@ -398,3 +398,158 @@ fn a_set_takes_the_validated_configuration_only_for_the_same_change() {
     assert!(h.validated.lock().unwrap().is_none());
     assert_eq!(h.generation.load(std::sync::atomic::Ordering::SeqCst), 4);
 }
+
+/// Issue 17 item 6: a structural parameter set to the value in force succeeds and changes
+/// nothing (a dumped parameter file loads back); to another value it is refused.
+#[test]
+fn read_only_parameters_accept_their_value_in_force_and_nothing_else() {
+    use ros2_client::ParameterValue::{Integer, String as S};
+    let (h, cmd_rx, mut ev) = handler();
+    assert!(h.validate("gearbox.gears.sun_teeth", &Integer(48)).is_ok());
+    assert!(h.set("gearbox.gears.sun_teeth", &Integer(48)).is_ok());
+    assert!(
+        cmd_rx.try_recv().is_err(),
+        "an unchanged set reached the physics"
+    );
+    assert!(matches!(ev.try_recv(), Ok(ParamEvent::Applied(w)) if w.contains("unchanged")));
+    let e = h
+        .validate("gearbox.gears.sun_teeth", &Integer(50))
+        .unwrap_err();
+    assert!(e.contains("structural"), "{e}");
+    // time_mode is read-only too (the handler's node runs in fast mode, the config says realtime)
+    assert!(h.validate("time_mode", &S("realtime".into())).is_ok());
+    assert!(h.validate("time_mode", &S("fast".into())).is_err());
+    assert_eq!(h.generation.load(std::sync::atomic::Ordering::SeqCst), 0);
+}
+
+/// Issue 17 item 6: every parameter has a descriptor with a description from the config's
+/// doc comments (or the settings table), its range from the validation's rule, and
+/// `read_only` for the structural and start-only ones; an unknown name gives no answer.
+#[test]
+fn every_parameter_is_described_with_its_unit_range_and_read_only_flag() {
+    use ros2_client::parameters::{NumericRange, ParameterType};
+    let c = crate::params::NodeConfig::embedded_default();
+    let names: Vec<String> = c.parameters().into_iter().map(|(n, _)| n).collect();
+    let d: Vec<_> = c
+        .descriptors(&names)
+        .into_iter()
+        .map(|d| d.expect("described"))
+        .collect();
+    assert_eq!(d.len(), names.len());
+    for x in &d {
+        assert!(!x.description.is_empty(), "{}", x.name);
+        assert!(!x.description.contains("not implemented"), "{}", x.name);
+        // only a null field (its type comes when it is set) has no type
+        let null = c.value_of(&x.name) == Some(ros2_client::ParameterValue::NotSet);
+        assert_eq!(x.param_type == ParameterType::NotSet, null, "{}", x.name);
+        assert_eq!(x.dynamic_typing, null, "{}", x.name);
+    }
+    let by = |n: &str| d.iter().find(|x| x.name == n).unwrap();
+    // the doc comment of MeshConfig::backlash_m, under its mesh, with the validation's range
+    let b = by("gearbox.meshes.sun_planet.backlash_m");
+    assert!(b.description.contains("[m]"), "{}", b.description);
+    assert!(b.description.starts_with("Sun–planet"), "{}", b.description);
+    assert!(
+        matches!(b.range, NumericRange::FloatingPointRange { from_value, to_value, .. }
+            if from_value == 0.0 && to_value == 2e-3)
+    );
+    assert!(!b.read_only);
+    // a positive field: the exact interval of positive doubles
+    let m = by("gearbox.bodies.sun.mass_kg");
+    assert!(
+        matches!(m.range, NumericRange::FloatingPointRange { from_value, .. }
+        if from_value > 0.0 && from_value < 1e-300)
+    );
+    assert!(m.additional_constraints.contains("> 0"));
+    // structural and start-only parameters are read-only
+    for n in [
+        "gearbox.gears.sun_teeth",
+        "gearbox.bodies.dof_set",
+        "time_mode",
+        "realtime.lock_memory",
+    ] {
+        assert!(by(n).read_only, "{n}");
+    }
+    let teeth = by("gearbox.gears.sun_teeth");
+    assert!(matches!(
+        teeth.range,
+        NumericRange::IntegerRange {
+            from_value: 6,
+            step: 1,
+            ..
+        }
+    ));
+    // a node setting: its table entry and range
+    let lead = by("realtime.lead_s");
+    assert!(lead.description.contains("[s]"));
+    assert!(
+        matches!(lead.range, NumericRange::FloatingPointRange { from_value, to_value, .. }
+        if from_value == 0.0 && to_value == 0.2)
+    );
+    assert!(by("realtime.sched_fifo_priority").read_only);
+    // the range follows the configuration in force
+    let mut c2 = c.clone();
+    c2.apply(
+        "gearbox.operating.max_load_torque_n_m",
+        &ros2_client::ParameterValue::Double(20000.0),
+        true,
+    )
+    .unwrap();
+    let t = c2
+        .descriptors(&["gearbox.operating.load_torque_n_m".into()])
+        .remove(0)
+        .unwrap();
+    assert!(
+        matches!(t.range, NumericRange::FloatingPointRange { to_value, .. } if to_value == 20000.0)
+    );
+    assert!(c.descriptors(&["no_such_parameter".into()])[0].is_none());
+}
+
+/// `list_parameters` follows rclcpp's prefix and depth rules.
+#[test]
+fn list_parameters_follows_rclcpp_prefixes_and_depth() {
+    let all: Vec<String> = [
+        "time_mode",
+        "publish.energy_rate_hz",
+        "gearbox.gears.sun_teeth",
+        "gearbox.faults",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let list = super::param_services::list_names;
+    assert_eq!(list(&all, &[], 0).names.len(), 4);
+    assert_eq!(list(&all, &[], 1).names, ["time_mode"]);
+    assert_eq!(
+        list(&all, &[], 2).names,
+        ["time_mode", "publish.energy_rate_hz", "gearbox.faults"]
+    );
+    let r = list(&all, &["gearbox".into()], 0);
+    assert_eq!(r.names, ["gearbox.gears.sun_teeth", "gearbox.faults"]);
+    assert_eq!(r.prefixes, ["gearbox.gears", "gearbox"]);
+    // depth counts the levels below the prefix: "gears.sun_teeth" has two
+    assert_eq!(list(&all, &["gearbox".into()], 2).names, ["gearbox.faults"]);
+    assert_eq!(list(&all, &["gearbox".into()], 3).names.len(), 2);
+    assert_eq!(list(&all, &["time_mode".into()], 1).names, ["time_mode"]);
+    assert!(list(&all, &["gear".into()], 0).names.is_empty());
+}
+/// The answer to `describe_parameters` for every parameter of the embedded default fits in
+/// 60 kB of CDR: RustDDS 0.15.1 never delivered a service reply above 64 kB to rclpy
+/// (measured: 260 descriptors, 57 kB, answered in 5 ms; 290, about 65 kB, never). rqt and
+/// `ros2 param` describe all parameters in one request.
+#[test]
+fn describing_every_parameter_fits_one_service_reply() {
+    let c = crate::params::NodeConfig::embedded_default();
+    let names: Vec<String> = c.parameters().into_iter().map(|(n, _)| n).collect();
+    let values = c
+        .descriptors(&names)
+        .into_iter()
+        .map(|d| d.expect("described").into())
+        .collect();
+    let resp = ros2_client::rcl_interfaces::DescribeParametersResponse { values };
+    let bytes = gearbox_twin_core::messages::to_cdr_le(&resp).unwrap().len();
+    assert!(
+        bytes < super::param_services::REPLY_LIMIT_BYTES,
+        "{bytes} bytes"
+    );
+}
