@@ -7,7 +7,8 @@
 #    (launch_scripts/netns.sh: loopback only), bounded by `timeout`.
 # Extra arguments go to pytest, e.g. `tests/interop/run.sh -k golden -x`.
 # Environment: GEARBOX_TWIN_VENV (venv path), GEARBOX_TWIN_INTEROP_TIMEOUT (seconds, default 900),
-#              GEARBOX_TWIN_NODE_BIN (node binary; default: build the release one),
+#              GEARBOX_TWIN_NODE_BIN (node binary; default: build the release one with DDS
+#              Security), GEARBOX_TWIN_SECURE_PEER_BIN (the secured peer of the security tests),
 #              GEARBOX_TWIN_CLI_BIN (gearbox_twin binary; default: build the release one),
 #              GEARBOX_TWIN_SOAK_S (soak length, >= 60 s),
 #              GEARBOX_TWIN_COLCON_WS (an already built colcon workspace; default: build
@@ -24,12 +25,19 @@ export GEARBOX_TWIN_VENV="${venv}"
 
 "${repo}/launch_scripts/setup_ros_env.sh"
 
-# The node under test (tests/interop/test_node_*.py): the release build, unless
-# GEARBOX_TWIN_NODE_BIN names one. Building opens no DDS, so it happens outside the namespace.
-if [[ -z "${GEARBOX_TWIN_NODE_BIN:-}" ]]; then
-    echo "[interop] cargo build --release --bin gearbox_twin_node"
-    (cd "${repo}" && cargo build --release --bin gearbox_twin_node)
-    export GEARBOX_TWIN_NODE_BIN="${CARGO_TARGET_DIR:-${repo}/target}/release/gearbox_twin_node"
+# The node under test (tests/interop/test_node_*.py): the release build with the cargo feature
+# `security` (DDS Security, tests/interop/test_node_security.py; off unless ROS_SECURITY_ENABLE
+# asks for it), unless GEARBOX_TWIN_NODE_BIN names one; and the secured DDS peer of those tests.
+# The node is copied aside because the colcon build below links its own (featureless) build
+# to the same path. Building opens no DDS, so it happens outside the namespace.
+target_dir="${CARGO_TARGET_DIR:-${repo}/target}"
+if [[ -z "${GEARBOX_TWIN_NODE_BIN:-}" || -z "${GEARBOX_TWIN_SECURE_PEER_BIN:-}" ]]; then
+    echo "[interop] cargo build --release --bin gearbox_twin_node --bin gearbox_twin_secure_peer --features security"
+    (cd "${repo}" && cargo build --release --bin gearbox_twin_node --bin gearbox_twin_secure_peer --features security)
+    mkdir -p "${target_dir}/interop"
+    cp -f "${target_dir}/release/gearbox_twin_node" "${target_dir}/interop/gearbox_twin_node"
+    export GEARBOX_TWIN_NODE_BIN="${GEARBOX_TWIN_NODE_BIN:-${target_dir}/interop/gearbox_twin_node}"
+    export GEARBOX_TWIN_SECURE_PEER_BIN="${GEARBOX_TWIN_SECURE_PEER_BIN:-${target_dir}/release/gearbox_twin_secure_peer}"
 fi
 # The offline program (tests/interop/test_offline_bag.py: bags written by `gearbox_twin run`).
 if [[ -z "${GEARBOX_TWIN_CLI_BIN:-}" ]]; then

@@ -137,7 +137,9 @@ def test_workspace_installs_the_offline_cli_of_this_repository(ws_env):
         return subprocess.run([exe, "config"], capture_output=True, text=True, timeout=30, check=True).stdout
 
     installed = config_of(exes["gearbox_twin"])
-    # The CLI next to the node binary the other interop tests run (target/release).
-    built = config_of(os.path.join(os.path.dirname(node_binary()), "gearbox_twin"))
+    # The CLI the other interop tests run (tests/interop/run.sh exports it; else the one next
+    # to the node binary, target/release).
+    cli = os.environ.get("GEARBOX_TWIN_CLI_BIN") or os.path.join(os.path.dirname(node_binary()), "gearbox_twin")
+    built = config_of(cli)
     assert installed == built
     assert yaml.safe_load(installed)["gears"]["sun_teeth"] == 48

@@ -5,7 +5,8 @@
 //! Supported inside `--ros-args`: `-r/--remap [node:]from:=to` (including `__ns:=` and
 //! `__node:=`/`__name:=`), `-p/--param name:=value` (value parsed as YAML, as rcl does),
 //! `--params-file FILE` (repeatable, applied in order), `--log-level [name:=]LEVEL`, and the
-//! logging on/off flags, `--enclave`, `--log-config-file` (accepted and ignored, with a note).
+//! logging on/off flags, `--enclave` (DDS Security), `--log-config-file` (accepted and ignored,
+//! with a note).
 
 use std::fmt;
 
@@ -87,6 +88,8 @@ pub struct RosArgs {
     pub user_args: Vec<String>,
     /// Notes about accepted-but-ignored options, for the log.
     pub notes: Vec<String>,
+    /// `--enclave NAME` (`-e`): the DDS Security enclave ([`crate::security`]).
+    pub enclave: Option<String>,
 }
 
 /// A command line that cannot be parsed.
@@ -169,7 +172,11 @@ impl RosArgs {
                     out.log_level = Some(level);
                     i += 1;
                 }
-                "-e" | "--enclave" | "--log-config-file" | "--log-file-name" => {
+                "-e" | "--enclave" => {
+                    out.enclave = Some(need(i, a)?);
+                    i += 1;
+                }
+                "--log-config-file" | "--log-file-name" => {
                     let v = need(i, a)?;
                     out.notes.push(format!("ignored option {a} {v}"));
                     i += 1;
@@ -338,6 +345,19 @@ mod tests {
         assert_eq!(a.log_level, Some(LogLevel::Debug));
         assert_eq!(a.remaps.len(), 1);
         assert!(a.user_args.is_empty());
+    }
+
+    #[test]
+    fn the_enclave_is_taken_for_dds_security() {
+        assert_eq!(
+            parse("--ros-args --enclave /gearbox_twin")
+                .enclave
+                .as_deref(),
+            Some("/gearbox_twin")
+        );
+        assert_eq!(parse("--ros-args -e /a").enclave.as_deref(), Some("/a"));
+        assert_eq!(parse("--ros-args -p a:=1").enclave, None);
+        assert!(RosArgs::parse(["--ros-args", "--enclave"]).is_err());
     }
 
     #[test]

@@ -80,7 +80,14 @@ pub fn run(args: Vec<String>) -> anyhow::Result<()> {
     let model = Model::new(&cfg.gearbox).context("building the gearbox model")?;
     let mode = cfg.settings.time_mode;
 
-    let dp = participant(&log)?;
+    // DDS Security is decided before any DDS entity exists: under Enforce without usable
+    // security files the node stops here
+    let security = crate::security::decide(
+        &crate::security::SecurityRequest::from_env(ros_args.enclave.as_deref()),
+        cfg!(feature = "security"),
+    )
+    .map_err(|e| anyhow!(e))?;
+    let dp = participant(&log, &security)?;
     let context =
         Context::from_domain_participant(dp).map_err(|e| anyhow!("ROS context: {e:?}"))?;
 

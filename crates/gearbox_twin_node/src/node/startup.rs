@@ -12,6 +12,7 @@ use gearbox_twin_core::model::Model;
 use super::Logger;
 use crate::args::{NameResolver, RosArgs};
 use crate::params::{NodeConfig, parameters_from_file_text, yaml_to_parameter};
+use crate::security::SecurityDecision;
 
 /// Load the configuration: embedded default, then the parameter files, then `-p` overrides.
 /// Problems are collected (and the offending entries skipped), never fatal.
@@ -66,8 +67,12 @@ pub(super) fn load_config(args: &RosArgs, resolver: &NameResolver) -> (NodeConfi
 }
 
 /// Build the DDS participant honouring ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE
-/// (ros2-client's `Context::new` ignores both).
-pub(super) fn participant(log: &Logger) -> anyhow::Result<rustdds::DomainParticipant> {
+/// (ros2-client's `Context::new` ignores both), and DDS Security as `security` decided it
+/// ([`crate::security::decide`]).
+pub(super) fn participant(
+    log: &Logger,
+    security: &SecurityDecision,
+) -> anyhow::Result<rustdds::DomainParticipant> {
     let domain_id = match std::env::var("ROS_DOMAIN_ID") {
         Ok(s) if !s.trim().is_empty() => match s.trim().parse::<u16>() {
             Ok(d) if d <= 232 => d,
@@ -113,8 +118,56 @@ pub(super) fn participant(log: &Logger) -> anyhow::Result<rustdds::DomainPartici
             range.as_str()
         }
     ));
-    b.build()
-        .map_err(|e| anyhow!("cannot create the DDS participant: {e:?}"))
+    match security {
+        SecurityDecision::Unsecured(None) => {}
+        SecurityDecision::Unsecured(Some(warning)) => log.warn(warning),
+        SecurityDecision::Secured {
+            enclave_dir,
+            enclave,
+            enforce,
+        } => {
+            log.info(&format!(
+                "DDS Security: enclave {enclave} ({}), {}",
+                enclave_dir.display(),
+                if *enforce { "Enforce" } else { "Permissive" }
+            ));
+            b = secured(b, enclave_dir)?;
+        }
+    }
+    b.build().map_err(|e| match security {
+        SecurityDecision::Secured { enclave_dir, .. } => anyhow!(
+            "cannot create the secured DDS participant with the files of {} (a certificate, key, \
+             governance or permissions document that does not verify?): {e:?}",
+            enclave_dir.display()
+        ),
+        _ => anyhow!("cannot create the DDS participant: {e:?}"),
+    })
+}
+
+/// The participant builder with RustDDS's builtin security plugins on the SROS2 files of
+/// `enclave_dir` (unencrypted private key, as `ros2 security create_enclave` writes it).
+#[cfg(feature = "security")]
+fn secured(
+    b: DomainParticipantBuilder,
+    enclave_dir: &std::path::Path,
+) -> anyhow::Result<DomainParticipantBuilder> {
+    Ok(b.builtin_security(
+        rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(
+            enclave_dir,
+            String::new(),
+        ),
+    ))
+}
+
+/// Without the security plugins nothing is secured; `decide` never asks for it.
+#[cfg(not(feature = "security"))]
+fn secured(
+    _b: DomainParticipantBuilder,
+    _enclave_dir: &std::path::Path,
+) -> anyhow::Result<DomainParticipantBuilder> {
+    Err(anyhow!(
+        "DDS Security needs a gearbox_twin_node built with the cargo feature `security`"
+    ))
 }
 
 /// Lock the pages mapped now (the executable's code, the model, the threads' stacks) in RAM.
