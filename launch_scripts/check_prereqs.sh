@@ -4,7 +4,8 @@
 #
 #   launch_scripts/check_prereqs.sh [--tests]
 #
-#   --tests   also the tools of the test suite (rustfmt and clippy)
+#   --tests   also the tools of the test suite (rustfmt and clippy; pkg-config, OpenSSL headers
+#             and openssl for the node built with DDS Security)
 #
 # Exit 0 when everything is there, 2 (with the list and the apt-get/rustup line) when not.
 # The list is the README's "Prerequisites" (Debian 12 / Ubuntu 24.04 package names):
@@ -64,6 +65,13 @@ else
     inc="$(python3 -c 'import sysconfig; print(sysconfig.get_paths()["include"])' 2>/dev/null || true)"
     [[ -n "${inc}" && -f "${inc}/Python.h" ]] \
         || need_apt "Python C headers (Python.h)" python3-dev
+fi
+if ((want_tests)); then
+    # the test command builds the node with DDS Security (RustDDS's plugins link OpenSSL)
+    have pkg-config || need_apt "pkg-config (finds OpenSSL for the node's security feature)" pkg-config
+    { have pkg-config && pkg-config --exists openssl; } \
+        || need_apt "OpenSSL headers (the node's security feature, built by the tests)" libssl-dev
+    have openssl || need_apt "openssl (launch_scripts/make_keystore.sh, the security tests)" openssl
 fi
 have unshare || need_apt "unshare" util-linux
 have ip || need_apt "ip" iproute2
