@@ -497,9 +497,11 @@ pub const METRIC_COLUMNS: &[(&str, MetricFn)] = &[
     ("planet1_vibration_kinetic_energy_j", |m| {
         body_e(m, "planet1", true).mean
     }),
-    ("sun_support_strain_energy_j", |m| support_e(m, "sun").mean),
+    ("sun_support_strain_energy_j", |m| {
+        support_e(m, "sun_support").mean
+    }),
     ("ring_support_strain_energy_j", |m| {
-        support_e(m, "ring").mean
+        support_e(m, "ring_support").mean
     }),
     ("planet1_bearing_left_strain_energy_j", |m| {
         support_e(m, "planet1_bearing_left").mean
@@ -575,4 +577,32 @@ pub fn table_rows(summary: &StudySummary) -> Vec<Vec<String>> {
             row
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every metric column of a sweep names something the run measured: none is NaN on the
+    /// default gearbox, except the unbalance lines of a run without unbalance. (The sun and
+    /// ring support strain energies were NaN: their lookup used `sun` and `ring`, while the
+    /// supports are `sun_support` and `ring_support`; issue 15.)
+    #[test]
+    fn every_metric_column_is_measured() {
+        let cfg = crate::config::ValidConfig::embedded_default();
+        let settings = RunSettings {
+            duration_s: 0.02,
+            settle_s: 0.005,
+            energy_stride: 3,
+        };
+        let m = run_config(&cfg, &settings).unwrap();
+        for (name, f) in METRIC_COLUMNS {
+            let unbalance_line = name.starts_with("sp1_amplitude_f") && !name.contains("fm");
+            if unbalance_line && m.sp1_unbalance_lines_n.iter().all(Option::is_none) {
+                continue;
+            }
+            assert!(f(&m).is_finite(), "{name} = {}", f(&m));
+        }
+        assert!(m.support_names.iter().any(|n| n == "sun_support"));
+    }
 }
