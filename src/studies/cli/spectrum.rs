@@ -247,8 +247,10 @@ pub fn spectrum_report(req: &SpectrumRequest<'_>) -> Result<SpectrumReport> {
         "{} — {} ({:.2} Hz resolution)",
         channel, source, spec.resolution_hz
     );
+    let unit = unit_of(channel);
     LabelledSpectrum {
         title: &title,
+        unit,
         frequency_hz: &spec.frequency_hz,
         amplitude: &spec.amplitude,
         peaks: &report.peaks,
@@ -260,6 +262,7 @@ pub fn spectrum_report(req: &SpectrumRequest<'_>) -> Result<SpectrumReport> {
     let span = 8.0 * basis.sun_hz.max(basis.planet_hz);
     LabelledSpectrum {
         title: &format!("{title}, around f_m = {:.1} Hz", basis.mesh_hz),
+        unit,
         frequency_hz: &spec.frequency_hz,
         amplitude: &spec.amplitude,
         peaks: &report.peaks,
@@ -269,6 +272,27 @@ pub fn spectrum_report(req: &SpectrumRequest<'_>) -> Result<SpectrumReport> {
     }
     .write_png(&out.join("spectrum_mesh.png"))?;
     Ok(report)
+}
+
+/// The unit of a channel from the suffix of its name, the convention of the CSV and bag
+/// columns (`sun_planet1_left_force_n`: N; `housing_acc_radial_0deg_m_s2`: m/s²); a name
+/// without a unit suffix is dimensionless (a tachometer's pulse train), as in the CSV.
+fn unit_of(channel: &str) -> &'static str {
+    // longest suffixes first: `_n_m` before `_m`, `_m_s2` before `_s2`
+    const SUFFIXES: &[(&str, &str)] = &[
+        ("_force_n", "N"),
+        ("_n_m", "N·m"),
+        ("_m_s2", "m/s²"),
+        ("_rad_s", "rad/s"),
+        ("_rad", "rad"),
+        ("_j", "J"),
+        ("_n", "N"),
+        ("_m", "m"),
+    ];
+    SUFFIXES
+        .iter()
+        .find(|(suffix, _)| channel.ends_with(suffix))
+        .map_or("1", |(_, unit)| unit)
 }
 
 /// Segments of a Welch average of `n` samples with segments of `seg` and 50 % overlap
@@ -314,6 +338,8 @@ fn write_peaks_csv(path: &Path, found: &[Peak]) -> Result<()> {
 /// `max_labels` that do not overlap an already placed label.
 struct LabelledSpectrum<'a> {
     title: &'a str,
+    /// Unit of the channel's amplitude (the y axis), from its name ([`unit_of`]).
+    unit: &'static str,
     frequency_hz: &'a [f64],
     amplitude: &'a [f64],
     peaks: &'a [Peak],
@@ -381,7 +407,7 @@ impl LabelledSpectrum<'_> {
         chart
             .configure_mesh()
             .x_desc("frequency [Hz]")
-            .y_desc("amplitude [channel unit]")
+            .y_desc(format!("amplitude [{}]", self.unit))
             .label_style(("sans-serif", 16))
             .axis_desc_style(("sans-serif", 18))
             .draw()
@@ -484,6 +510,15 @@ mod tests {
         );
         assert!(e.downcast_ref::<StudyError>().is_some());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_amplitude_unit_comes_from_the_channel_name() {
+        assert_eq!(unit_of("sun_planet1_left_force_n"), "N");
+        assert_eq!(unit_of("housing_acc_radial_0deg_m_s2"), "m/s²");
+        assert_eq!(unit_of("load_torque_n_m"), "N·m");
+        assert_eq!(unit_of("input_speed_rad_s"), "rad/s");
+        assert_eq!(unit_of("tach_sun"), "1");
     }
 
     #[test]
