@@ -621,8 +621,14 @@ fn write_plots<W: Write>(req: &RunRequest<'_>, r: &Finished<'_, W>) -> Result<()
     let title = plot_title(req.cfg);
     let shown = &sink.shown;
     let tms: Vec<f64> = shown.t.iter().map(|t| t * 1e3).collect();
+    // the plot keeps only the first PLOT_WINDOW_S after the settle (memory flat in the
+    // duration); the title says which part of the run it shows
+    let window = match (shown.t.first(), shown.t.last()) {
+        (Some(a), Some(b)) => format!("{:.1}-{:.1} ms of {:.3} s", a * 1e3, b * 1e3, req.duration),
+        _ => "no samples".into(),
+    };
     LineChart {
-        title: format!("Mesh forces, planet 1 — {title}"),
+        title: format!("Mesh forces, planet 1, {window} — {title}"),
         x_label: "time [ms]".into(),
         y_label: "normal mesh force [N]".into(),
         series: vec![
