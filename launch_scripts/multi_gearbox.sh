@@ -34,7 +34,9 @@ peer=""
 if (($#)); then peer="$(printf '%q ' "$@")"; fi
 inner="pids=();"
 for k in $(seq 1 "${n}"); do
-    inner+=" $(printf '%q' "${bin}") --ros-args -r __ns:=/gb${k} --params-file $(printf '%q' "${repo}/config/gearbox_twin_node.yaml") ${MULTI_GEARBOX_NODE_ARGS:-} > $(printf '%q' "${logs}/gb${k}.log") 2>&1 & pids+=(\$!);"
+    # started half a second apart: a node started within milliseconds of another was at times
+    # never discovered by a Fast DDS peer (docs/ros_node.md, "Known problems")
+    inner+=" $(printf '%q' "${bin}") --ros-args -r __ns:=/gb${k} --params-file $(printf '%q' "${repo}/config/gearbox_twin_node.yaml") ${MULTI_GEARBOX_NODE_ARGS:-} > $(printf '%q' "${logs}/gb${k}.log") 2>&1 & pids+=(\$!); sleep 0.5;"
 done
 inner+=" trap 'kill -INT \${pids[@]} 2>/dev/null' INT TERM; sleep 2; rc=0;"
 if [[ -n "${peer}" ]]; then

@@ -1,4 +1,4 @@
-"""Four gearboxes under different namespaces, started together: all four come up, each one's
+"""Four gearboxes under different namespaces, started half a second apart: all four come up, each one's
 topics stay in its own namespace, each keeps delivering gap-counted vibration data to one
 rclpy receiver, and all stop cleanly. Their timing (real-time factor, overruns, clock slips,
 drops, CPU) is measured and printed, not asserted: performance is a measurement
@@ -20,7 +20,14 @@ def test_four_namespaced_gearboxes_run_side_by_side(ros_venv, private_netns, rcl
     from node_helpers import Collector, diag_values
 
     base = unique_ns("multi")
-    nodes = [NodeProcess(f"{base}/gb{k}") for k in range(1, 5)]
+    # Started half a second apart. Started within a few milliseconds of each other, one of
+    # the four was at times never discovered by the rclpy peer, not even at the DDS level
+    # (no publisher of its topics in 20-90 s), while it ran and published; the cause is not
+    # known (docs/ros_node.md, "Known problems").
+    nodes = []
+    for k in range(1, 5):
+        nodes.append(NodeProcess(f"{base}/gb{k}"))
+        time.sleep(0.5)
     try:
         stats = {}
         for gb in nodes:
