@@ -3,12 +3,10 @@
 //! YAML files (`<node>: ros__parameters: ...`) and `-p` overrides over the embedded default,
 //! and validated again on every run-time set.
 
-use gearbox_twin_core::config::docs::Bound;
+use gearbox_twin_core::config::docs::{self, Bound};
 use gearbox_twin_core::config::path::Value;
 use ros2_client::ParameterValue;
 use ros2_client::parameters::{NumericRange, ParameterDescriptor};
-
-use gearbox_twin_core::config::docs;
 
 use gearbox_twin_core::config::{GearboxConfig, ValidConfig};
 use gearbox_twin_core::model::Model;
@@ -297,8 +295,10 @@ impl NodeSettings {
         let num = || -> Result<f64, String> {
             let v =
                 as_f64(value).ok_or_else(|| format!("{name} must be a number, got {value:?}"))?;
+            if !v.is_finite() {
+                return Err(format!("{name} = {v} must be finite"));
+            }
             match doc.bound {
-                _ if !v.is_finite() => Err(format!("{name} = {v} must be finite")),
                 Some(b) if !b.admits(v) => Err(format!("{name} = {v} {}", b.rule_text())),
                 _ => Ok(v),
             }
@@ -329,8 +329,10 @@ impl NodeSettings {
                 ParameterValue::Boolean(b) => self.lock_memory = *b,
                 _ => return Err(format!("{name} must be a boolean, got {value:?}")),
             },
-            "realtime.sched_fifo_priority" => match value {
-                ParameterValue::Integer(p) if (0..=99).contains(p) => self.sched_fifo_priority = *p,
+            "realtime.sched_fifo_priority" => match (value, doc.bound) {
+                (ParameterValue::Integer(p), Some(b)) if b.admits(*p as f64) => {
+                    self.sched_fifo_priority = *p
+                }
                 _ => {
                     return Err(format!(
                         "{name} must be an integer within [0, 99], got {value:?}"
@@ -484,12 +486,7 @@ impl NodeConfig {
             self.gearbox = trial;
             Ok(Some(model))
         } else if NodeSettings::is_setting(name) {
-            if running
-                && matches!(
-                    name,
-                    "time_mode" | "realtime.sched_fifo_priority" | "realtime.lock_memory"
-                )
-            {
+            if running && Self::is_read_only(name) {
                 return Err(format!(
                     "{name} is read-only at run time (it is applied at start); restart the node to change it"
                 ));
@@ -510,6 +507,12 @@ impl NodeConfig {
             Some(path) => GearboxConfig::is_structural(path),
             None => setting_doc(name).is_some_and(|d| d.read_only),
         }
+    }
+
+    /// Is `name` read-only and `value` its value in force? Such a set succeeds and changes
+    /// nothing, so that a dumped parameter file (`ros2 param dump`) loads back.
+    pub fn is_unchanged_read_only(&self, name: &str, value: &ParameterValue) -> bool {
+        Self::is_read_only(name) && self.value_of(name).as_ref() == Some(value)
     }
 
     /// The value of parameter `name` in force.

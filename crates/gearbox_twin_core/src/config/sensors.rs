@@ -308,31 +308,30 @@ fn validate_accelerometers<'a>(
             a.noise_density_m_s2_rthz,
             Bound::NonNegative,
         )?;
-        // 0 is "no filter": the admitted values are [0, fs/2)
+        // 0 is "no filter": the admitted values are [0, fs/2), one closed interval of doubles
         let nyquist = 0.5 * fs;
         let cutoff = format!("{p}.cutoff_hz");
-        super::docs::note(
-            &cutoff,
-            Bound::Closed {
-                lo: 0.0,
-                hi: nyquist.next_down(),
-            },
-        );
-        if a.cutoff_hz != 0.0 {
-            if !(a.cutoff_hz.is_finite() && a.cutoff_hz > 0.0 && a.cutoff_hz < nyquist) {
-                return Err(inv(
-                    cutoff,
-                    a.cutoff_hz.to_string(),
-                    &format!("must be 0 (no filter) or in (0, {nyquist})"),
-                ));
-            }
-            if !(a.filter_order >= 2 && a.filter_order <= 8 && a.filter_order % 2 == 0) {
-                return Err(inv(
-                    format!("{p}.filter_order"),
-                    a.filter_order.to_string(),
-                    "must be 2, 4, 6 or 8",
-                ));
-            }
+        let cutoff_bound = Bound::Closed {
+            lo: 0.0,
+            hi: nyquist.next_down(),
+        };
+        super::docs::note(&cutoff, cutoff_bound);
+        if !cutoff_bound.admits(a.cutoff_hz) {
+            return Err(inv(
+                cutoff,
+                a.cutoff_hz.to_string(),
+                &format!("must be 0 (no filter) or in (0, {nyquist})"),
+            ));
+        }
+        // the filter's order matters only when there is a filter
+        if a.cutoff_hz != 0.0
+            && !(a.filter_order >= 2 && a.filter_order <= 8 && a.filter_order % 2 == 0)
+        {
+            return Err(inv(
+                format!("{p}.filter_order"),
+                a.filter_order.to_string(),
+                "must be 2, 4, 6 or 8",
+            ));
         }
     }
     Ok(())

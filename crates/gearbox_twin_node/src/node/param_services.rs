@@ -30,7 +30,6 @@ use super::Tasks;
 use super::endpoints::{abs_name, qos_reliable};
 use super::parameters::ParamEvent;
 use crate::args::NameResolver;
-use crate::params::NodeConfig;
 
 /// The largest service reply that is sent without a warning [bytes of CDR]: RustDDS 0.15.1
 /// never delivered a reply above 64 kB to rclpy (a describe of 290 parameters).
@@ -220,9 +219,9 @@ fn get_values(node: &Node, names: &[String]) -> GetParametersResponse {
 fn set_atomically_in(t: &Tasks<'_>, node: &Node, params: Vec<Parameter>) -> Result<(), String> {
     let mut trial = t.cfg.lock().expect("config lock").clone();
     for p in &params {
-        let unchanged =
-            NodeConfig::is_read_only(&p.name) && trial.value_of(&p.name).as_ref() == Some(&p.value);
-        if !unchanged && let Err(e) = trial.apply(&p.name, &p.value, true) {
+        if !trial.is_unchanged_read_only(&p.name, &p.value)
+            && let Err(e) = trial.apply(&p.name, &p.value, true)
+        {
             let reason = format!("nothing set: {e}");
             t.config_state
                 .lock()

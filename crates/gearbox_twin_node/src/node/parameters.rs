@@ -112,17 +112,12 @@ impl ParamHandler {
             }))
     }
 
-    /// Is `name` read-only and `value` its value in force? Such a set succeeds and changes
-    /// nothing, so that a dumped parameter file (`ros2 param dump`) loads back.
+    /// A set of a read-only parameter to its value in force ([`NodeConfig::is_unchanged_read_only`]).
     fn unchanged_read_only(&self, name: &str, value: &ParameterValue) -> bool {
-        NodeConfig::is_read_only(name)
-            && self
-                .cfg
-                .lock()
-                .expect("config lock")
-                .value_of(name)
-                .as_ref()
-                == Some(value)
+        self.cfg
+            .lock()
+            .expect("config lock")
+            .is_unchanged_read_only(name, value)
     }
 
     /// The validator: would `name = value` apply to the configuration in force?
