@@ -49,9 +49,9 @@ gearbox_twin:
       solver:
         # The live node keeps a fixed cost per step so that it keeps pace at any load:
         # contact-event location (the offline default, since issue 13 with the local
-        # correction) still costs about 6x at 1 % load (180k instructions per sample against
-        # 27.6k; RTF 0.77 on a 2-vCPU AMD EPYC, docs/solver.md), which would put the node
-        # behind real time there. Settable at run time (ros2 param set) for accurate
+        # correction) still costs about 6.6x at 1 % load (182k instructions per sample against
+        # 27.6k; the engine alone at RTF 1.07 on one core of a 2-vCPU AMD EPYC, docs/solver.md),
+        # which would put the node behind real time there. Settable at run time (ros2 param set) for accurate
         # light-load impacts; the node then warns with the expected real-time factor and
         # reports the cause in /diagnostics (docs/ros_node.md "Real-time budget").
         locate_contact_events: false

@@ -786,3 +786,126 @@ pub fn compare_impacting(
             .fold(0.0, f64::max),
     })
 }
+
+/// One regime of [`compare_by_regime`]: the windows of each run in it and the statistics
+/// averaged over them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RegimeComparison {
+    /// `"transient"` (RMS force below the threshold) or `"attractor"`.
+    pub regime: &'static str,
+    /// Windows of the production run in the regime.
+    pub production_windows: usize,
+    /// Windows of the reference run in the regime.
+    pub reference_windows: usize,
+    /// Windows of the perturbed reference run in the regime.
+    pub perturbed_windows: usize,
+    /// Production against reference (window statistics averaged over the regime).
+    pub difference: StatisticsDifference,
+    /// The reference perturbed by [`PERTURBATION_M`] against the reference: the spread of
+    /// the regime's statistics (when the perturbed run has windows in it).
+    pub reference_spread: Option<StatisticsDifference>,
+}
+
+/// [`compare_by_regime`]: the regimes found in both the production and the reference run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RegimeReport {
+    /// Window length [s].
+    pub window_s: f64,
+    /// RMS force separating the transient from the attractor [N].
+    pub threshold_n: f64,
+    /// Each window's RMS force, production [N].
+    pub production_rms_n: Vec<f64>,
+    /// Each window's RMS force, reference [N].
+    pub reference_rms_n: Vec<f64>,
+    /// The regimes with at least two windows in both runs.
+    pub regimes: Vec<RegimeComparison>,
+}
+
+/// The mean of window statistics (entry by entry).
+fn mean_statistics(s: &[ForceStatistics]) -> ForceStatistics {
+    let n = s.len() as f64;
+    let avg = |f: &dyn Fn(&ForceStatistics) -> f64| s.iter().map(f).sum::<f64>() / n;
+    let avg_vec = |f: &dyn Fn(&ForceStatistics) -> &Vec<f64>| {
+        let len = f(&s[0]).len();
+        (0..len)
+            .map(|k| s.iter().map(|x| f(x)[k]).sum::<f64>() / n)
+            .collect::<Vec<f64>>()
+    };
+    ForceStatistics {
+        percentiles_n: avg_vec(&|x| &x.percentiles_n),
+        rms_n: avg(&|x| x.rms_n),
+        contact_loss_fraction: avg(&|x| x.contact_loss_fraction),
+        back_flank_fraction: avg(&|x| x.back_flank_fraction),
+        impact_rate_hz: avg(&|x| x.impact_rate_hz),
+        band_rms_n: avg_vec(&|x| &x.band_rms_n),
+    }
+}
+
+/// Statistics of a regime-switching rattle, regime by regime. The back-flank scenario
+/// ([`back_flank_scenario`]) is a chaotic transient (RMS force 30-35 kN, contact loss
+/// 43-46 %) that ends, at a time that perturbations of 1e-9 m move by a second or more (0.1 s
+/// to 1.4 s measured, docs/solver.md), on a periodic rattle (45.5 kN, 32 %). A comparison over
+/// a fixed window compares regimes, not solvers. Here both runs (and the reference from a
+/// state perturbed by [`PERTURBATION_M`] after `settle_s`, for the spread) are cut into
+/// windows of `window_s` over `dur_s` after `settle_s`; each window is classified by its RMS
+/// force against `threshold_n`; the statistics of each regime are averaged over its windows
+/// and compared where both runs have at least two windows in it.
+pub fn compare_by_regime(
+    cfg: &ValidConfig,
+    tol: f64,
+    settle_s: f64,
+    dur_s: f64,
+    window_s: f64,
+    threshold_n: f64,
+) -> Result<RegimeReport, ConvergenceError> {
+    let windows = |w: &Window| -> Vec<ForceStatistics> {
+        let len = (window_s * w.fs).round() as usize;
+        let n = w.record.n as usize;
+        (0..n / len.max(1))
+            .map(|k| w.part(k * len, (k + 1) * len).statistics())
+            .collect()
+    };
+    let production = windows(&record_window(
+        &with_method(cfg, false, cfg.solver.substeps, tol)?,
+        settle_s,
+        dur_s,
+        false,
+    )?);
+    let reference_cfg = with_method(cfg, true, cfg.solver.substeps, tol)?;
+    let reference = windows(&record_window(&reference_cfg, settle_s, dur_s, false)?);
+    let perturbed = windows(&record_window(&reference_cfg, settle_s, dur_s, true)?);
+    let pick = |s: &[ForceStatistics], attractor: bool| -> Vec<ForceStatistics> {
+        s.iter()
+            .filter(|x| (x.rms_n >= threshold_n) == attractor)
+            .cloned()
+            .collect()
+    };
+    let mut regimes = Vec::new();
+    for (regime, attractor) in [("transient", false), ("attractor", true)] {
+        let (p, r, q) = (
+            pick(&production, attractor),
+            pick(&reference, attractor),
+            pick(&perturbed, attractor),
+        );
+        if p.len() < 2 || r.len() < 2 {
+            continue;
+        }
+        let rm = mean_statistics(&r);
+        regimes.push(RegimeComparison {
+            regime,
+            production_windows: p.len(),
+            reference_windows: r.len(),
+            perturbed_windows: q.len(),
+            difference: StatisticsDifference::of(&mean_statistics(&p), &rm),
+            reference_spread: (q.len() >= 2)
+                .then(|| StatisticsDifference::of(&mean_statistics(&q), &rm)),
+        });
+    }
+    Ok(RegimeReport {
+        window_s,
+        threshold_n,
+        production_rms_n: production.iter().map(|s| s.rms_n).collect(),
+        reference_rms_n: reference.iter().map(|s| s.rms_n).collect(),
+        regimes,
+    })
+}

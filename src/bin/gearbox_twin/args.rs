@@ -152,6 +152,17 @@ pub(crate) struct ConvergenceArgs {
     /// a periodic attractor, large while the transient lasts).
     #[arg(long, conflicts_with_all = ["statistics", "as_impacting"])]
     pub(crate) attractor: bool,
+    /// Instead, the statistics regime by regime (`convergence::compare_by_regime`): both runs
+    /// cut into windows of this length [s] over `--duration` after `--settle`, each window
+    /// classified as transient or attractor by its RMS force against `--regime-threshold`,
+    /// and every regime both runs visit compared, with a 1 nm perturbed reference as the
+    /// spread (for a chaotic transient whose end no solver can predict, docs/solver.md).
+    #[arg(long, value_name = "WINDOW_S", conflicts_with_all = ["statistics", "as_impacting", "attractor"])]
+    pub(crate) regimes: Option<f64>,
+    /// RMS mesh force separating the transient from the attractor for `--regimes` [N] (the
+    /// back-flank scenario: 30-35 kN transient, 45.5 kN attractor).
+    #[arg(long, default_value_t = 40e3, requires = "regimes")]
+    pub(crate) regime_threshold: f64,
 }
 
 // Arguments of `gearbox_twin shaft-modes`.

@@ -210,6 +210,25 @@ pub(crate) fn convergence(a: &ConvergenceArgs) -> Result<()> {
         outln!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());
     }
+    if let Some(window) = a.regimes {
+        if !(window > 0.0 && window <= a.duration) {
+            return Err(UsageError(format!(
+                "--regimes {window}: the window must be positive and at most --duration"
+            ))
+            .into());
+        }
+        let base = with_sub()?;
+        let r = cv::compare_by_regime(
+            &base,
+            a.tolerance,
+            a.settle,
+            a.duration,
+            window,
+            a.regime_threshold,
+        )?;
+        outln!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
     if a.attractor {
         let base = with_sub()?;
         let r = cv::compare_on_attractor(&base, a.tolerance, a.settle, a.duration)?;

@@ -403,6 +403,75 @@ impl Model {
         (g, natural)
     }
 
+    /// The linear part of [`Model::accelerations_frozen`]: `out = J_q x + J_v y`, the
+    /// accelerations of the displacement `x` and velocity `y` through the supports, the meshes
+    /// held on `frozen` (stiffness `k(t)` of `exc`, damping) and the carrier-frame and
+    /// gyroscopic terms, without the time-only forces (`zero`: a zero vector of the DOFs).
+    /// The right-hand side on held branches is this plus terms of time alone, so
+    /// `accelerations_frozen(q + x, v + y) − accelerations_frozen(q, v)` equals it to
+    /// round-off. Rigid models (diagonal mass matrix).
+    pub fn linear_accelerations(
+        &self,
+        exc: &Excitation,
+        x: &[f64],
+        y: &[f64],
+        out: &mut [f64],
+        frozen: &[u8],
+        zero: &[f64],
+    ) {
+        self.linear_accelerations_at(
+            exc.sun_speed_rad_s,
+            &exc.mesh_stiffness_n_m,
+            x,
+            y,
+            out,
+            frozen,
+            zero,
+        );
+    }
+
+    /// [`Model::linear_accelerations`] at sun speed `w` with the mesh stiffnesses `stiffness`.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn linear_accelerations_at(
+        &self,
+        w: f64,
+        stiffness: &[f64],
+        x: &[f64],
+        y: &[f64],
+        out: &mut [f64],
+        frozen: &[u8],
+        zero: &[f64],
+    ) {
+        let n = self.dof_count();
+        let acc = &mut out[..n];
+        self.support_matrix.apply_negative_from(zero, x, y, acc);
+        for (i, m) in self.meshes.iter().enumerate() {
+            if frozen[i] == MESH_BRANCH_DRIVE || frozen[i] == MESH_BRANCH_BACK {
+                let f = stiffness[i] * m.row.dot(x) + m.damping_n_s_m * m.row.dot(y);
+                for (c, &k) in m.row.coef[..m.row.len].iter().zip(&m.row.idx) {
+                    acc[k as usize] -= c * f;
+                }
+            }
+        }
+        let wc = self.ratios.carrier * w;
+        if wc != 0.0 {
+            for &(ix, iy) in &self.frame_xy {
+                let m = self.mass[ix];
+                acc[ix] += m * (2.0 * wc * y[iy] + wc * wc * x[ix]);
+                acc[iy] += m * (-2.0 * wc * y[ix] + wc * wc * x[iy]);
+            }
+        }
+        for &(ix, iy, ip, ratio) in &self.gyro {
+            let h = ip * ratio * w;
+            let (vx, vy) = (y[ix], y[iy]);
+            acc[ix] -= h * vy;
+            acc[iy] += h * vx;
+        }
+        for (a, im) in acc.iter_mut().zip(&self.inv_mass) {
+            *a *= im;
+        }
+    }
+
     /// The mobility `W_ij = r_i M⁻¹ r_jᵀ` of meshes `i` and `j` (the acceleration of mesh
     /// `i`'s deflection per unit force of mesh `j`, which acts on the bodies as `−r_jᵀ F_j`);
     /// `None` with flexible shafts (no diagonal mass matrix). Local contact corrections

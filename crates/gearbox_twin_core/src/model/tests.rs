@@ -51,9 +51,9 @@ fn element_form(model: &Model, exc: &Excitation, q: &[f64], v: &[f64]) -> Vec<f6
         .collect()
 }
 
-fn check(cfg: &GearboxConfig) {
-    let model = Model::from_config(cfg).unwrap();
-    let n = model.dof_count();
+/// The excitation of `model` at rated load and 9000 rpm, at a mesh angle of 1.1 rad and body
+/// angles `0.3 i`.
+fn rated_excitation(model: &Model) -> Excitation {
     let mut exc = model.new_excitation();
     let angles: Vec<f64> = (0..model.bodies().len()).map(|i| 0.3 * i as f64).collect();
     let at = NominalPoint {
@@ -64,6 +64,13 @@ fn check(cfg: &GearboxConfig) {
         mesh_angle_rad: 1.1,
     };
     model.excitation_into(&mut exc, &at, &angles, &Healthy);
+    exc
+}
+
+fn check(cfg: &GearboxConfig) {
+    let model = Model::from_config(cfg).unwrap();
+    let n = model.dof_count();
+    let exc = rated_excitation(&model);
     // a state with every mesh state present: static deflection plus a perturbation
     let q0 = model.static_equilibrium(9840.0, 942.0).unwrap();
     for (scale, seed) in [(0.0, 1.0), (3e-5, 2.0), (3e-4, 3.0)] {
@@ -200,4 +207,53 @@ fn assembled_equations_equal_the_element_form() {
     c.unbalance.planets.truncate(1);
     assert_eq!(Model::from_config(&c).unwrap().dof_count(), 3);
     check(&c);
+}
+
+/// The linear part of the held equations ([`Model::linear_accelerations`], the Jacobian
+/// product of the local correction's rest response) equals the difference of two held
+/// right-hand sides `a(q + x, v + y) − a(q, v)` (the held equations are affine in the state,
+/// docs/solver.md), with some meshes held in drive contact, some on the back flank and some
+/// free, in the star default and in the planetary arrangement (carrier-frame terms), at
+/// speed: to 1e-9 of the difference's magnitude (the two evaluations share terms of 1e4
+/// times its size, whose round-off it inherits).
+#[test]
+fn linear_part_equals_the_difference_of_two_held_right_hand_sides() {
+    let star = GearboxConfig::embedded_default();
+    let mut planetary = star.clone();
+    planetary.gears.arrangement = Arrangement::Planetary;
+    for cfg in [&star, &planetary] {
+        let model = Model::from_config(cfg).unwrap();
+        let n = model.dof_count();
+        let nm = model.meshes().len();
+        let exc = rated_excitation(&model);
+        let q0 = model.static_equilibrium(9840.0, 942.0).unwrap();
+        let frozen: Vec<u8> = (0..nm)
+            .map(|i| [MESH_BRANCH_DRIVE, MESH_BRANCH_BACK, MESH_BRANCH_OFF][i % 3])
+            .collect();
+        let q: Vec<f64> = (0..n)
+            .map(|i| q0[i] + 1e-5 * (i as f64 * 0.7).sin())
+            .collect();
+        let v: Vec<f64> = (0..n).map(|i| 1e-2 * (i as f64 * 1.3).cos()).collect();
+        let x: Vec<f64> = (0..n).map(|i| 3e-8 * (i as f64 * 2.1).cos()).collect();
+        let y: Vec<f64> = (0..n).map(|i| 4e-5 * (i as f64 * 0.4).sin()).collect();
+        let (qx, vy): (Vec<f64>, Vec<f64>) = (0..n).map(|i| (q[i] + x[i], v[i] + y[i])).unzip();
+        let mut out = MeshOutputs::new(nm);
+        let (mut a0, mut a1, mut lin) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        model.accelerations_frozen(&exc, &q, &v, &mut a0, &mut out, &frozen);
+        model.accelerations_frozen(&exc, &qx, &vy, &mut a1, &mut out, &frozen);
+        model.linear_accelerations(&exc, &x, &y, &mut lin, &frozen, &vec![0.0; n]);
+        let scale = lin.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+        assert!(scale > 0.0);
+        for i in 0..n {
+            let diff = a1[i] - a0[i];
+            assert!(
+                (diff - lin[i]).abs() <= 1e-9 * scale,
+                "{:?} {}: {} vs {}",
+                cfg.gears.arrangement,
+                model.dof_labels()[i],
+                diff,
+                lin[i]
+            );
+        }
+    }
 }

@@ -186,6 +186,21 @@ impl SwitchedSystem for SampleRhs<'_> {
         self.local
     }
 
+    fn linear_response(
+        &mut self,
+        tau: f64,
+        x: &[f64],
+        y: &[f64],
+        out: &mut [f64],
+        frozen: &[Mode],
+        zero: &[f64],
+        _scratch: &mut [f64],
+    ) {
+        self.excitation(tau);
+        self.model
+            .linear_accelerations(self.exc, x, y, out, frozen, zero);
+    }
+
     fn element_partner(&self, i: usize) -> Option<usize> {
         self.partners[i]
     }

@@ -90,8 +90,11 @@ pub struct StepState<'a> {
 ///   obey `P1' = ΔF(t, δ_held(t) − W P2, r·q̇_held(t) − W P1)` (`W` the elements' mobility,
 ///   `δ_held` the cubic Hermite of the held step's row projections), integrated by
 ///   [`LOCAL_SUBSTEPS`] RK4 sub-steps with the switches located; the state then receives
-///   `q −= M⁻¹ Rᵀ P2`, `v −= M⁻¹ Rᵀ P1`. Cost: one right-hand side (the natural end
-///   evaluation) plus scalar work per switching element;
+///   `q −= M⁻¹ Rᵀ P2`, `v −= M⁻¹ Rᵀ P1` and, with [`EventRk::rest_response`], the response
+///   of the rest of the system to the next order, `q += J(−M⁻¹Rᵀ P4, −M⁻¹Rᵀ P3)`,
+///   `v += J(−M⁻¹Rᵀ P3, −M⁻¹Rᵀ P2)` ([`SwitchedSystem::linear_response`]). Cost: one
+///   right-hand side (the natural end evaluation), two Jacobian products and scalar work
+///   per switching element;
 /// - **full re-step**: the step is redone with the branches frozen at the start (every stage
 ///   on the pre-event branch), the earliest switching time is located on the cubic Hermite
 ///   interpolant of that frozen step (regula falsi with the Illinois modification on the
@@ -120,6 +123,14 @@ pub struct EventRk {
     /// Elements whose natural branch left the held one at some stage of the held step.
     changed: Vec<bool>,
     group: Box<Group>,
+    /// Work vectors of the rest's response: `x4, x3, x2`, a zero vector and the two
+    /// Jacobian products.
+    lin: [Vec<f64>; 6],
+    /// Branches of the rest's response: the held ones, the group's elements without force.
+    lin_modes: Vec<Mode>,
+    /// Whether the local correction adds the response of the rest of the system (supports,
+    /// meshes in contact outside the group) to the group's impulses (docs/solver.md).
+    pub rest_response: bool,
     event_times: [f64; MAX_SPLITS_PER_STEP],
     event_count: usize,
     /// Whether branch changes are located (false: the plain fixed step).
@@ -154,6 +165,9 @@ impl EventRk {
             target: vec![0; elements],
             changed: vec![false; elements],
             group: Box::default(),
+            lin: std::array::from_fn(|_| vec![0.0; n]),
+            lin_modes: vec![0; elements],
+            rest_response: true,
             event_times: [0.0; MAX_SPLITS_PER_STEP],
             event_count: 0,
             locate: true,
@@ -414,6 +428,30 @@ impl EventRk {
             (&mut self.event_times, &mut self.event_count),
         );
         gr.apply_impulses(sys, q, v);
+        if self.rest_response {
+            // the rest's response to the group's force changes, to the next order of the
+            // impulse response: z = −[U P2 + J(U P4, U P3)], ż = −[U P1 + J(U P3, U P2)],
+            // with J(x, y) = J_q x + J_v y and U = M⁻¹Rᵀ (docs/solver.md): the rest of the
+            // system (supports, the meshes in contact outside the group) on the held
+            // branches, the group's elements without force (their laws act through the
+            // impulses), at the step end, whose time terms the held step left (at mid-step
+            // the deflections moved by under 1e-4 nm)
+            self.lin_modes.copy_from_slice(&self.frozen);
+            for &e in gr.members() {
+                self.lin_modes[e] = 0;
+            }
+            let [x4, x3, x2, zero, dq, dv] = &mut self.lin;
+            for x in [&mut *x4, &mut *x3, &mut *x2] {
+                x.fill(0.0);
+            }
+            gr.higher_impulses(sys, x4, x3, x2);
+            sys.linear_response(tb, x4, x3, dq, &self.lin_modes, zero, &mut self.qi);
+            sys.linear_response(tb, x3, x2, dv, &self.lin_modes, zero, &mut self.qi);
+            for i in 0..q.len() {
+                q[i] += dq[i];
+                v[i] += dv[i];
+            }
+        }
         self.end_modes.copy_from_slice(&self.frozen);
         for (x, &e) in gr.members().iter().enumerate() {
             self.end_modes[e] = gr.branch_of(x);

@@ -114,6 +114,31 @@ fn exact(b: &Bouncer, q0: f64, v0: f64) -> Exact {
     }
 }
 
+/// Runs `rk` on `sys` for `steps` steps of `h` from the state `(q, v)` (its accelerations
+/// and branches evaluated first); leaves the end state in `q, v`.
+fn integrate_from<S: SwitchedSystem>(
+    rk: &mut EventRk,
+    sys: &mut S,
+    (q, v): (&mut Vec<f64>, &mut Vec<f64>),
+    modes: &mut [Mode],
+    steps: usize,
+    h: f64,
+) {
+    let mut a = vec![0.0; q.len()];
+    sys.rhs(0.0, q, v, &mut a);
+    sys.modes(modes);
+    for k in 0..steps {
+        let tau = k as f64 * h;
+        let state = StepState {
+            q: &mut *q,
+            v: &mut *v,
+            a: &mut a,
+            modes: &mut *modes,
+        };
+        rk.step(sys, tau, h, tau + h, state);
+    }
+}
+
 /// Integrates to `t_end` with `steps` steps; returns (q, v, event times).
 fn run(tab: Tableau, locate: bool, steps: usize, t_end: f64) -> (f64, f64, Vec<f64>) {
     let mut b = Bouncer {
@@ -387,20 +412,9 @@ fn coupled_elements_switching_together_are_corrected_as_one_group() {
         let h = t_end / steps as f64;
         let mut rk = EventRk::new(3, 2, tab);
         rk.held_stages = true;
-        let (mut q, mut v, mut a) = (vec![q0, 0.0, -q0], vec![v0, 0.0, -v0], vec![0.0; 3]);
+        let (mut q, mut v) = (vec![q0, 0.0, -q0], vec![v0, 0.0, -v0]);
         let mut modes = [0; 2];
-        sys.rhs(0.0, &q, &v, &mut a);
-        sys.modes(&mut modes);
-        for s in 0..steps {
-            let tau = s as f64 * h;
-            let state = StepState {
-                q: &mut q,
-                v: &mut v,
-                a: &mut a,
-                modes: &mut modes,
-            };
-            rk.step(&mut sys, tau, h, tau + h, state);
-        }
+        integrate_from(&mut rk, &mut sys, (&mut q, &mut v), &mut modes, steps, h);
         assert_eq!(rk.stats.full_resteps, 0, "{:?}", rk.stats);
         assert!(rk.stats.local_corrections >= 2, "{:?}", rk.stats);
         (q, v)
@@ -422,6 +436,133 @@ fn coupled_elements_switching_together_are_corrected_as_one_group() {
             tab.name,
             va[0],
             ex.v_release
+        );
+    }
+}
+
+/// Body A (mass `m_a`, DOF 0) hits a one-sided spring-damper contact at `q_a = 0` and is tied
+/// to body B (mass `m_b`, DOF 1) by a spring `k_c`: the contact is the element (row
+/// `[1, 0]`), the spring is "the rest of the system" the local correction's impulses act
+/// through.
+struct TwoBody {
+    contact: Bouncer,
+    m_b: f64,
+    k_c: f64,
+}
+
+impl TwoBody {
+    fn accelerations(&mut self, q: &[f64], v: &[f64], a: &mut [f64], force: f64) {
+        let spring = self.k_c * (q[0] - q[1]);
+        a[0] = (-force - spring) / self.contact.m;
+        a[1] = spring / self.m_b;
+        let _ = v;
+    }
+}
+
+impl SwitchedSystem for TwoBody {
+    fn rhs(&mut self, _t: f64, q: &[f64], v: &[f64], a: &mut [f64]) {
+        let f = if q[0] > 0.0 {
+            self.contact.raw(q[0], v[0]).max(0.0)
+        } else {
+            0.0
+        };
+        self.contact.last_force = f;
+        self.accelerations(q, v, a, f);
+    }
+    fn rhs_frozen(&mut self, t: f64, q: &[f64], v: &[f64], a: &mut [f64], frozen: &[Mode]) {
+        self.rhs(t, q, v, a);
+        let f = if frozen[0] == 1 {
+            self.contact.raw(q[0], v[0])
+        } else {
+            0.0
+        };
+        self.accelerations(q, v, a, f);
+    }
+    fn modes(&self, out: &mut [Mode]) {
+        self.contact.modes(out)
+    }
+    fn switching(&mut self, i: usize, mode: Mode, t: f64, q: &[f64], v: &[f64]) -> (f64, Mode) {
+        self.contact.switching(i, mode, t, q, v)
+    }
+    fn local_supported(&self) -> bool {
+        true
+    }
+    fn element_projection(&self, _i: usize, x: &[f64]) -> f64 {
+        x[0]
+    }
+    fn element_mobility(&self, _i: usize, _j: usize) -> f64 {
+        1.0 / self.contact.m
+    }
+    fn element_terms(&mut self, _i: usize, _tau: f64) -> ElementTerms {
+        ElementTerms {
+            k: self.contact.k,
+            e: 0.0,
+            k_rate: 0.0,
+            e_rate: 0.0,
+            b_drive: 0.0,
+            b_back: f64::INFINITY,
+            c: self.contact.c,
+            k_mean: self.contact.k,
+        }
+    }
+    fn apply_element_impulse(&self, _i: usize, p1: f64, p2: f64, q: &mut [f64], v: &mut [f64]) {
+        q[0] -= p2 / self.contact.m;
+        v[0] -= p1 / self.contact.m;
+    }
+}
+
+/// [`TwoBody`] from A approaching the contact with B in step, over `t_end` in `steps` RK4
+/// steps with the stages held (every step with an event corrected locally, or, with
+/// `local` false, redone on the full state); `rest` switches the rest's response on.
+fn two_body_run(steps: usize, local: bool, rest: bool, t_end: f64) -> [f64; 4] {
+    let mut sys = TwoBody {
+        contact: Bouncer {
+            k: 1e6,
+            c: 40.0,
+            m: 1.0,
+            last_force: 0.0,
+        },
+        m_b: 2.0,
+        k_c: 1e6,
+    };
+    let h = t_end / steps as f64;
+    let mut rk = EventRk::new(2, 1, RK4);
+    rk.held_stages = true;
+    rk.local = local;
+    rk.rest_response = rest;
+    let (mut q, mut v) = (vec![-1.234e-4, 0.0], vec![0.1, 0.1]);
+    let mut modes = [0];
+    integrate_from(&mut rk, &mut sys, (&mut q, &mut v), &mut modes, steps, h);
+    [q[0], q[1], v[0], v[1]]
+}
+
+/// The local correction's impulses move the element's bodies, and the rest of the system
+/// (here the spring to body B, whose frequency is the contact's) responds within the step:
+/// `z = −[U P2 + J(U P4, U P3)]` (docs/solver.md, *The rest's response*). The check is the
+/// full re-step at the same steps (every event step redone on the full state with the events
+/// located, exact but for the method's own truncation, which both share): without the term
+/// body B's exit state differs from it by `(ω_c τ)²/12` of the correction per corrected step,
+/// with it by the next order.
+#[test]
+fn the_rest_of_the_system_responds_to_the_local_correction() {
+    let t_end = 5e-3;
+    for steps in [30, 60] {
+        let full = two_body_run(steps, false, false, t_end);
+        // body B's position [m] and velocity [m/s], scaled to the motion (0.1 mm, 0.1 m/s)
+        let off = |s: [f64; 4]| {
+            ((s[1] - full[1]) / 1e-4)
+                .abs()
+                .max(((s[3] - full[3]) / 0.1).abs())
+        };
+        let without = off(two_body_run(steps, true, false, t_end));
+        let with = off(two_body_run(steps, true, true, t_end));
+        assert!(
+            without > 1e-7,
+            "{steps}: the case exercises the coupling: {without:e}"
+        );
+        assert!(
+            with < without / 20.0,
+            "{steps}: with {with:e} against without {without:e}"
         );
     }
 }

@@ -20,6 +20,9 @@ pub const MAX_GROUP: usize = 20;
 
 /// A per-element quantity of a group.
 type Gv = [f64; MAX_GROUP];
+/// The impulse integrals of a group: `P1 = ∫ΔF`, `P2 = ∫P1`, `P3 = ∫P2`, `P4 = ∫P3`.
+type Imp = [Gv; 4];
+
 /// `(k(t), e(t))` of each element of a group at one instant.
 type Kt = [[f64; 2]; MAX_GROUP];
 
@@ -31,6 +34,7 @@ pub(super) struct Group {
     pub(super) len: usize,
     /// Mobility `W_ab = r_a M⁻¹ r_bᵀ` within the group.
     w: [[f64; MAX_GROUP]; MAX_GROUP],
+
     /// Row projections of the held step's ends: `r·q0, r·v0, r·a0, r·q1, r·v1, r·a1`.
     ends: [[f64; 6]; MAX_GROUP],
     /// The constant terms of each element (clearances, damping, mean stiffness).
@@ -42,9 +46,9 @@ pub(super) struct Group {
     terms: [Kt; LOCAL_NODES],
     rates: [Kt; LOCAL_NODES],
     node_valid: [bool; LOCAL_NODES],
-    /// Impulses `P1 = ∫ΔF`, `P2 = ∫ P1` (so `ζ = −W P2`, `ζ̇ = −W P1`).
-    p1: Gv,
-    p2: Gv,
+    /// Impulses `P1 = ∫ΔF`, `P2 = ∫ P1` (so `ζ = −W P2`, `ζ̇ = −W P1`), and `P3 = ∫ P2`,
+    /// `P4 = ∫ P3` for the rest's response ([`Group::higher_impulses`]).
+    p: Imp,
 }
 
 /// One part `[s0, s1]` (fractions of the step) of the local integration: the impulses and
@@ -52,27 +56,30 @@ pub(super) struct Group {
 struct Part {
     s0: f64,
     s1: f64,
-    p: (Gv, Gv),
+    p: Imp,
     d0: Gv,
-    p_end: (Gv, Gv),
+    p_end: Imp,
     d1: Gv,
 }
 
 impl Part {
-    /// The impulses `(P1, P2)` of the first `n` elements at the fraction `s` of the step (of
-    /// size `h`) on the part's cubic Hermite (`P1` with `ΔF`, `P2` with `P1`).
-    fn impulses_at(&self, s: f64, h: f64, n: usize) -> (Gv, Gv) {
+    /// The impulses of the first `n` elements at the fraction `s` of the step (of size `h`)
+    /// on the part's cubic Hermite (`P1` with `ΔF`, each next integral with the previous).
+    fn impulses_at(&self, s: f64, h: f64, n: usize) -> Imp {
         let len = self.s1 - self.s0;
         let [h00, h10, h01, h11] = hermite((s - self.s0) / len, len * h);
-        let (mut p1, mut p2) = (self.p.0, self.p.1);
-        for y in 0..n {
-            p1[y] = h00 * self.p.0[y] + h10 * self.d0[y] + h01 * self.p_end.0[y] + h11 * self.d1[y];
-            p2[y] = h00 * self.p.1[y]
-                + h10 * self.p.0[y]
-                + h01 * self.p_end.1[y]
-                + h11 * self.p_end.0[y];
+        let mut out = self.p;
+        for (k, o) in out.iter_mut().enumerate() {
+            let (d0, d1) = if k == 0 {
+                (&self.d0, &self.d1)
+            } else {
+                (&self.p[k - 1], &self.p_end[k - 1])
+            };
+            for y in 0..n {
+                o[y] = h00 * self.p[k][y] + h10 * d0[y] + h01 * self.p_end[k][y] + h11 * d1[y];
+            }
         }
-        (p1, p2)
+        out
     }
 }
 
@@ -159,8 +166,9 @@ impl Group {
             self.consts[x] = sys.element_terms(e, ta);
             self.held[x] = frozen[e];
             self.branch[x] = frozen[e];
-            self.p1[x] = 0.0;
-            self.p2[x] = 0.0;
+            for k in 0..4 {
+                self.p[k][x] = 0.0;
+            }
         }
         self.node_valid = [false; LOCAL_NODES];
         true
@@ -179,8 +187,43 @@ impl Group {
     /// Adds the response to the group's impulses to the state `q, v`.
     pub(super) fn apply_impulses<S: SwitchedSystem>(&self, sys: &S, q: &mut [f64], v: &mut [f64]) {
         for x in 0..self.len {
-            sys.apply_element_impulse(self.idx[x], self.p1[x], self.p2[x], q, v);
+            sys.apply_element_impulse(self.idx[x], self.p[0][x], self.p[1][x], q, v);
         }
+    }
+
+    /// The directions of the rest's response: adds `−M⁻¹Rᵀ P4` to `x4`, `−M⁻¹Rᵀ P3` to
+    /// `x3` and `−M⁻¹Rᵀ P2` to `x2`.
+    pub(super) fn higher_impulses<S: SwitchedSystem>(
+        &self,
+        sys: &S,
+        x4: &mut [f64],
+        x3: &mut [f64],
+        x2: &mut [f64],
+    ) {
+        for x in 0..self.len {
+            let e = self.idx[x];
+            sys.apply_element_impulse(e, self.p[2][x], self.p[3][x], x4, x3);
+            sys.apply_element_impulse(e, self.p[1][x], 0.0, x3, x2);
+        }
+    }
+
+    /// The deflection correction of element `x` and its first two derivatives from the
+    /// impulses `p` and `ΔF = d`: `ζ = −W P2`, `ζ̇ = −W P1`, `ζ̈ = −W ΔF`. (The next terms
+    /// of the impulse response through the rest of the system, `−(r J_q M⁻¹ Rᵀ) P4 −
+    /// (r J_v M⁻¹ Rᵀ) P3`, are about 0.3 % of these at one step per sample and were measured
+    /// to change nothing, docs/solver.md; the state receives the rest's response, `EventRk`.)
+    #[inline]
+    fn correction(&self, x: usize, p: &Imp, d: Option<&Gv>) -> [f64; 3] {
+        let w = &self.w[x];
+        let (mut z, mut zd, mut zdd) = (0.0, 0.0, 0.0);
+        for y in 0..self.len {
+            z -= w[y] * p[1][y];
+            zd -= w[y] * p[0][y];
+            if let Some(d) = d {
+                zdd -= w[y] * d[y];
+            }
+        }
+        [z, zd, zdd]
     }
 
     /// The time terms of the group at the fraction `s` of the step `[ta, ta + h]`: evaluated
@@ -270,34 +313,41 @@ impl Group {
         t
     }
 
-    /// Deflection and rate of element `x` at `s` with the impulses `p1, p2`: the held step's
-    /// (Hermite of its row projections, plus `e(t)`) and the correction `−W P`.
+    /// The held step's row projection of element `x` and its rate at the fraction `s` of the
+    /// step (of size `h`): the cubic Hermite of `r·q` with `r·v`, and of `r·v` with `r·a`.
+    /// (A quintic of `r·q` with `r·v`, `r·a` changed nothing measurable, docs/solver.md.)
     #[inline]
-    fn deflection(&self, t: &ElementTerms, x: usize, s: f64, h: f64, p1: &Gv, p2: &Gv) -> [f64; 4] {
-        let [h00, h10, h01, h11] = hermite(s, h);
+    fn held_rows(&self, x: usize, s: f64, h: f64) -> (f64, f64) {
         let e = &self.ends[x];
-        let dq = h00 * e[0] + h10 * e[1] + h01 * e[3] + h11 * e[4] + t.e;
-        let dv = h00 * e[1] + h10 * e[2] + h01 * e[4] + h11 * e[5];
-        let (mut z, mut zd) = (0.0, 0.0);
-        for y in 0..self.len {
-            z -= self.w[x][y] * p2[y];
-            zd -= self.w[x][y] * p1[y];
-        }
+        let [h00, h10, h01, h11] = hermite(s, h);
+        (
+            h00 * e[0] + h10 * e[1] + h01 * e[3] + h11 * e[4],
+            h00 * e[1] + h10 * e[2] + h01 * e[4] + h11 * e[5],
+        )
+    }
+
+    /// Deflection and rate of element `x` at `s` with the impulses `p`: the held step's
+    /// (Hermite of its row projections, plus `e(t)`) and the correction ([`Group::correction`]).
+    #[inline]
+    fn deflection(&self, t: &ElementTerms, x: usize, s: f64, h: f64, p: &Imp) -> [f64; 4] {
+        let (dq, dv) = self.held_rows(x, s, h);
+        let dq = dq + t.e;
+        let [z, zd, _] = self.correction(x, p, None);
         [dq, dv, z, zd]
     }
 
     /// Switching function of element `x` out of its current local branch at `s`, and the
     /// natural branch there.
     #[inline]
-    fn switching(&self, kt: &Kt, x: usize, s: f64, h: f64, p1: &Gv, p2: &Gv) -> (f64, Mode) {
+    fn switching(&self, kt: &Kt, x: usize, s: f64, h: f64, p: &Imp) -> (f64, Mode) {
         let t = self.et(kt, x);
-        let [dq, dv, z, zd] = self.deflection(&t, x, s, h, p1, p2);
+        let [dq, dv, z, zd] = self.deflection(&t, x, s, h, p);
         t.switching(self.branch[x], dq + z, dv + zd)
     }
 
     /// `P1' = ΔF` of every element at `s` (the local branches held).
     #[inline]
-    fn derivative(&self, kt: &Kt, s: f64, h: f64, p1: &Gv, p2: &Gv) -> Gv {
+    fn derivative(&self, kt: &Kt, s: f64, h: f64, p: &Imp) -> Gv {
         let mut d = [0.0; MAX_GROUP];
         for (x, dx) in d.iter_mut().enumerate().take(self.len) {
             if self.branch[x] == 0 && self.held[x] == 0 {
@@ -305,55 +355,52 @@ impl Group {
                 continue;
             }
             let t = self.et(kt, x);
-            let [dq, dv, z, zd] = self.deflection(&t, x, s, h, p1, p2);
+            let [dq, dv, z, zd] = self.deflection(&t, x, s, h, p);
             *dx = t.branch_force(self.branch[x], dq + z, dv + zd)
                 - t.branch_force(self.held[x], dq, dv);
         }
         d
     }
 
-    /// Classic RK4 on `(P1, P2)` from `s0` (the impulses in `p1, p2`) to `s1`, the local
+    /// Classic RK4 on the impulses from `s0` (the impulses in `p`) to `s1`, the local
     /// branches held; returns the impulses at `s1`.
-    fn rk4<S: SwitchedSystem>(
-        &mut self,
-        sys: &mut S,
-        ta: f64,
-        h: f64,
-        s0: f64,
-        s1: f64,
-    ) -> (Gv, Gv) {
+    fn rk4<S: SwitchedSystem>(&mut self, sys: &mut S, ta: f64, h: f64, s0: f64, s1: f64) -> Imp {
         let n = self.len;
         let hl = (s1 - s0) * h;
         let sm = 0.5 * (s0 + s1);
-        let (p1, p2) = (self.p1, self.p2);
+        let p = self.p;
         let t0 = self.terms_at(sys, ta, h, s0);
         let tm = self.terms_at(sys, ta, h, sm);
         let t1 = self.terms_at(sys, ta, h, s1);
-        let k1 = self.derivative(&t0, s0, h, &p1, &p2);
-        let (mut a1, mut a2) = (p1, p2);
+        // stage `f(P) = (ΔF, P1, P2, P3)`, and `p + c f` into `out`
+        let advance = |out: &mut Imp, from: &Imp, d: &Gv, c: f64| {
+            for x in 0..n {
+                out[0][x] = p[0][x] + c * d[x];
+                for k in 1..4 {
+                    out[k][x] = p[k][x] + c * from[k - 1][x];
+                }
+            }
+        };
+        let k1 = self.derivative(&t0, s0, h, &p);
+        let mut a = p;
+        advance(&mut a, &p, &k1, 0.5 * hl);
+        let k2 = self.derivative(&tm, sm, h, &a);
+        let mut b = p;
+        advance(&mut b, &a, &k2, 0.5 * hl);
+        let k3 = self.derivative(&tm, sm, h, &b);
+        let mut c = p;
+        advance(&mut c, &b, &k3, hl);
+        let k4 = self.derivative(&t1, s1, h, &c);
+        let mut o = p;
+        let w = hl / 6.0;
         for x in 0..n {
-            a1[x] = p1[x] + 0.5 * hl * k1[x];
-            a2[x] = p2[x] + 0.5 * hl * p1[x];
+            o[0][x] = p[0][x] + w * (k1[x] + 2.0 * k2[x] + 2.0 * k3[x] + k4[x]);
+            for k in 1..4 {
+                o[k][x] = p[k][x]
+                    + w * (p[k - 1][x] + 2.0 * a[k - 1][x] + 2.0 * b[k - 1][x] + c[k - 1][x]);
+            }
         }
-        let k2 = self.derivative(&tm, sm, h, &a1, &a2);
-        let (mut b1, mut b2) = (p1, p2);
-        for x in 0..n {
-            b1[x] = p1[x] + 0.5 * hl * k2[x];
-            b2[x] = p2[x] + 0.5 * hl * a1[x];
-        }
-        let k3 = self.derivative(&tm, sm, h, &b1, &b2);
-        let (mut c1, mut c2) = (p1, p2);
-        for x in 0..n {
-            c1[x] = p1[x] + hl * k3[x];
-            c2[x] = p2[x] + hl * b1[x];
-        }
-        let k4 = self.derivative(&t1, s1, h, &c1, &c2);
-        let (mut o1, mut o2) = (p1, p2);
-        for x in 0..n {
-            o1[x] = p1[x] + hl / 6.0 * (k1[x] + 2.0 * k2[x] + 2.0 * k3[x] + k4[x]);
-            o2[x] = p2[x] + hl / 6.0 * (p1[x] + 2.0 * a1[x] + 2.0 * b1[x] + c1[x]);
-        }
-        (o1, o2)
+        o
     }
 
     /// The switching time of `search.x` in `part`, at most `search.limit`, by regula falsi
@@ -377,19 +424,10 @@ impl Group {
         let hp = len * h;
         // element x's correction `ζ = −W P2`, `ζ̇ = −W P1` on the part's Hermite of the
         // impulses is the Hermite of its end values: four dot products, then O(1) per trial
-        let row = |p: &Gv| -> f64 { -(0..self.len).map(|y| self.w[x][y] * p[y]).sum::<f64>() };
-        let zq = [
-            row(&part.p.1),
-            row(&part.p.0),
-            row(&part.p_end.1),
-            row(&part.p_end.0),
-        ];
-        let zv = [
-            row(&part.p.0),
-            row(&part.d0),
-            row(&part.p_end.0),
-            row(&part.d1),
-        ];
+        let [z0, zd0, zdd0] = self.correction(x, &part.p, Some(&part.d0));
+        let [z1, zd1, zdd1] = self.correction(x, &part.p_end, Some(&part.d1));
+        let zq = [z0, zd0, z1, zd1];
+        let zv = [zd0, zdd0, zd1, zdd1];
         let eval = |gr: &mut Group, sys: &mut S, s: f64| {
             let u = (s - part.s0) / len;
             let [h00, h10, h01, h11] = hermite(u, hp);
@@ -398,17 +436,12 @@ impl Group {
             let [k, e] = gr.term_of(sys, ta, h, s, x);
             let mut t = gr.consts[x];
             (t.k, t.e) = (k, e);
-            let [hq0, hq1, hq2, hq3] = hermite(s, h);
-            let en = &gr.ends[x];
-            let dq = hq0 * en[0] + hq1 * en[1] + hq2 * en[3] + hq3 * en[4] + t.e;
-            let dv = hq0 * en[1] + hq1 * en[2] + hq2 * en[4] + hq3 * en[5];
+            let (dq, dv) = gr.held_rows(x, s, h);
+            let dq = dq + t.e;
             t.switching(gr.branch[x], dq + z, dv + zd).0
         };
         let t0 = self.terms_at(sys, ta, h, part.s0);
-        let (lo, mut glo) = (
-            part.s0,
-            self.switching(&t0, x, part.s0, h, &part.p.0, &part.p.1).0,
-        );
+        let (lo, mut glo) = (part.s0, self.switching(&t0, x, part.s0, h, &part.p).0);
         let (mut hi, mut ghi) = (part.s1, g_end);
         if limit < part.s1 {
             let g = eval(self, sys, limit);
@@ -430,7 +463,7 @@ impl Group {
     }
 
     /// Integrates the group's local equations over the step (`ta`, `h`) with the switches
-    /// located; leaves the impulses in `p1, p2`.
+    /// located; leaves the impulses in `p`.
     pub(super) fn integrate<S: SwitchedSystem>(
         &mut self,
         sys: &mut S,
@@ -452,23 +485,23 @@ impl Group {
                 // elements already past their surface at the start of this part switch now
                 let t0 = self.terms_at(sys, ta, h, s0);
                 for x in 0..n {
-                    let (g, nat) = self.switching(&t0, x, s0, h, &self.p1, &self.p2);
+                    let (g, nat) = self.switching(&t0, x, s0, h, &self.p);
                     if !fresh[x] && g <= 0.0 && nat != self.branch[x] {
                         self.branch[x] = nat;
                     }
                 }
                 // before the first switch every ΔF is zero: nothing to integrate
                 let quiet = (0..n).all(|x| {
-                    self.p1[x] == 0.0 && self.p2[x] == 0.0 && self.branch[x] == self.held[x]
+                    self.p[0][x] == 0.0 && self.p[1][x] == 0.0 && self.branch[x] == self.held[x]
                 });
-                let (p1, p2) = if quiet {
-                    (self.p1, self.p2)
+                let p_end = if quiet {
+                    self.p
                 } else {
                     self.rk4(sys, ta, h, s0, s1)
                 };
                 if splits == MAX_LOCAL_SPLITS {
                     stats.exhausted += 1;
-                    (self.p1, self.p2) = (p1, p2);
+                    self.p = p_end;
                     break;
                 }
                 // switching functions at the part's end on the held local branches
@@ -477,7 +510,7 @@ impl Group {
                 let mut g_end = [0.0; MAX_GROUP];
                 let mut target = self.branch;
                 for x in 0..n {
-                    let (g, nat) = self.switching(&t1, x, s1, h, &p1, &p2);
+                    let (g, nat) = self.switching(&t1, x, s1, h, &p_end);
                     g_end[x] = g;
                     if g <= 0.0 && nat != self.branch[x] {
                         any = true;
@@ -485,19 +518,19 @@ impl Group {
                     }
                 }
                 if !any {
-                    (self.p1, self.p2) = (p1, p2);
+                    self.p = p_end;
                     fresh = [false; MAX_GROUP];
                     break;
                 }
                 // the earliest switch on the part's interpolant
-                let d0 = self.derivative(&t0, s0, h, &self.p1, &self.p2);
-                let d1 = self.derivative(&t1, s1, h, &p1, &p2);
+                let d0 = self.derivative(&t0, s0, h, &self.p);
+                let d1 = self.derivative(&t1, s1, h, &p_end);
                 let part = Part {
                     s0,
                     s1,
-                    p: (self.p1, self.p2),
+                    p: self.p,
                     d0,
-                    p_end: (p1, p2),
+                    p_end,
                     d1,
                 };
                 let mut best = s1;
@@ -522,7 +555,7 @@ impl Group {
                 // rattle steps per sample it changed the impacting errors by under 0.01 %
                 // (docs/solver.md)
                 if best > s0 && !quiet {
-                    (self.p1, self.p2) = part.impulses_at(best, h, n);
+                    self.p = part.impulses_at(best, h, n);
                 }
                 for x in 0..n {
                     fresh[x] = root[x] <= best + SIMULTANEOUS_EVENT_FRACTION;

@@ -65,6 +65,28 @@ pub trait SwitchedSystem {
     fn element_terms(&mut self, _element: usize, _tau: f64) -> ElementTerms {
         ElementTerms::default()
     }
+    /// `J_q x + J_v y` into `out`: the Jacobian of [`SwitchedSystem::rhs_frozen`] at `tau`
+    /// with the elements held on `frozen`, applied to the displacement `x` and velocity `y`
+    /// (the rest's response of the local correction, docs/solver.md). The right-hand side is
+    /// affine in the state on held branches, so by default this is the difference of two
+    /// evaluations; `zero` is a zero vector and `scratch` a work vector of the state's size.
+    #[allow(clippy::too_many_arguments)]
+    fn linear_response(
+        &mut self,
+        tau: f64,
+        x: &[f64],
+        y: &[f64],
+        out: &mut [f64],
+        frozen: &[Mode],
+        zero: &[f64],
+        scratch: &mut [f64],
+    ) {
+        self.rhs_frozen(tau, zero, zero, scratch, frozen);
+        self.rhs_frozen(tau, x, y, out, frozen);
+        for (o, s) in out.iter_mut().zip(scratch.iter()) {
+            *o -= s;
+        }
+    }
     /// Adds the response to force impulses of element `i` to a state: `q −= M⁻¹ r_iᵀ p2`,
     /// `v −= M⁻¹ r_iᵀ p1`, with `p1 = ∫ ΔF dt` and `p2 = ∫ (t_end − t) ΔF dt`.
     fn apply_element_impulse(
