@@ -419,29 +419,7 @@ impl Model {
         frozen: &[u8],
         zero: &[f64],
     ) {
-        self.linear_accelerations_at(
-            exc.sun_speed_rad_s,
-            &exc.mesh_stiffness_n_m,
-            x,
-            y,
-            out,
-            frozen,
-            zero,
-        );
-    }
-
-    /// [`Model::linear_accelerations`] at sun speed `w` with the mesh stiffnesses `stiffness`.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn linear_accelerations_at(
-        &self,
-        w: f64,
-        stiffness: &[f64],
-        x: &[f64],
-        y: &[f64],
-        out: &mut [f64],
-        frozen: &[u8],
-        zero: &[f64],
-    ) {
+        let (w, stiffness) = (exc.sun_speed_rad_s, &exc.mesh_stiffness_n_m);
         let n = self.dof_count();
         let acc = &mut out[..n];
         self.support_matrix.apply_negative_from(zero, x, y, acc);

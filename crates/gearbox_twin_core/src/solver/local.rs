@@ -34,7 +34,6 @@ pub(super) struct Group {
     pub(super) len: usize,
     /// Mobility `W_ab = r_a M⁻¹ r_bᵀ` within the group.
     w: [[f64; MAX_GROUP]; MAX_GROUP],
-
     /// Row projections of the held step's ends: `r·q0, r·v0, r·a0, r·q1, r·v1, r·a1`.
     ends: [[f64; 6]; MAX_GROUP],
     /// The constant terms of each element (clearances, damping, mean stiffness).
