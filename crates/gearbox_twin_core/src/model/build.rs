@@ -202,13 +202,104 @@ fn assign_dofs(
     Ok((dof_labels, mass))
 }
 
+/// Adds to the carrier's masses those of the planets riding on their pins (the planet
+/// translations that are not DOFs, [`RowWriter::add_point`]): the planet's kinetic energy
+/// `½ m_p |T q̇_c|²` along a held axis with `T` its centre row on the carrier. The mass matrix
+/// stays diagonal only when the planets' couplings between the carrier's DOFs cancel (the
+/// planets balanced about the axis, as evenly spaced ones are); otherwise the config is
+/// refused. The rows of an element touching a riding planet also span the carrier's DOFs,
+/// so the DOF counts are checked against the row capacity.
+fn carry_planet_masses(
+    rows: &RowWriter<'_>,
+    mass: &mut [f64],
+    labels: &[String],
+) -> Result<(), ConfigError> {
+    let Some(ci) = rows.carrier else {
+        return Ok(());
+    };
+    let bodies = rows.bodies;
+    let dofs = |b: &Body| b.dof_index.iter().flatten().count();
+    let mut coupling: Vec<((usize, usize), f64)> = Vec::new();
+    let mut any = false;
+    for (bi, b) in bodies.iter().enumerate() {
+        if !matches!(b.kind, BodyKind::Planet(_)) {
+            continue;
+        }
+        for k in (0..3).filter(|&k| b.dof_index[k].is_none()) {
+            let mut d = [0.0; 3];
+            d[k] = 1.0;
+            let row = rows.centre(bi, d);
+            any |= row.len > 0;
+            for i in 0..row.len {
+                for j in 0..row.len {
+                    let key = (row.idx[i] as usize, row.idx[j] as usize);
+                    let m = b.mass_kg * row.coef[i] * row.coef[j];
+                    match coupling.iter_mut().find(|(kk, _)| *kk == key) {
+                        Some((_, v)) => *v += m,
+                        None => coupling.push((key, m)),
+                    }
+                }
+            }
+        }
+    }
+    if !any {
+        return Ok(());
+    }
+    let widest = bodies
+        .iter()
+        .filter(|b| b.kind != BodyKind::Carrier)
+        .map(dofs)
+        .max()
+        .unwrap_or(0);
+    if 2 * widest + dofs(&bodies[ci]) > ROW_CAPACITY {
+        return Err(ConfigError::Invalid {
+            path: "bodies.planet.dofs".into(),
+            value: "planets without translation DOFs".into(),
+            rule: format!(
+                "a planet without translations rides on the carrier, so its mesh rows span three \
+                 bodies: the DOFs of the sun (or ring), the planet and the carrier must total at \
+                 most {ROW_CAPACITY}; give the planets their translations or the carrier fewer DOFs"
+            ),
+        });
+    }
+    let diagonal: Vec<(usize, f64)> = coupling
+        .iter()
+        .filter(|((i, j), _)| i == j)
+        .map(|((i, _), m)| (*i, *m))
+        .collect();
+    for &((i, j), m) in coupling.iter().filter(|((i, j), _)| i != j) {
+        let mii = mass[i] + diagonal.iter().find(|(k, _)| *k == i).map_or(0.0, |d| d.1);
+        let mjj = mass[j] + diagonal.iter().find(|(k, _)| *k == j).map_or(0.0, |d| d.1);
+        if m.abs() > 1e-9 * (mii * mjj).sqrt() {
+            return Err(ConfigError::Invalid {
+                path: "gears.planet_angles_deg".into(),
+                value: format!("{} and {} coupled by {m:.3e}", labels[i], labels[j]),
+                rule: "planets without translation DOFs ride on the carrier and must be balanced \
+                       about its axis (Σ m C = 0, as evenly spaced planets are) when the carrier \
+                       translates and turns: otherwise their masses couple its DOFs; give the \
+                       planets their translations"
+                    .into(),
+            });
+        }
+    }
+    for (i, m) in diagonal {
+        mass[i] += m;
+    }
+    Ok(())
+}
+
 /// Writes the deflection rows of elements on the bodies.
 struct RowWriter<'a> {
     bodies: &'a [Body],
+    /// The carrier (planetary arrangement): a planet without a translation DOF rides on its
+    /// pin, so its centre moves with the carrier along that axis (docs/model.md §5a).
+    carrier: Option<usize>,
 }
 
 impl RowWriter<'_> {
     /// Adds the displacement of material point `p` of body `bi` along `d` (times `sign`).
+    /// A planet's centre translation that is not a DOF is its pin's on the carrier (a rigid
+    /// bearing along that axis), or zero without a carrier (star: the pin is in the housing).
     fn add_point(&self, row: &mut Row, bi: usize, p: [f64; 3], d: [f64; 3], sign: f64) {
         let b = &self.bodies[bi];
         let r = sub(p, b.centre_m);
@@ -218,6 +309,20 @@ impl RowWriter<'_> {
                 row.add(ix, sign * coef);
             }
         }
+        if let (BodyKind::Planet(_), Some(ci)) = (b.kind, self.carrier) {
+            let held = std::array::from_fn(|k| if b.dof_index[k].is_none() { d[k] } else { 0.0 });
+            if held != [0.0; 3] {
+                self.add_point(row, ci, b.centre_m, held, sign);
+            }
+        }
+    }
+
+    /// The displacement of body `bi`'s centre along `d`, as a row (a planet's held
+    /// translations through its pin, as [`RowWriter::add_point`]).
+    fn centre(&self, bi: usize, d: [f64; 3]) -> Row {
+        let mut row = Row::default();
+        self.add_point(&mut row, bi, self.bodies[bi].centre_m, d, 1.0);
+        row
     }
 
     /// Adds the rotation of body `bi` about the axis `d` (times `sign`).
@@ -398,6 +503,85 @@ fn build_meshes(config: &GearboxConfig, gs: &GearSet, rows: &RowWriter<'_>) -> V
     meshes
 }
 
+/// The Hessian `H` of mesh `m`'s transverse gap with respect to the planet centre's
+/// displacement `w = (w_x, w_y)` relative to the central member's centre (the gears held in
+/// rotation), from the exact involute kinematics (docs/model.md §5a): the gap of a line of
+/// action of length `L = a sin α_t` between the base-circle tangency points behaves as a strut,
+/// `H = ∓ (cos β_b / L) p pᵀ` with `p = cos α_t e_r ∓ sin α_t e_t` perpendicular to the line,
+/// the upper signs for the sun mesh (compressed), the lower for the ring mesh.
+pub(super) fn mesh_gap_hessian(
+    m: &MeshElement,
+    geo: &GearSetGeometry,
+    er: [f64; 2],
+) -> [[f64; 2]; 2] {
+    let alpha = geo.transverse_pressure_angle_rad;
+    let et = [-er[1], er[0]];
+    let s = match m.kind {
+        MeshKind::SunPlanet => -1.0,
+        MeshKind::RingPlanet => 1.0,
+    };
+    let p = [0, 1].map(|k| alpha.cos() * er[k] + s * alpha.sin() * et[k]);
+    let c = s * geo.base_helix_angle_rad.cos() / (geo.centre_distance_m * alpha.sin());
+    [
+        [c * p[0] * p[0], c * p[0] * p[1]],
+        [c * p[1] * p[0], c * p[1] * p[1]],
+    ]
+}
+
+/// The geometric stiffness of the mesh forces per unit force (planetary arrangement), as
+/// sparse entries `(i, j, G_ij)` of the body translations in the carrier frame: the mesh
+/// force turns its line of action and changes its pressure angle as the planet centre moves
+/// relative to the sun's or the ring's, so a mesh force `F` adds the stiffness `F H`
+/// ([`mesh_gap_hessian`]) on `w = u_p − u_c`. The model evaluates it at the operating point's
+/// mean force (`F̄ G q`, a linear term of the load). It keeps torque balance exact at the
+/// carrier speed, where the planets stand out on their bearings by the centrifugal deflection
+/// (0.2 mm at 9000 rpm on the default gearbox), which would otherwise cost `δ_0 / a`
+/// (0.13 %); in the star arrangement there is no such deflection and the term, a relative
+/// stiffness of order `F / (k a)` on the floating members, is left out as in the paper.
+/// Planets that ride on their pins (no translations) are left out too: their orbit with the
+/// carrier keeps the centre distance.
+fn mesh_preload_stiffness(
+    meshes: &[MeshElement],
+    bodies: &[Body],
+    geo: &GearSetGeometry,
+) -> Vec<(usize, usize, f64)> {
+    let (sun_i, ring_i, _) = central_bodies(bodies);
+    let mut entries: Vec<(usize, usize, f64)> = Vec::new();
+    for m in meshes {
+        let planet = &bodies[1 + m.planet];
+        let (Some(px), Some(py)) = (planet.dof_index[0], planet.dof_index[1]) else {
+            continue;
+        };
+        let central = &bodies[match m.kind {
+            MeshKind::SunPlanet => sun_i,
+            MeshKind::RingPlanet => ring_i,
+        }];
+        let c = planet.centre_m;
+        let r = c[0].hypot(c[1]);
+        let hess = mesh_gap_hessian(m, geo, [c[0] / r, c[1] / r]);
+        // w = u_p − u_c: +1 on the planet's translations, −1 on the central member's
+        let dofs: Vec<(usize, usize, f64)> = [(px, 0, 1.0), (py, 1, 1.0)]
+            .into_iter()
+            .chain(
+                [(central.dof_index[0], 0), (central.dof_index[1], 1)]
+                    .into_iter()
+                    .filter_map(|(d, k)| d.map(|d| (d, k, -1.0))),
+            )
+            .collect();
+        for &(i, a, si) in &dofs {
+            for &(j, b, sj) in &dofs {
+                let g = si * sj * hess[a][b];
+                match entries.iter_mut().find(|e| e.0 == i && e.1 == j) {
+                    Some(e) => e.2 += g,
+                    None => entries.push((i, j, g)),
+                }
+            }
+        }
+    }
+    entries.retain(|e| e.2 != 0.0);
+    entries
+}
+
 /// The support elements under construction and their rows.
 struct SupportList<'a> {
     rows: &'a RowWriter<'a>,
@@ -453,7 +637,8 @@ impl SupportList<'_> {
                     2.0 * sc.damping_ratio * (kk * b.inertia_for(d)).sqrt()
                 }
             };
-            if row.len == 0 || (kk == 0.0 && c == 0.0) {
+            // (a bearing of a planet that rides on its pin along this axis: the row cancels)
+            if row.coef[..row.len].iter().all(|&x| x == 0.0) || (kk == 0.0 && c == 0.0) {
                 continue;
             }
             self.support_rows.push(SupportRow {
@@ -548,11 +733,48 @@ struct InertialTerms {
     /// The output member's spin DOF and the sign of the load torque on it.
     output_spin: Option<usize>,
     output_sign: f64,
+    /// The planets' centrifugal force per unit `Ω_c²` as generalized forces `(DOF, m C)`
+    /// (through a held planet's pin onto the carrier).
+    centrifugal: Vec<(usize, f64)>,
+    /// The carrier's spin DOF and the stiffness per unit `Ω_c²` of the steady centrifugal pin
+    /// loads turning with it, `Σ m_p |C_n|²` over the planets with their own translations
+    /// (docs/model.md §5).
+    pin_load_stiffness: Option<(usize, f64)>,
+    /// The centre rows `[x, y]` of each body (unbalance forces act through them).
+    centre_rows: Vec<[Row; 2]>,
 }
 
 impl InertialTerms {
-    fn of(bodies: &[Body], gs: &GearSet) -> InertialTerms {
+    fn of(rows: &RowWriter<'_>, gs: &GearSet, n_dof: usize) -> InertialTerms {
+        let bodies = rows.bodies;
         let (_, ring_i, carrier_i) = central_bodies(bodies);
+        let (ex, ey) = ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+        let centre_rows: Vec<[Row; 2]> = (0..bodies.len())
+            .map(|bi| [rows.centre(bi, ex), rows.centre(bi, ey)])
+            .collect();
+        let mut centrifugal = Vec::new();
+        let mut pin_load = 0.0;
+        if !gs.star {
+            let mut per_dof = vec![0.0; n_dof];
+            for (b, [rx, ry]) in bodies.iter().zip(&centre_rows) {
+                if let BodyKind::Planet(_) = b.kind {
+                    rx.scatter(b.mass_kg * b.centre_m[0], &mut per_dof);
+                    ry.scatter(b.mass_kg * b.centre_m[1], &mut per_dof);
+                    if b.dof_index[0].is_some() && b.dof_index[1].is_some() {
+                        pin_load += b.mass_kg
+                            * (b.centre_m[0] * b.centre_m[0] + b.centre_m[1] * b.centre_m[1]);
+                    }
+                }
+            }
+            centrifugal = (per_dof.iter().enumerate())
+                .filter(|(_, f)| **f != 0.0)
+                .map(|(i, &f)| (i, f))
+                .collect();
+        }
+        let pin_load_stiffness = carrier_i
+            .and_then(|ci| bodies[ci].dof_index[5])
+            .filter(|_| pin_load != 0.0)
+            .map(|ic| (ic, pin_load));
         let mut gyro = Vec::new();
         let mut frame_xy = Vec::new();
         let mut spin = Vec::new();
@@ -580,6 +802,9 @@ impl InertialTerms {
             spin,
             output_spin,
             output_sign,
+            centrifugal,
+            pin_load_stiffness,
+            centre_rows,
         }
     }
 }
@@ -654,8 +879,17 @@ impl Model {
                 mass.push(e.mass);
             }
         }
-        let rows = RowWriter { bodies: &bodies };
+        let rows = RowWriter {
+            bodies: &bodies,
+            carrier: central_bodies(&bodies).2,
+        };
+        carry_planet_masses(&rows, &mut mass[..n_dof], &dof_labels)?;
         let meshes = build_meshes(config, &gs, &rows);
+        let mesh_preload = if gs.star {
+            Vec::new()
+        } else {
+            mesh_preload_stiffness(&meshes, &bodies, &gs.geo)
+        };
         let (mut supports, mut support_rows) = build_supports(config, &rows);
         let max_order = meshes
             .iter()
@@ -663,7 +897,7 @@ impl Model {
             .max()
             .unwrap_or(0)
             .min(MAX_HARMONICS);
-        let mut inertial = InertialTerms::of(&bodies, &gs);
+        let mut inertial = InertialTerms::of(&rows, &gs, n_dof);
         let vibration_channels = acceleration_channels(&bodies);
         if let Some(f) = &flex {
             f.replace_supports(
@@ -693,8 +927,19 @@ impl Model {
         // every mesh couples two bodies, whose DOFs are contiguous: two windows hold it
         let mesh_segments: Vec<SegmentRow> = meshes
             .iter()
-            .map(|m| SegmentRow::new(&m.row, n_dof.max(SEGMENT_WIDTH)).expect("two bodies"))
-            .collect();
+            .map(|m| {
+                SegmentRow::new(&m.row, n_dof.max(SEGMENT_WIDTH)).ok_or_else(|| {
+                    ConfigError::Invalid {
+                        path: "bodies.planet.dofs".into(),
+                        value: format!("mesh {}", m.name),
+                        rule: "a mesh row must lie in two windows of the state (a planet \
+                               without translations rides on the carrier, so its rows span \
+                               three bodies): give the planets their translations"
+                            .into(),
+                    }
+                })
+            })
+            .collect::<Result<_, _>>()?;
         let mesh_groups = mesh_groups(&mesh_segments);
         // the windows lie inside the (padded) body DOFs, which precede any flexible extras
         let mesh_window_end = mesh_segments.iter().map(SegmentRow::end).max().unwrap_or(0);
@@ -705,6 +950,8 @@ impl Model {
             Vec::new()
         };
         let n_planets = config.gears.planet_angles_deg.len();
+        let mesh_force_per_torque =
+            mesh_force_per_torque(config.gears.arrangement, &gs.geo, meshes.len(), n_planets);
         Ok(Model {
             flex,
             config: config.clone(),
@@ -735,6 +982,11 @@ impl Model {
             spin: inertial.spin,
             output_spin: inertial.output_spin,
             output_sign: inertial.output_sign,
+            centrifugal: inertial.centrifugal,
+            mesh_preload,
+            mesh_force_per_torque,
+            pin_load_stiffness: inertial.pin_load_stiffness,
+            centre_rows: inertial.centre_rows,
             max_order,
             mesh_mobility,
         })

@@ -80,25 +80,18 @@ impl Model {
         acc[n..].fill(0.0);
         self.support_matrix
             .apply_negative_from(&exc.dof_force, q, v, &mut acc[..n]);
+        self.add_mesh_preload_forces(exc, q, acc);
         self.add_mesh_forces_of::<FROZEN>(exc, q, v, acc, mesh_out, frozen);
         let w = exc.sun_speed_rad_s;
         let al = exc.sun_accel_rad_s2;
-        // carrier-frame terms (planetary): Coriolis and centripetal, and the centrifugal
-        // force of the planets' nominal positions
+        // carrier-frame terms (planetary): Coriolis and centripetal, the stiffness of the
+        // steady centrifugal pin loads turning with the carrier, and the centrifugal force of
+        // the planets' nominal positions (docs/model.md §5)
         let wc = self.ratios.carrier * w;
         if wc != 0.0 {
-            for &(ix, iy) in &self.frame_xy {
-                let m = self.mass[ix];
-                acc[ix] += m * (2.0 * wc * v[iy] + wc * wc * q[ix]);
-                acc[iy] += m * (-2.0 * wc * v[ix] + wc * wc * q[iy]);
-            }
-            for b in &self.bodies {
-                if let (BodyKind::Planet(_), Some(ix), Some(iy)) =
-                    (b.kind, b.dof_index[0], b.dof_index[1])
-                {
-                    acc[ix] += b.mass_kg * wc * wc * b.centre_m[0];
-                    acc[iy] += b.mass_kg * wc * wc * b.centre_m[1];
-                }
+            self.add_frame_terms(wc, q, v, acc);
+            for &(i, mc) in &self.centrifugal {
+                acc[i] += wc * wc * mc;
             }
         }
         // gyroscopic moments: I_d θ̈x + I_p Ω θ̇y = M_x, I_d θ̈y − I_p Ω θ̇x = M_y
@@ -423,6 +416,7 @@ impl Model {
         let n = self.dof_count();
         let acc = &mut out[..n];
         self.support_matrix.apply_negative_from(zero, x, y, acc);
+        self.add_mesh_preload_forces(exc, x, acc);
         for (i, m) in self.meshes.iter().enumerate() {
             if frozen[i] == MESH_BRANCH_DRIVE || frozen[i] == MESH_BRANCH_BACK {
                 let f = stiffness[i] * m.row.dot(x) + m.damping_n_s_m * m.row.dot(y);
@@ -433,11 +427,7 @@ impl Model {
         }
         let wc = self.ratios.carrier * w;
         if wc != 0.0 {
-            for &(ix, iy) in &self.frame_xy {
-                let m = self.mass[ix];
-                acc[ix] += m * (2.0 * wc * y[iy] + wc * wc * x[ix]);
-                acc[iy] += m * (-2.0 * wc * y[ix] + wc * wc * x[iy]);
-            }
+            self.add_frame_terms(wc, x, y, acc);
         }
         for &(ix, iy, ip, ratio) in &self.gyro {
             let h = ip * ratio * w;
@@ -447,6 +437,37 @@ impl Model {
         }
         for (a, im) in acc.iter_mut().zip(&self.inv_mass) {
             *a *= im;
+        }
+    }
+
+    /// The geometric stiffness forces of the mesh forces at the operating point's mean mesh
+    /// force `F̄ = T / (N · halves · arm · cos β_b)` (planetary arrangement), `−F̄ G q`,
+    /// added to `f` (force units; docs/model.md §5).
+    #[inline]
+    pub(super) fn add_mesh_preload_forces(&self, exc: &Excitation, q: &[f64], f: &mut [f64]) {
+        if self.mesh_preload.is_empty() {
+            return;
+        }
+        let f_bar = exc.load_torque_n_m * self.mesh_force_per_torque;
+        for &(i, j, g) in &self.mesh_preload {
+            f[i] -= f_bar * g * q[j];
+        }
+    }
+
+    /// The carrier-frame forces linear in the state (planetary, carrier speed `wc`), added to
+    /// `f` (force units): Coriolis `−2 m Ω_c ẑ × u̇` and centripetal `m Ω_c² u` on the
+    /// translations in the frame, and on the carrier's spin `−Ω_c² Σ m_p |C_n|² θ_c`, the
+    /// steady centrifugal pin loads turning with the carrier, which cancels the centripetal
+    /// torque of the planets following a rigid carrier rotation (docs/model.md §5).
+    #[inline]
+    pub(super) fn add_frame_terms(&self, wc: f64, q: &[f64], v: &[f64], f: &mut [f64]) {
+        for &(ix, iy) in &self.frame_xy {
+            let m = self.mass[ix];
+            f[ix] += m * (2.0 * wc * v[iy] + wc * wc * q[ix]);
+            f[iy] += m * (-2.0 * wc * v[ix] + wc * wc * q[iy]);
+        }
+        if let Some((ic, k)) = self.pin_load_stiffness {
+            f[ic] -= wc * wc * k * q[ic];
         }
     }
 

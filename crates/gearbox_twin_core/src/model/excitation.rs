@@ -146,16 +146,16 @@ impl Model {
         if let Some(ix) = self.output_spin {
             f[ix] += self.output_sign * exc.load_torque_n_m;
         }
-        for (b, u) in self.bodies.iter().zip(&exc.unbalance_force_n) {
+        for ((b, u), [rx, ry]) in (self.bodies.iter())
+            .zip(&exc.unbalance_force_n)
+            .zip(&self.centre_rows)
+        {
             if b.unbalance_kg_m == 0.0 {
                 continue;
             }
-            if let Some(ix) = b.dof_index[0] {
-                f[ix] += u[0];
-            }
-            if let Some(iy) = b.dof_index[1] {
-                f[iy] += u[1];
-            }
+            // (a planet riding on its pin passes the force on to the carrier)
+            rx.scatter(u[0], f);
+            ry.scatter(u[1], f);
         }
     }
 

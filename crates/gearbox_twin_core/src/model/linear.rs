@@ -26,16 +26,52 @@ impl Model {
         k
     }
 
-    /// Static equilibrium at load torque `load` and sun speed `w` (mean stiffness, all meshes
-    /// in drive contact, the backlash taken up): solves `K q = f`.
+    /// The stiffness matrix of the operating point at load torque `load` and sun speed `w`:
+    /// [`Model::mean_stiffness_matrix`] plus, in the planetary arrangement, the state-linear
+    /// carrier-frame terms (the centripetal `−m Ω_c²` on the frame translations, the pin
+    /// loads' `Ω_c² Σ m_p |C_n|²` on the carrier's spin) and the mesh forces' geometric
+    /// stiffness `F̄ G` (docs/model.md §5a). Symmetric: with the skew Coriolis and gyroscopic
+    /// terms, `½ q̇ᵀ M q̇ + ½ (q − q_s)ᵀ K (q − q_s)` is the energy of the undamped motion
+    /// about the static equilibrium `q_s` (constant stiffness, meshes in contact).
+    pub fn operating_stiffness_matrix(&self, load: f64, w: f64) -> DMatrix<f64> {
+        let n = self.dof_count();
+        let mut k = self.mean_stiffness_matrix();
+        let wc = self.ratios.carrier * w;
+        if wc != 0.0 {
+            // minus the state-linear frame forces at rest (Coriolis drops out)
+            let (zero, mut col, mut unit) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            for j in 0..n {
+                unit[j] = 1.0;
+                col.fill(0.0);
+                self.add_frame_terms(wc, &unit, &zero, &mut col);
+                unit[j] = 0.0;
+                for (i, c) in col.iter().enumerate() {
+                    k[(i, j)] -= c;
+                }
+            }
+        }
+        let f_bar = self.ideal_mesh_force_n(load);
+        for &(i, j, g) in &self.mesh_preload {
+            k[(i, j)] += f_bar * g;
+        }
+        k
+    }
+
+    /// Steady equilibrium at load torque `load` and sun speed `w` (mean stiffness, every mesh
+    /// on the flank the load presses: the drive flank for a resisting load, the back flank
+    /// for an overrunning one, the backlash taken up), with the carrier-frame terms of a
+    /// planetary arrangement (centripetal stiffness, the pin loads' stiffness and the
+    /// centrifugal force): solves `K(Ω_c) q = f`.
     pub fn static_equilibrium(&self, load: f64, w: f64) -> Option<DVector<f64>> {
         let n = self.dof_count();
-        let k = self.mean_stiffness_matrix();
+        let k = self.operating_stiffness_matrix(load, w);
         let mut f = DVector::zeros(n);
         if let Some(ix) = self.output_spin {
             f[ix] += self.output_sign * load;
         }
-        let drive = load * self.output_sign.signum() >= 0.0;
+        // a positive load resists the output's nominal rotation in both arrangements: the
+        // sun drives, so the drive flanks carry it
+        let drive = load >= 0.0;
         for m in &self.meshes {
             // force k0 (δ − b) in drive contact (or k0 (δ + b) on the back flank)
             let b = if drive { m.backlash_m } else { -m.backlash_m };
@@ -44,15 +80,8 @@ impl Model {
             }
         }
         let wc = self.ratios.carrier * w;
-        if wc != 0.0 {
-            for b in &self.bodies {
-                if let (BodyKind::Planet(_), Some(ix), Some(iy)) =
-                    (b.kind, b.dof_index[0], b.dof_index[1])
-                {
-                    f[ix] += b.mass_kg * wc * wc * b.centre_m[0];
-                    f[iy] += b.mass_kg * wc * wc * b.centre_m[1];
-                }
-            }
+        for &(i, mc) in &self.centrifugal {
+            f[i] += wc * wc * mc;
         }
         k.lu().solve(&f)
     }

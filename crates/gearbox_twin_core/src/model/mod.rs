@@ -68,6 +68,18 @@ pub struct Model {
     gyro: Vec<(usize, usize, f64, f64)>,
     /// (x index, y index) pairs for carrier-frame Coriolis/centripetal terms.
     frame_xy: Vec<(usize, usize)>,
+    /// The planets' centrifugal force per unit `Ω_c²` as generalized forces `(DOF, m C)`.
+    centrifugal: Vec<(usize, f64)>,
+    /// The carrier's spin DOF and the stiffness per unit `Ω_c²` of the steady centrifugal pin
+    /// loads turning with it (docs/model.md §5).
+    pin_load_stiffness: Option<(usize, f64)>,
+    /// The geometric stiffness of the mesh forces per unit mean mesh force, `(i, j, G_ij)`
+    /// (planetary arrangement; docs/model.md §5).
+    mesh_preload: Vec<(usize, usize, f64)>,
+    /// The torque-balance mean force of a mesh per unit load torque.
+    mesh_force_per_torque: f64,
+    /// The centre rows `[x, y]` of each body: a force on its centre acts through them.
+    centre_rows: Vec<[Row; 2]>,
     /// Spin DOF index and frame ratio per body (for nominal inertial torque, joint states).
     spin: Vec<(Option<usize>, f64)>,
     output_spin: Option<usize>,
@@ -272,17 +284,25 @@ impl Model {
     }
 
     /// Mean mesh force per mesh [N] that torque balance predicts for an ideal gear set
-    /// (equal sharing) at output torque `t_out`: `T / (N · halves · r_b,ring · cos β_b)`.
+    /// (equal sharing) at output torque `t_out`: `T / (N · halves · arm · cos β_b)`, the arm
+    /// `r_b,ring` with the ring output (star) and `r_b,sun + r_b,ring` with the carrier output
+    /// (planetary: each planet's sun and ring forces at the centre distance, `2 a cos α_t`).
     pub fn ideal_mesh_force_n(&self, load_torque_n_m: f64) -> f64 {
-        let halves = self.meshes.len() as f64 / (2.0 * self.planet_count() as f64);
-        let arm = match self.config.gears.arrangement {
-            Arrangement::Star => self.geometry.base_radius_ring_m,
-            // carrier output: T_c = N (F_sp + F_rp) a cos α cos β_b … = 2 N F r_b,s (1+Z_r/Z_s)/2
-            Arrangement::Planetary => {
-                0.5 * (self.geometry.base_radius_sun_m + self.geometry.base_radius_ring_m) * 2.0
-            }
-        };
-        load_torque_n_m
-            / (self.planet_count() as f64 * halves * arm * self.geometry.base_helix_angle_rad.cos())
+        load_torque_n_m * self.mesh_force_per_torque
     }
+}
+
+/// [`Model::ideal_mesh_force_n`] per unit output torque [N / (N m)].
+fn mesh_force_per_torque(
+    arrangement: Arrangement,
+    geometry: &GearSetGeometry,
+    meshes: usize,
+    planets: usize,
+) -> f64 {
+    let halves = meshes as f64 / (2.0 * planets as f64);
+    let arm = match arrangement {
+        Arrangement::Star => geometry.base_radius_ring_m,
+        Arrangement::Planetary => geometry.base_radius_sun_m + geometry.base_radius_ring_m,
+    };
+    1.0 / (planets as f64 * halves * arm * geometry.base_helix_angle_rad.cos())
 }

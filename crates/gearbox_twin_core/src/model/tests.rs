@@ -44,6 +44,62 @@ fn element_form(model: &Model, exc: &Excitation, q: &[f64], v: &[f64]) -> Vec<f6
                 }
             }
         }
+        // docs/model.md §5a in closed form: the steady centrifugal pin loads turning with the
+        // carrier, −Ω_c² Σ m_p |C_n|² θ_c, and the mesh forces' geometric stiffness, that of a
+        // strut of length a sin α_t along the line of action, F̄ (∓ cos β_b / (a sin α_t)) p pᵀ
+        // on w = u_p − u_c with p ⊥ the line (compressed for the sun, stretched for the ring)
+        let bodies = model.bodies();
+        let carrier = bodies.iter().find(|b| b.kind == BodyKind::Carrier).unwrap();
+        let own_xy = |b: &Body| b.dof_index[0].is_some() && b.dof_index[1].is_some();
+        if let Some(ic) = carrier.dof_index[5] {
+            let k: f64 = (bodies.iter())
+                .filter(|b| matches!(b.kind, BodyKind::Planet(_)) && own_xy(b))
+                .map(|b| b.mass_kg * (b.centre_m[0].powi(2) + b.centre_m[1].powi(2)))
+                .sum();
+            f[ic] -= wc * wc * k * q[ic];
+        }
+        let g = model.geometry();
+        let (alpha, cb, a) = (
+            g.transverse_pressure_angle_rad,
+            g.base_helix_angle_rad.cos(),
+            g.centre_distance_m,
+        );
+        let f_bar = model.ideal_mesh_force_n(exc.load_torque_n_m);
+        let xy = |b: &Body| [0, 1].map(|k| b.dof_index[k].map_or(0.0, |i| q[i]));
+        for m in model.meshes() {
+            let planet = &bodies[1 + m.planet];
+            if !own_xy(planet) {
+                continue;
+            }
+            let central = (bodies.iter())
+                .find(|b| {
+                    b.kind
+                        == match m.kind {
+                            MeshKind::SunPlanet => BodyKind::Sun,
+                            MeshKind::RingPlanet => BodyKind::Ring,
+                        }
+                })
+                .unwrap();
+            let psi = planet.centre_m[1].atan2(planet.centre_m[0]);
+            let (er, et) = ([psi.cos(), psi.sin()], [-psi.sin(), psi.cos()]);
+            let (side, sign) = match m.kind {
+                MeshKind::SunPlanet => (-1.0, -1.0),
+                MeshKind::RingPlanet => (1.0, 1.0),
+            };
+            let p = [0, 1].map(|k| alpha.cos() * er[k] + side * alpha.sin() * et[k]);
+            let (up, uc) = (xy(planet), xy(central));
+            let pw = p[0] * (up[0] - uc[0]) + p[1] * (up[1] - uc[1]);
+            let coef = sign * cb / (a * alpha.sin());
+            for (k, pk) in p.iter().enumerate() {
+                let fk = -f_bar * coef * pw * pk;
+                if let Some(i) = planet.dof_index[k] {
+                    f[i] += fk;
+                }
+                if let Some(i) = central.dof_index[k] {
+                    f[i] -= fk;
+                }
+            }
+        }
     }
     f.iter()
         .zip(model.mass_diagonal())
@@ -191,8 +247,9 @@ fn support_product_equals_the_dense_assembled_matrices() {
 
 /// The assembled support matrix and the windowed mesh rows reproduce the element-by-element
 /// equations of motion to round-off, for the 42-DOF default, its planetary variant (planet
-/// bearings coupling planets and carrier) and for a 3-DOF model (one
-/// planet, torsional) whose state is shorter than a window.
+/// bearings coupling planets and carrier; the pin loads' and the meshes' geometric stiffness
+/// in closed form), the planetary torsional set (planets riding on the carrier) and for a
+/// 3-DOF model (one planet, torsional) whose state is shorter than a window.
 #[test]
 fn assembled_equations_equal_the_element_form() {
     let base = GearboxConfig::embedded_default();
@@ -200,6 +257,9 @@ fn assembled_equations_equal_the_element_form() {
     let mut planetary = base.clone();
     planetary.gears.arrangement = Arrangement::Planetary;
     check(&planetary);
+    let mut riding = planetary.clone();
+    riding.set_path("bodies.dof_set", "torsional").unwrap();
+    check(&riding);
     let mut c = base.clone();
     c.set_path("bodies.dof_set", "torsional").unwrap();
     check(&c);
@@ -253,6 +313,84 @@ fn linear_part_equals_the_difference_of_two_held_right_hand_sides() {
                 model.dof_labels()[i],
                 diff,
                 lin[i]
+            );
+        }
+    }
+}
+
+/// The transverse gap of a mesh as a function of the planet centre's displacement
+/// `w = (w_x, w_y)` relative to the central member's centre, the gears held in rotation:
+/// the exact involute kinematics, `−cos β_b r_Σ [φ + inv α' − inv α]` for the sun mesh
+/// (`r_Σ = r_b,s + r_b,p`) and `−cos β_b r_Δ [φ − (inv α' − inv α)]` for the ring mesh
+/// (`r_Δ = r_b,r − r_b,p`), with `φ` the turn of the centre line and `cos α' = r_Σ / D`
+/// (`r_Δ / D`) the operating pressure angle at the centre distance `D` (docs/model.md §5).
+/// Its gradient at `w = 0` is the mesh row's planet translation part.
+fn exact_transverse_gap(kind: MeshKind, geo: &GearSetGeometry, er: [f64; 3], w: [f64; 2]) -> f64 {
+    let a = geo.centre_distance_m;
+    let et = [-er[1], er[0]];
+    let (px, py) = (a * er[0] + w[0], a * er[1] + w[1]);
+    let d = px.hypot(py);
+    let phi = (px * et[0] + py * et[1]).atan2(px * er[0] + py * er[1]);
+    let inv = |x: f64| x.tan() - x;
+    let cb = geo.base_helix_angle_rad.cos();
+    let (rp, sign) = match kind {
+        MeshKind::SunPlanet => (geo.base_radius_sun_m + geo.base_radius_planet_m, 1.0),
+        MeshKind::RingPlanet => (geo.base_radius_ring_m - geo.base_radius_planet_m, -1.0),
+    };
+    let involute = inv((rp / d).acos()) - inv((rp / a).acos());
+    -cb * rp * (phi + sign * involute)
+}
+
+/// The mesh forces' geometric stiffness (docs/model.md §5a) is the Hessian of the exact
+/// involute gap (the standard involute relations, e.g. Litvin & Fuentes 2004, Gear Geometry and Applied
+/// Theory, 2nd ed.: the operating
+/// pressure angle `cos α' = r_b,Σ / D` at centre distance `D`, and the turn `φ` of the centre
+/// line): central differences of [`exact_transverse_gap`] reproduce the closed form
+/// [`build::mesh_gap_hessian`] (a strut of length `a sin α_t` along the line of action) to
+/// 1e-6, and its gradient is the mesh row's planet-translation part, for the sun and the
+/// ring mesh of every planet.
+#[test]
+fn the_mesh_geometric_stiffness_is_the_hessian_of_the_exact_involute_gap() {
+    let mut c = GearboxConfig::embedded_default();
+    c.gears.arrangement = Arrangement::Planetary;
+    let model = Model::from_config(&c).unwrap();
+    let geo = model.geometry();
+    let h = 1e-4 * geo.centre_distance_m;
+    for m in model.meshes() {
+        let centre = model.bodies()[1 + m.planet].centre_m;
+        let r = centre[0].hypot(centre[1]);
+        let er = [centre[0] / r, centre[1] / r, 0.0];
+        let gap = |wx: f64, wy: f64| exact_transverse_gap(m.kind, geo, er, [wx, wy]);
+        let g0 = gap(0.0, 0.0);
+        let grad = [
+            (gap(h, 0.0) - gap(-h, 0.0)) / (2.0 * h),
+            (gap(0.0, h) - gap(0.0, -h)) / (2.0 * h),
+        ];
+        for k in 0..2 {
+            assert!(
+                (grad[k] + m.normal[k]).abs() < 1e-7,
+                "{}: {grad:?} vs −{:?}",
+                m.name,
+                m.normal
+            );
+        }
+        let numeric = [
+            [
+                (gap(h, 0.0) - 2.0 * g0 + gap(-h, 0.0)) / (h * h),
+                (gap(h, h) - gap(h, -h) - gap(-h, h) + gap(-h, -h)) / (4.0 * h * h),
+            ],
+            [
+                (gap(h, h) - gap(h, -h) - gap(-h, h) + gap(-h, -h)) / (4.0 * h * h),
+                (gap(0.0, h) - 2.0 * g0 + gap(0.0, -h)) / (h * h),
+            ],
+        ];
+        let closed = build::mesh_gap_hessian(m, geo, [er[0], er[1]]);
+        let scale = closed.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
+        for (a, b) in numeric.iter().flatten().zip(closed.iter().flatten()) {
+            assert!(
+                (a - b).abs() < 1e-6 * scale,
+                "{}: {numeric:?} vs {closed:?}",
+                m.name
             );
         }
     }

@@ -1,0 +1,275 @@
+//! The planetary arrangement made correct (issue 14): torque and power balance at speed in
+//! both arrangements and every DOF set, the torsional DOF set carrying the load, and a static
+//! start on the loaded flank. Each test names its reference.
+
+use gearbox_twin::model::MeshKind;
+use gearbox_twin::outputs::SummarySink;
+use gearbox_twin::simulation::SampleView;
+use gearbox_twin::{GearboxConfig, Model, Simulation};
+
+mod common;
+use common::set;
+
+/// The ideal gear set in `arrangement` with the DOF set `dofs` at `rpm`: no transmission
+/// error, constant mesh stiffness, no unbalance (a steady state without vibration).
+fn ideal(arrangement: &str, dofs: &str, rpm: f64) -> GearboxConfig {
+    let mut c = GearboxConfig::embedded_default();
+    set(&mut c, "gears.arrangement", arrangement);
+    set(&mut c, "bodies.dof_set", dofs);
+    set(&mut c, "operating.input_speed_rpm", &rpm.to_string());
+    for m in ["sun_planet", "ring_planet"] {
+        set(&mut c, &format!("meshes.{m}.transmission_error"), "[]");
+        set(&mut c, &format!("meshes.{m}.stiffness_harmonics"), "[]");
+    }
+    set(&mut c, "unbalance.sun.multiple_of_permissible", "0");
+    set(&mut c, "unbalance.ring.multiple_of_permissible", "0");
+    for i in 0..5 {
+        set(
+            &mut c,
+            &format!("unbalance.planets.{i}.multiple_of_permissible"),
+            "0",
+        );
+    }
+    c
+}
+
+/// Mean force of the sun and of the ring meshes over `dur_s` after `settle_s` [N].
+fn mean_mesh_forces(cfg: &GearboxConfig, settle_s: f64, dur_s: f64) -> (f64, f64, Model) {
+    let model = Model::from_config(cfg).unwrap();
+    let mut sim = Simulation::new(model.clone());
+    let fs = sim.sample_rate_hz();
+    sim.advance((settle_s * fs).round() as usize, &mut |_: &SampleView<
+        '_,
+    >| {})
+        .unwrap();
+    let mut sink = SummarySink::new(sim.model());
+    sim.advance((dur_s * fs).round() as usize, &mut sink)
+        .unwrap();
+    sink.finish();
+    let mean = |kind: MeshKind| {
+        let f: Vec<f64> = (model.meshes().iter().zip(&sink.mesh))
+            .filter(|(m, _)| m.kind == kind)
+            .map(|(_, s)| s.mean_n)
+            .collect();
+        f.iter().sum::<f64>() / f.len() as f64
+    };
+    (mean(MeshKind::SunPlanet), mean(MeshKind::RingPlanet), model)
+}
+
+/// Torque balance of the gear set: the output torque is carried by `N · halves` meshes on the
+/// arm `r_b,ring` (star, ring output) or `r_b,sun + r_b,ring` (planetary, carrier output:
+/// each planet carries the sun and the ring force at the centre distance, `2 a cos α_t`), and
+/// the sun's torque times its speed equals the output power (Willis:
+/// `ω_s / ω_out = r_b,ring / r_b,sun` or `(r_b,sun + r_b,ring) / r_b,sun`), so with equal
+/// sun and ring mesh forces both balances say `F = T / (N · halves · arm · cos β_b)`
+/// (`Model::ideal_mesh_force_n`). In the steady state of an ideal gear set without
+/// vibration the mean sun and ring mesh forces must equal it: to 0.1 % at 0, 4500 and
+/// 9000 rpm, both arrangements, the full, planar and torsional DOF sets. The rotating
+/// carrier frame of the planetary arrangement must not change it: its centripetal force on
+/// the planets following the carrier's rigid rotation is balanced by the steady centrifugal
+/// pin loads turning with the carrier (docs/model.md §5). Before this was modelled the
+/// planetary error grew as `m_p Ω_c²` (3.0 % at 9000 rpm), and the torsional planetary set
+/// carried 0.2 N.
+#[test]
+fn torque_and_power_balance_hold_at_speed_in_both_arrangements_and_every_dof_set() {
+    let mut worst: f64 = 0.0;
+    let mut report = Vec::new();
+    for arrangement in ["star", "planetary"] {
+        for dofs in ["full", "planar", "torsional"] {
+            for rpm in [0.0, 4500.0, 9000.0] {
+                let cfg = ideal(arrangement, dofs, rpm);
+                let (sun, ring, model) = mean_mesh_forces(&cfg, 0.3, 0.02);
+                let ideal_f = model.ideal_mesh_force_n(cfg.operating.load_torque_n_m);
+                let (es, er) = (sun / ideal_f - 1.0, ring / ideal_f - 1.0);
+                report.push(format!(
+                    "{arrangement} {dofs} {rpm} rpm: sun {:+.4} %, ring {:+.4} %",
+                    100.0 * es,
+                    100.0 * er
+                ));
+                worst = worst.max(es.abs()).max(er.abs());
+            }
+        }
+    }
+    let report = report.join("\n");
+    println!("{report}");
+    assert!(worst < 1e-3, "balance error {worst:.2e}:\n{report}");
+}
+
+/// A planetary run starts in its steady state: the static equilibrium (docs/model.md §7)
+/// puts every mesh on the flank the load presses (the drive flank for a resisting load on the
+/// carrier, whose output sign is negative) and includes the carrier-frame terms, so the mean
+/// mesh force over the first millisecond after the start is the torque-balance force
+/// (`Model::ideal_mesh_force_n`) to 0.5 %. A start on the wrong flank began at 0 N and took
+/// about 0.2 s to settle.
+#[test]
+fn a_planetary_run_starts_from_its_steady_state() {
+    for dofs in ["full", "torsional"] {
+        let cfg = ideal("planetary", dofs, 9000.0);
+        let (sun, ring, model) = mean_mesh_forces(&cfg, 0.0, 0.001);
+        let ideal_f = model.ideal_mesh_force_n(cfg.operating.load_torque_n_m);
+        for (what, f) in [("sun", sun), ("ring", ring)] {
+            assert!(
+                (f / ideal_f - 1.0).abs() < 5e-3,
+                "{dofs}: {what} mean {f:.1} N in the first ms vs {ideal_f:.1} N"
+            );
+        }
+    }
+}
+
+/// The torsional DOF set of the planetary arrangement is the purely torsional model: the
+/// limit of Lin & Parker's (1999, J. Vib. Acoust. 121:316) rotational–translational model with
+/// rigid planet bearings, where the planets' translations relative to the carrier vanish, so
+/// each planet moves with its pin, its mass adds `m_p a²` to the carrier's inertia and its
+/// meshes see the carrier's rotation at the centre distance. The model has one DOF per member
+/// (sun, N planets, carrier; the ring is held), the carrier's inertia is `I_c + N m_p a²`, and
+/// no planet bearing is left.
+#[test]
+fn the_torsional_planetary_set_carries_the_planets_on_the_carrier() {
+    let cfg = ideal("planetary", "torsional", 9000.0);
+    let model = Model::from_config(&cfg).unwrap();
+    assert_eq!(model.dof_count(), 1 + 5 + 1, "{:?}", model.dof_labels());
+    let ic = model
+        .dof_labels()
+        .iter()
+        .position(|l| l == "carrier.rz")
+        .unwrap();
+    let a = model.geometry().centre_distance_m;
+    let expect = cfg.bodies.carrier.polar_inertia_kg_m2 + 5.0 * cfg.bodies.planet.mass_kg * a * a;
+    let got = model.mass_diagonal()[ic];
+    assert!((got / expect - 1.0).abs() < 1e-12, "{got} vs {expect}");
+    // no bearing rows remain: the planets' pins are rigid in the torsional model
+    assert!(
+        model.supports().iter().all(|s| !s.name.contains("bearing")),
+        "{:?}",
+        model.support_names()
+    );
+}
+
+/// Unevenly spaced planets riding on a carrier that also translates would couple the
+/// carrier's translations and rotation through their masses (a mass matrix that is not
+/// diagonal): refused with the field named.
+#[test]
+fn riding_planets_on_a_translating_carrier_must_be_balanced() {
+    let mut cfg = ideal("planetary", "full", 9000.0);
+    set(&mut cfg, "bodies.planet.dofs", "[rz]");
+    set(&mut cfg, "bodies.carrier.dofs", r#"[x, "y", rz]"#);
+    set(&mut cfg, "bodies.sun.dofs", "[rz]");
+    set(&mut cfg, "bodies.ring.dofs", r#"[x, "y"]"#);
+    if let Err(e) = Model::from_config(&cfg) {
+        panic!("evenly spaced planets ride: {e}");
+    }
+    set(
+        &mut cfg,
+        "gears.planet_angles_deg",
+        "[18.0, 90.0, 162.0, 234.0, 299.6470588235294]",
+    );
+    let e = Model::from_config(&cfg).unwrap_err().to_string();
+    assert!(e.contains("gears.planet_angles_deg"), "{e}");
+}
+
+/// Energy of the undamped motion about the steady state (`Model::operating_stiffness_matrix`):
+/// `E = ½ q̇ᵀ M q̇ + ½ (q − q_s)ᵀ K (q − q_s)` with the static equilibrium `q_s` at the same speed
+/// and load.
+fn operating_energy(
+    model: &Model,
+    k: &nalgebra::DMatrix<f64>,
+    qs: &[f64],
+    q: &[f64],
+    v: &[f64],
+) -> f64 {
+    let m = model.mass_matrix();
+    let n = model.dof_count();
+    let dq = nalgebra::DVector::from_iterator(n, (0..n).map(|i| q[i] - qs[i]));
+    let v = nalgebra::DVector::from_column_slice(&v[..n]);
+    0.5 * v.dot(&(&m * &v)) + 0.5 * dq.dot(&(k * &dq))
+}
+
+/// Energy conservation (a conservation law of the undamped model): with damping and
+/// excitation off and constant mesh stiffness, the equations about the steady state are
+/// `M q̈ + G q̇ + K (q − q_s) = 0` with `K` symmetric (supports, meshes, and in the planetary
+/// arrangement the centripetal, pin-load and mesh geometric stiffness of docs/model.md §5a)
+/// and `G` skew (gyroscopic and Coriolis terms do no work), so the energy is a constant of
+/// the motion. Kicked off the steady state at 9000 rpm and integrated for 1 s, the drift of
+/// the energy must be that of a fourth-order integrator: below 1e-5 of the kick's energy at
+/// 4 steps per sample, and shrinking by at least 2⁴ ·0.7 from 4 to 8 steps per sample. A
+/// non-conservative term (an unbalanced frame torque, a missing or asymmetric stiffness) would
+/// make it grow with the time, not with the step.
+#[test]
+fn undamped_motion_conserves_energy_in_both_arrangements() {
+    for arrangement in ["star", "planetary"] {
+        let mut drift = Vec::new();
+        for substeps in [4, 8] {
+            let mut cfg = ideal(arrangement, "full", 9000.0);
+            for s in [
+                "sun",
+                "ring",
+                "carrier",
+                "planet_bearing_left",
+                "planet_bearing_right",
+            ] {
+                set(&mut cfg, &format!("supports.{s}.damping_ratio"), "0");
+            }
+            set(&mut cfg, "supports.input_shaft_damping_ratio", "0");
+            set(&mut cfg, "meshes.sun_planet.damping_ratio", "0");
+            set(&mut cfg, "meshes.ring_planet.damping_ratio", "0");
+            set(&mut cfg, "solver.substeps", &substeps.to_string());
+            let model = Model::from_config(&cfg).unwrap();
+            let (load, w) = (
+                cfg.operating.load_torque_n_m,
+                9000.0 * std::f64::consts::PI / 30.0,
+            );
+            let k = model.operating_stiffness_matrix(load, w);
+            let qs: Vec<f64> = model
+                .static_equilibrium(load, w)
+                .unwrap()
+                .iter()
+                .copied()
+                .collect();
+            let n = model.dof_count();
+            let v0: Vec<f64> = (0..n)
+                .map(|i| 1e-3 * ((i * 7919 % 13) as f64 / 6.0 - 1.0))
+                .collect();
+            let mut sim = Simulation::new(model.clone());
+            sim.set_state(&qs, &v0);
+            let e0 = operating_energy(&model, &k, &qs, &qs, &v0);
+            assert!(e0 > 1e-7, "no motion: {e0}");
+            let (mut lo, mut hi) = (e0, e0);
+            let mut lost_contact = false;
+            for _ in 0..100 {
+                sim.advance(512, &mut |s: &SampleView<'_>| {
+                    lost_contact |= s.mesh_force_n.iter().any(|f| *f <= 0.0);
+                })
+                .unwrap();
+                let e = operating_energy(
+                    &model,
+                    &k,
+                    &qs,
+                    sim.view().displacement,
+                    sim.view().velocity,
+                );
+                lo = lo.min(e);
+                hi = hi.max(e);
+            }
+            assert!(
+                !lost_contact,
+                "{arrangement}: a mesh lost contact (the energy is not quadratic)"
+            );
+            println!(
+                "{arrangement}, {substeps} steps per sample: energy drift {:.3e} of {e0:.3e} J",
+                hi - lo
+            );
+            drift.push((hi - lo) / e0);
+        }
+        assert!(
+            drift[0] < 1e-5,
+            "{arrangement}: drift {:.2e} at 4 steps per sample",
+            drift[0]
+        );
+        assert!(
+            drift[1] < drift[0] / (16.0 * 0.7),
+            "{arrangement}: drift {:.2e} → {:.2e} from 4 to 8 steps per sample",
+            drift[0],
+            drift[1]
+        );
+    }
+}
