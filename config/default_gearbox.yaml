@@ -41,8 +41,9 @@ supports:
   sun:                         # floating sun on its spline (paper Section 2): soft support
     stiffness: [2.0e7, 2.0e7, 1.0e7, 1.0e5, 1.0e5, 0.0]
     damping_ratio: 0.05
-  ring:                        # semi-floating ring (paper Section 2); rz is not used: the ring
-    stiffness: [1.0e8, 1.0e8, 1.0e8, 5.0e6, 5.0e6, 0.0]   # turns (star) or is held (planetary)
+  ring:                        # semi-floating ring (paper Section 2); rz: 0 in star (the ring
+    stiffness: [1.0e8, 1.0e8, 1.0e8, 5.0e6, 5.0e6, 0.0]   # turns); in planetary its torsional
+                               # stiffness to the housing [N m/rad], 0 = held rigidly
     damping_ratio: 0.05
   carrier:                     # planetary arrangement only
     stiffness: [5.0e8, 5.0e8, 5.0e8, 1.0e7, 1.0e7, 0.0]

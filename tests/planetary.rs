@@ -273,3 +273,64 @@ fn undamped_motion_conserves_energy_in_both_arrangements() {
         );
     }
 }
+
+/// A ring on a torsional support (`supports.ring.stiffness` rz, planetary): the ring turns on
+/// it and reacts its share of the torque. The moment balance of the whole gear set gives
+/// `T_sun + T_ring = T_carrier` with the sun and ring forces at their base radii and equal
+/// (each planet's moment balance), so the ring carries `T r_b,ring / (r_b,sun + r_b,ring)`
+/// (7062 N m of the default 9840 N m) and winds up by that over its stiffness; the mesh forces
+/// keep torque balance. Checked on the steady state of the dynamics (0.3 s from the static
+/// start) to 0.1 %, and a star config with a ring rz support is refused.
+#[test]
+fn a_ring_on_a_torsional_support_reacts_its_share_of_the_torque() {
+    let k_rz = 2.0e7;
+    let mut cfg = ideal("planetary", "full", 4500.0);
+    set(
+        &mut cfg,
+        "supports.ring.stiffness",
+        &format!("[1.0e8, 1.0e8, 1.0e8, 5.0e6, 5.0e6, {k_rz}]"),
+    );
+    let model = Model::from_config(&cfg).unwrap();
+    let ring_rz = model
+        .dof_labels()
+        .iter()
+        .position(|l| l == "ring.rz")
+        .expect("ring.rz is a DOF");
+    let mut sim = Simulation::new(model.clone());
+    sim.advance(
+        (0.3 * sim.sample_rate_hz()) as usize,
+        &mut |_: &SampleView<'_>| {},
+    )
+    .unwrap();
+    let g = model.geometry();
+    let t = cfg.operating.load_torque_n_m;
+    let share = t * g.base_radius_ring_m / (g.base_radius_sun_m + g.base_radius_ring_m);
+    let reaction = k_rz * sim.view().displacement[ring_rz].abs();
+    assert!(
+        (reaction / share - 1.0).abs() < 1e-3,
+        "ring reaction {reaction:.1} N m vs {share:.1} N m"
+    );
+    let (sun, ring, _) = mean_mesh_forces(&cfg, 0.3, 0.02);
+    let ideal_f = model.ideal_mesh_force_n(t);
+    for f in [sun, ring] {
+        assert!((f / ideal_f - 1.0).abs() < 1e-3, "{f} vs {ideal_f}");
+    }
+    // holding the ring rigidly or on a spring changes the DOFs (a structural change, refused
+    // at run time with the field named); a new spring stiffness does not
+    let held = ideal("planetary", "full", 4500.0);
+    assert_eq!(
+        held.structural_difference(&cfg).as_deref(),
+        Some("supports.ring.stiffness.5")
+    );
+    let mut stiffer = cfg.clone();
+    set(&mut stiffer, "supports.ring.stiffness.5", "3.0e7");
+    assert_eq!(cfg.structural_difference(&stiffer), None);
+    let mut star = ideal("star", "full", 4500.0);
+    set(
+        &mut star,
+        "supports.ring.stiffness",
+        &format!("[1.0e8, 1.0e8, 1.0e8, 5.0e6, 5.0e6, {k_rz}]"),
+    );
+    let e = Model::from_config(&star).unwrap_err().to_string();
+    assert!(e.contains("supports.ring.stiffness.5"), "{e}");
+}

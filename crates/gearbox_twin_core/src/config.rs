@@ -260,8 +260,10 @@ pub struct SupportsConfig {
     /// Sun to housing (floating sun: soft spline support). The sun's rz entry is ignored:
     /// the input shaft holds the sun in rotation.
     pub sun: SupportConfig,
-    /// Ring to housing (its rz entry is ignored: the ring turns in `star` and is held in
-    /// `planetary`).
+    /// Ring to housing. Its rz entry is the ring's torsional stiffness to the housing in
+    /// `planetary` [N m/rad]: 0 holds the ring rigidly (its rotation is then not a DOF), a
+    /// positive value lets it turn on that spring (the torque arm of a wind-turbine gearbox).
+    /// In `star` the ring is the output and turns: its rz entry must be 0.
     pub ring: SupportConfig,
     /// Carrier to housing (`planetary` only; the star carrier is rigidly fixed).
     pub carrier: SupportConfig,
@@ -574,11 +576,20 @@ impl GearboxConfig {
             }
         }
         // compare by path: a list that changed length (e.g. `faults`) shifts the leaves after it
-        let other: std::collections::HashMap<&str, &path::Value> =
+        let leaves: std::collections::HashMap<&str, &path::Value> =
             b.iter().map(|(p, v)| (p.as_str(), v)).collect();
         a.iter()
-            .find(|(pa, va)| Self::is_structural(pa) && other.get(pa.as_str()) != Some(&va))
+            .find(|(pa, va)| Self::is_structural(pa) && leaves.get(pa.as_str()) != Some(&va))
             .map(|(pa, _)| pa.clone())
+            .or_else(|| {
+                // a planetary ring held rigidly (rz 0) has no rotation DOF; on a torsional
+                // support it has one
+                let held = |c: &GearboxConfig| {
+                    c.gears.arrangement == crate::geometry::Arrangement::Planetary
+                        && c.supports.ring.stiffness[5] == 0.0
+                };
+                (held(self) != held(other)).then(|| "supports.ring.stiffness.5".to_string())
+            })
     }
 }
 

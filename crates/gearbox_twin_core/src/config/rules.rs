@@ -5,6 +5,7 @@
 
 use super::docs::Bound;
 use super::{ConfigError, GearType, GearboxConfig, Harmonic, ValidConfig};
+use crate::geometry::Arrangement;
 
 impl GearboxConfig {
     /// Checks every rule; the first broken one is returned. [`GearboxConfig::validated`]
@@ -169,6 +170,14 @@ fn supports(c: &GearboxConfig) -> Result<(), ConfigError> {
             &format!("supports.{name}.axial_position_m"),
             sup.axial_position_m,
         )?;
+    }
+    if c.gears.arrangement == Arrangement::Star && s.ring.stiffness[5] != 0.0 {
+        return Err(ConfigError::invalid(
+            "supports.ring.stiffness.5",
+            s.ring.stiffness[5],
+            "must be 0 in the star arrangement: the ring is the output and turns (a torsional \
+             support of the ring exists in `planetary`, where it is held)",
+        ));
     }
     positive(
         "supports.input_shaft_torsional_stiffness_n_m_rad",

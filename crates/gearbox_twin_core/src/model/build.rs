@@ -180,8 +180,9 @@ fn assign_dofs(
             BodyKind::Carrier => &bc.carrier.dofs,
         };
         let mut active = cfg_dofs.clone().unwrap_or_else(|| global_dofs.clone());
-        // the held member of a planetary arrangement (the ring) does not turn
-        if !star && b.kind == BodyKind::Ring {
+        // the held member of a planetary arrangement (the ring) turns only on a torsional
+        // support (`supports.ring.stiffness` rz > 0)
+        if !star && b.kind == BodyKind::Ring && config.supports.ring.stiffness[5] == 0.0 {
             active.retain(|d| *d != Dof::Rz);
         }
         for d in Dof::ALL {
@@ -592,9 +593,10 @@ struct SupportList<'a> {
 impl SupportList<'_> {
     /// Adds support `name` of body `bi` (to the housing, or to body `other`) with the spring
     /// and damper rows of `sc` along the unit axes `frame` of its x, y, z (and the tilts about
-    /// x, y). A support never has an `rz` row: the input shaft holds the sun in rotation, the
-    /// ring turns (star) or is held (planetary: not a DOF), and the planets spin on their
-    /// bearings.
+    /// x, y), and with `torsional` its rz row. Only the ring of a planetary arrangement has a
+    /// torsional support (`supports.ring.stiffness` rz, when it is not held rigidly): the
+    /// input shaft holds the sun in rotation, the ring turns in star, the carrier is the
+    /// planetary output and the planets spin on their bearings.
     fn add(
         &mut self,
         name: String,
@@ -602,6 +604,7 @@ impl SupportList<'_> {
         other: Option<usize>,
         sc: &SupportConfig,
         frame: [[f64; 3]; 3],
+        torsional: bool,
     ) {
         const LABELS: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
         let b = &self.rows.bodies[bi];
@@ -613,7 +616,7 @@ impl SupportList<'_> {
         let first = self.support_rows.len();
         let mut row_labels = Vec::new();
         for k in 0..6 {
-            if k == 5 {
+            if k == 5 && !torsional {
                 continue;
             }
             let kk = sc.stiffness[k];
@@ -671,12 +674,26 @@ fn build_supports(config: &GearboxConfig, rows: &RowWriter<'_>) -> (Vec<Support>
     };
     let global = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     let s = &config.supports;
-    list.add("sun_support".into(), sun_i, None, &s.sun, global);
-    // the ring's rz is never a support row: in star it turns (output), in planetary it
-    // is held (not a DOF)
-    list.add("ring_support".into(), ring_i, None, &s.ring, global);
+    list.add("sun_support".into(), sun_i, None, &s.sun, global, false);
+    // the ring's rz row: in star it turns (the output; the rule keeps the entry 0), in
+    // planetary it is its torsional support (a DOF only when that is finite)
+    list.add(
+        "ring_support".into(),
+        ring_i,
+        None,
+        &s.ring,
+        global,
+        carrier_i.is_some(),
+    );
     if let Some(ci) = carrier_i {
-        list.add("carrier_support".into(), ci, None, &s.carrier, global);
+        list.add(
+            "carrier_support".into(),
+            ci,
+            None,
+            &s.carrier,
+            global,
+            false,
+        );
     }
     for (pi, ang) in g.planet_angles_deg.iter().enumerate() {
         let psi = ang.to_radians();
@@ -695,6 +712,7 @@ fn build_supports(config: &GearboxConfig, rows: &RowWriter<'_>) -> (Vec<Support>
                 carrier_i,
                 sc,
                 local,
+                false,
             );
         }
     }
