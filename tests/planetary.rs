@@ -334,3 +334,82 @@ fn a_ring_on_a_torsional_support_reacts_its_share_of_the_torque() {
     let e = Model::from_config(&star).unwrap_err().to_string();
     assert!(e.contains("supports.ring.stiffness.5"), "{e}");
 }
+
+/// Bearing and support forces (`Model::support_forces`, the loads in `run`'s summary and time
+/// series) are the forces that act in the dynamics: Newton's second law for each planet
+/// (star arrangement, where the frame does not turn), `m_p ü = Σ_meshes F n − Σ_bearings f e`
+/// with `n` each mesh's line of action (force on the planet) and `e` each bearing row's axis
+/// in the planet's radial, tangential and axial directions, holds to 1e-9 of the largest force
+/// at every sample of a transient (kicked off the steady state).
+#[test]
+fn bearing_and_mesh_forces_balance_each_planets_inertia() {
+    let cfg = ideal("star", "full", 9000.0);
+    let model = Model::from_config(&cfg).unwrap();
+    let names = model.support_force_names();
+    assert!(
+        names.contains(&"planet1_bearing_left_radial_n".to_string()),
+        "{names:?}"
+    );
+    let n = model.dof_count();
+    let mut sim = Simulation::new(model.clone());
+    let q0 = sim.view().displacement.to_vec();
+    let v0: Vec<f64> = (0..n).map(|i| 0.02 * ((i * 31 % 7) as f64 - 3.0)).collect();
+    sim.set_state(&q0, &v0);
+    let mut forces = vec![0.0; model.support_rows().len()];
+    let mut worst: f64 = 0.0;
+    let mut checked = 0;
+    sim.advance(200, &mut |s: &SampleView<'_>| {
+        model.support_forces(s.displacement, s.velocity, &mut forces);
+        let scale = s.mesh_force_n.iter().fold(1.0f64, |a, f| a.max(f.abs()));
+        for (p, body) in model
+            .bodies()
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.name.starts_with("planet"))
+        {
+            let psi = body.centre_m[1].atan2(body.centre_m[0]);
+            let axes = [
+                [psi.cos(), psi.sin(), 0.0],
+                [-psi.sin(), psi.cos(), 0.0],
+                [0.0, 0.0, 1.0],
+            ];
+            let mut sum = [0.0; 3];
+            for (m, f) in model.meshes().iter().zip(s.mesh_force_n) {
+                if 1 + m.planet == p {
+                    for (acc, n) in sum.iter_mut().zip(m.normal) {
+                        *acc += f * n;
+                    }
+                }
+            }
+            for sup in model
+                .supports()
+                .iter()
+                .filter(|x| x.name.starts_with(&format!("{}_bearing_", body.name)))
+            {
+                for (r, label) in sup.row_labels.iter().enumerate() {
+                    let axis = match *label {
+                        "x" => axes[0],
+                        "y" => axes[1],
+                        "z" => axes[2],
+                        _ => continue,
+                    };
+                    for (acc, e) in sum.iter_mut().zip(axis) {
+                        *acc -= forces[sup.first_row + r] * e;
+                    }
+                }
+            }
+            for (k, total) in sum.iter().enumerate() {
+                let i = body.dof_index[k].unwrap();
+                let inertia = body.mass_kg * s.acceleration[i];
+                worst = worst.max((inertia - total).abs() / scale);
+            }
+            checked += 1;
+        }
+    })
+    .unwrap();
+    assert_eq!(checked, 200 * 5);
+    assert!(
+        worst < 1e-9,
+        "Newton's law off by {worst:.2e} of the largest force"
+    );
+}

@@ -277,8 +277,31 @@ pub struct SummarySink {
     pub windows: Vec<LoadSharingWindow>,
     /// Per-mesh statistics.
     pub mesh: Vec<MeshStats>,
+    /// Names of the support forces ([`Model::support_force_names`]).
+    pub support_names: Vec<String>,
+    /// Per-support-row force statistics, in the order of `support_names`.
+    pub support: Vec<ForceStats>,
     /// Samples seen.
     pub samples: u64,
+    /// The model's support rows (for the support forces of each sample).
+    support_rows: Vec<crate::model::SupportRow>,
+}
+
+/// Running statistics of one force [N or N m].
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct ForceStats {
+    /// Mean.
+    pub mean: f64,
+    /// RMS.
+    pub rms: f64,
+    /// Largest magnitude.
+    pub peak_abs: f64,
+    #[serde(skip)]
+    sum: f64,
+    #[serde(skip)]
+    sum2: f64,
+    #[serde(skip)]
+    n: u64,
 }
 
 /// Running statistics of one mesh.
@@ -322,13 +345,21 @@ impl SummarySink {
                 };
                 model.meshes().len()
             ],
+            support_names: model.support_force_names(),
+            support: vec![ForceStats::default(); model.support_rows().len()],
             samples: 0,
+            support_rows: model.support_rows().to_vec(),
         }
     }
 
     /// Finalizes the statistics; a run shorter than one load-sharing window reports its
     /// one partial window.
     pub fn finish(&mut self) {
+        for f in &mut self.support {
+            let n = f.n.max(1) as f64;
+            f.mean = f.sum / n;
+            f.rms = (f.sum2 / n).sqrt();
+        }
         if self.windows.is_empty()
             && let Some(w) = self.load_sharing.flush()
         {
@@ -366,6 +397,13 @@ impl OutputSink for SummarySink {
         }
         if let Some(w) = self.load_sharing.push(s) {
             self.windows.push(w);
+        }
+        for (st, r) in self.support.iter_mut().zip(&self.support_rows) {
+            let f = r.force(s.displacement, s.velocity);
+            st.sum += f;
+            st.sum2 += f * f;
+            st.peak_abs = st.peak_abs.max(f.abs());
+            st.n += 1;
         }
     }
 }

@@ -553,6 +553,16 @@ pub struct SupportRow {
     pub damping: f64,
 }
 
+impl SupportRow {
+    /// The force (or moment) the row carries at the state `(q, v)`, `k r·q + c r·q̇` along its
+    /// axis [N, N m]: the load the body puts on its support.
+    #[inline]
+    pub fn force(&self, q: &[f64], v: &[f64]) -> f64 {
+        let (d, dv) = self.row.dot2(q, v);
+        self.stiffness * d + self.damping * dv
+    }
+}
+
 /// A support (bearing, mount or shaft) with its rows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Support {

@@ -15,7 +15,7 @@ use serde_json::json;
 
 use gearbox_twin::analysis::spectrum::{AveragedSpectrum, Spectrum};
 use gearbox_twin::geometry::CharacteristicFrequencies;
-use gearbox_twin::model::{Half, MeshKind};
+use gearbox_twin::model::{Half, MeshKind, SupportRow};
 use gearbox_twin::outputs::SummarySink;
 use gearbox_twin::recording::NodeRecorder;
 use gearbox_twin::recording::bag::{BagInfo, BagOptions};
@@ -133,6 +133,8 @@ struct RunSink<W: Write> {
     every: usize,
     skip: u64,
     line: String,
+    /// The support rows, for the support forces of the CSV.
+    support_rows: Vec<SupportRow>,
     /// The first [`PLOT_WINDOW_S`] after the settle of planet 1's sun–planet and ring–planet
     /// forces (the time plot) and their spectra, averaged as the samples come: what is kept
     /// does not grow with the duration.
@@ -163,7 +165,7 @@ impl<W: Write> OutputSink for RunSink<W> {
             self.rp1_spectrum.push(rp1);
         }
         if (s.index as usize).is_multiple_of(self.every) && self.err.is_none() {
-            format_csv_line(&mut self.line, s);
+            format_csv_line(&mut self.line, s, &self.support_rows);
             if let Err(e) = self.csv.write_all(self.line.as_bytes()) {
                 self.err = Some(e);
             }
@@ -172,8 +174,8 @@ impl<W: Write> OutputSink for RunSink<W> {
 }
 
 /// One `timeseries.csv` line of sample `s` into `l` (cleared first): time, inputs, mesh
-/// forces, contact states (0/1), vibration channels.
-fn format_csv_line(l: &mut String, s: &SampleView<'_>) {
+/// forces, contact states (0/1), vibration channels, support forces (of `rows`).
+fn format_csv_line(l: &mut String, s: &SampleView<'_>, rows: &[SupportRow]) {
     use std::fmt::Write as _;
     l.clear();
     // formatting into a String cannot fail
@@ -191,11 +193,16 @@ fn format_csv_line(l: &mut String, s: &SampleView<'_>) {
     for a in s.vibration {
         let _ = write!(l, ",{a:.6}");
     }
+    // support loads to the mN (N m·10⁻³): kN-sized, so 1e-6 of their size
+    for r in rows {
+        let _ = write!(l, ",{:.3}", r.force(s.displacement, s.velocity));
+    }
     l.push('\n');
 }
 
-/// The header of `timeseries.csv`: time, inputs, `<mesh>_force_n`, `<mesh>_contact`, then the
-/// vibration channels with their unit (`_m_s2`; none for unit `1`).
+/// The header of `timeseries.csv`: time, inputs, `<mesh>_force_n`, `<mesh>_contact`, the
+/// vibration channels with their unit (`_m_s2`; none for unit `1`), then the support forces
+/// (`Model::support_force_names`: `<support>_<axis>_n` or `_n_m`, the load on the support).
 fn csv_header(model: &Model) -> Vec<String> {
     let mut header = vec![
         "time_s".to_string(),
@@ -216,6 +223,7 @@ fn csv_header(model: &Model) -> Vec<String> {
                 other => format!("{c}_{other}"),
             }),
     );
+    header.extend(model.support_force_names());
     header
 }
 
@@ -382,6 +390,7 @@ fn set_up(
         every: req.every,
         skip,
         line: String::with_capacity(1024),
+        support_rows: sim.model().support_rows().to_vec(),
         shown: PlotWindow::new((PLOT_WINDOW_S * fs_hz) as usize),
         sp1_spectrum: AveragedSpectrum::new(fs_hz, segment, recorded),
         rp1_spectrum: AveragedSpectrum::new(fs_hz, segment, recorded),
@@ -568,6 +577,9 @@ fn summary_json<W: Write>(req: &RunRequest<'_>, r: &Finished<'_, W>) -> serde_js
         "mesh_force_mean_n": by_mesh(mesh_names, mesh, |m| m.mean_n),
         "mesh_force_rms_n": by_mesh(mesh_names, mesh, |m| m.rms_n),
         "mesh_force_peak_n": by_mesh(mesh_names, mesh, |m| m.peak_n),
+        "support_force_mean": by_mesh(&r.sink.summary.support_names, &r.sink.summary.support, |f| f.mean),
+        "support_force_rms": by_mesh(&r.sink.summary.support_names, &r.sink.summary.support, |f| f.rms),
+        "support_force_peak_abs": by_mesh(&r.sink.summary.support_names, &r.sink.summary.support, |f| f.peak_abs),
         "final_energies": r.sim.energies(),
         "real_time_factor": duration / wall,
         "wall_s": wall,
@@ -692,8 +704,11 @@ mod tests {
         assert!(header.iter().any(|h| h.ends_with("_m_s2")), "{header:?}");
         let mut sim = Simulation::new(model);
         let mut line = String::new();
-        sim.advance(1, &mut |s: &SampleView<'_>| format_csv_line(&mut line, s))
-            .unwrap();
+        let rows = sim.model().support_rows().to_vec();
+        sim.advance(1, &mut |s: &SampleView<'_>| {
+            format_csv_line(&mut line, s, &rows)
+        })
+        .unwrap();
         assert!(line.ends_with('\n'));
         let fields: Vec<&str> = line.trim_end().split(',').collect();
         assert_eq!(fields.len(), header.len());

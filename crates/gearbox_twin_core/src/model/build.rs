@@ -504,50 +504,50 @@ fn build_meshes(config: &GearboxConfig, gs: &GearSet, rows: &RowWriter<'_>) -> V
     meshes
 }
 
-/// The Hessian `H` of mesh `m`'s transverse gap with respect to the planet centre's
+/// The Hessian `H` of a mesh's transverse gap with respect to the planet centre's
 /// displacement `w = (w_x, w_y)` relative to the central member's centre (the gears held in
 /// rotation), from the exact involute kinematics (docs/model.md §5a): the gap of a line of
 /// action of length `L = a sin α_t` between the base-circle tangency points behaves as a strut,
-/// `H = ∓ (cos β_b / L) p pᵀ` with `p = cos α_t e_r ∓ sin α_t e_t` perpendicular to the line,
-/// the upper signs for the sun mesh (compressed), the lower for the ring mesh.
-pub(super) fn mesh_gap_hessian(
-    m: &MeshElement,
+/// `H = c p pᵀ` with `c = ∓ cos β_b / L` and `p = cos α_t e_r ∓ sin α_t e_t` perpendicular to
+/// the line, the upper signs for the sun mesh (compressed), the lower for the ring mesh.
+/// Returns `(p, c)` for the planet at the radial direction `er`.
+pub(super) fn mesh_gap_rank_one(
+    kind: MeshKind,
     geo: &GearSetGeometry,
     er: [f64; 2],
-) -> [[f64; 2]; 2] {
+) -> ([f64; 2], f64) {
     let alpha = geo.transverse_pressure_angle_rad;
     let et = [-er[1], er[0]];
-    let s = match m.kind {
+    let s = match kind {
         MeshKind::SunPlanet => -1.0,
         MeshKind::RingPlanet => 1.0,
     };
     let p = [0, 1].map(|k| alpha.cos() * er[k] + s * alpha.sin() * et[k]);
-    let c = s * geo.base_helix_angle_rad.cos() / (geo.centre_distance_m * alpha.sin());
-    [
-        [c * p[0] * p[0], c * p[0] * p[1]],
-        [c * p[1] * p[0], c * p[1] * p[1]],
-    ]
+    (
+        p,
+        s * geo.base_helix_angle_rad.cos() / (geo.centre_distance_m * alpha.sin()),
+    )
 }
 
-/// The geometric stiffness of the mesh forces per unit force (planetary arrangement), as
-/// sparse entries `(i, j, G_ij)` of the body translations in the carrier frame: the mesh
-/// force turns its line of action and changes its pressure angle as the planet centre moves
-/// relative to the sun's or the ring's, so a mesh force `F` adds the stiffness `F H`
-/// ([`mesh_gap_hessian`]) on `w = u_p − u_c`. The model evaluates it at the operating point's
-/// mean force (`F̄ G q`, a linear term of the load). It keeps torque balance exact at the
-/// carrier speed, where the planets stand out on their bearings by the centrifugal deflection
-/// (0.2 mm at 9000 rpm on the default gearbox), which would otherwise cost `δ_0 / a`
-/// (0.13 %); in the star arrangement there is no such deflection and the term, a relative
-/// stiffness of order `F / (k a)` on the floating members, is left out as in the paper.
-/// Planets that ride on their pins (no translations) are left out too: their orbit with the
-/// carrier keeps the centre distance.
+/// The geometric stiffness of the mesh forces per unit force (planetary arrangement), one
+/// rank-one term per planet and central member ([`PreloadPair`]): the mesh force turns its
+/// line of action and changes its pressure angle as the planet centre moves relative to the
+/// sun's or the ring's, so a mesh force `F` adds the stiffness `F H` ([`mesh_gap_rank_one`],
+/// `H = c p pᵀ`) on `w = u_p − u_c`; the helix halves of a mesh share `p` and add their `c`.
+/// The model evaluates it at the operating point's mean force (`F̄`, a linear term of the
+/// load). It keeps torque balance exact at the carrier speed, where the planets stand out on
+/// their bearings by the centrifugal deflection (0.2 mm at 9000 rpm on the default gearbox),
+/// which would otherwise cost `δ_0 / a` (0.13 %); in the star arrangement there is no such
+/// deflection and the term, a relative stiffness of order `F / (k a)` on the floating
+/// members, is left out as in the paper. Planets that ride on their pins (no translations)
+/// are left out too: their orbit with the carrier keeps the centre distance.
 fn mesh_preload_stiffness(
     meshes: &[MeshElement],
     bodies: &[Body],
     geo: &GearSetGeometry,
-) -> Vec<(usize, usize, f64)> {
+) -> Vec<PreloadPair> {
     let (sun_i, ring_i, _) = central_bodies(bodies);
-    let mut entries: Vec<(usize, usize, f64)> = Vec::new();
+    let mut pairs: Vec<(usize, MeshKind, PreloadPair)> = Vec::new();
     for m in meshes {
         let planet = &bodies[1 + m.planet];
         let (Some(px), Some(py)) = (planet.dof_index[0], planet.dof_index[1]) else {
@@ -559,28 +559,25 @@ fn mesh_preload_stiffness(
         }];
         let c = planet.centre_m;
         let r = c[0].hypot(c[1]);
-        let hess = mesh_gap_hessian(m, geo, [c[0] / r, c[1] / r]);
-        // w = u_p − u_c: +1 on the planet's translations, −1 on the central member's
-        let dofs: Vec<(usize, usize, f64)> = [(px, 0, 1.0), (py, 1, 1.0)]
-            .into_iter()
-            .chain(
-                [(central.dof_index[0], 0), (central.dof_index[1], 1)]
-                    .into_iter()
-                    .filter_map(|(d, k)| d.map(|d| (d, k, -1.0))),
-            )
-            .collect();
-        for &(i, a, si) in &dofs {
-            for &(j, b, sj) in &dofs {
-                let g = si * sj * hess[a][b];
-                match entries.iter_mut().find(|e| e.0 == i && e.1 == j) {
-                    Some(e) => e.2 += g,
-                    None => entries.push((i, j, g)),
-                }
-            }
+        let (p, coef) = mesh_gap_rank_one(m.kind, geo, [c[0] / r, c[1] / r]);
+        match pairs
+            .iter_mut()
+            .find(|(pl, k, _)| *pl == m.planet && *k == m.kind)
+        {
+            Some((_, _, pair)) => pair.c += coef,
+            None => pairs.push((
+                m.planet,
+                m.kind,
+                PreloadPair {
+                    planet: [px, py],
+                    central: [central.dof_index[0], central.dof_index[1]],
+                    p,
+                    c: coef,
+                },
+            )),
         }
     }
-    entries.retain(|e| e.2 != 0.0);
-    entries
+    pairs.into_iter().map(|(_, _, pair)| pair).collect()
 }
 
 /// The support elements under construction and their rows.
@@ -758,8 +755,9 @@ struct InertialTerms {
     /// loads turning with it, `Σ m_p |C_n|²` over the planets with their own translations
     /// (docs/model.md §5).
     pin_load_stiffness: Option<(usize, f64)>,
-    /// The centre rows `[x, y]` of each body (unbalance forces act through them).
-    centre_rows: Vec<[Row; 2]>,
+    /// The planets riding on their pins (no own translations) with their centre rows
+    /// `[x, y]` on the carrier (their unbalance forces act through them).
+    riding: Vec<(usize, [Row; 2])>,
 }
 
 impl InertialTerms {
@@ -822,7 +820,13 @@ impl InertialTerms {
             output_sign,
             centrifugal,
             pin_load_stiffness,
-            centre_rows,
+            riding: (bodies.iter().enumerate())
+                .filter(|(_, b)| {
+                    matches!(b.kind, BodyKind::Planet(_))
+                        && (b.dof_index[0].is_none() || b.dof_index[1].is_none())
+                })
+                .map(|(bi, _)| (bi, centre_rows[bi]))
+                .collect(),
         }
     }
 }
@@ -1004,7 +1008,7 @@ impl Model {
             mesh_preload,
             mesh_force_per_torque,
             pin_load_stiffness: inertial.pin_load_stiffness,
-            centre_rows: inertial.centre_rows,
+            riding_centre_rows: inertial.riding,
             max_order,
             mesh_mobility,
         })

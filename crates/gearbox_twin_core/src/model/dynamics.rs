@@ -80,7 +80,9 @@ impl Model {
         acc[n..].fill(0.0);
         self.support_matrix
             .apply_negative_from(&exc.dof_force, q, v, &mut acc[..n]);
-        self.add_mesh_preload_forces(exc, q, acc);
+        if !self.mesh_preload.is_empty() {
+            self.add_mesh_preload_forces(exc, q, acc);
+        }
         self.add_mesh_forces_of::<FROZEN>(exc, q, v, acc, mesh_out, frozen);
         let w = exc.sun_speed_rad_s;
         let al = exc.sun_accel_rad_s2;
@@ -442,15 +444,15 @@ impl Model {
 
     /// The geometric stiffness forces of the mesh forces at the operating point's mean mesh
     /// force `F̄ = T / (N · halves · arm · cos β_b)` (planetary arrangement), `−F̄ G q`,
-    /// added to `f` (force units; docs/model.md §5).
-    #[inline]
+    /// added to `f` (force units; docs/model.md §5a).
+    #[inline(never)]
     pub(super) fn add_mesh_preload_forces(&self, exc: &Excitation, q: &[f64], f: &mut [f64]) {
         if self.mesh_preload.is_empty() {
             return;
         }
         let f_bar = exc.load_torque_n_m * self.mesh_force_per_torque;
-        for &(i, j, g) in &self.mesh_preload {
-            f[i] -= f_bar * g * q[j];
+        for pair in &self.mesh_preload {
+            pair.scatter(-f_bar * pair.c * pair.projection(q), f);
         }
     }
 
@@ -468,6 +470,40 @@ impl Model {
         }
         if let Some((ic, k)) = self.pin_load_stiffness {
             f[ic] -= wc * wc * k * q[ic];
+        }
+    }
+
+    /// The name of each support row's force ([`Model::support_forces`]), with its unit:
+    /// `<support>_<axis>_n` for a force, `<support>_<axis>_n_m` for a moment. Planet bearings
+    /// use the planet's axes (`radial`, `tangential`, `axial`, `tilt_radial`,
+    /// `tilt_tangential`), the other supports the frame's (`x`, `y`, `z`, `rx`, `ry`, `rz`).
+    pub fn support_force_names(&self) -> Vec<String> {
+        let mut names = vec![String::new(); self.support_rows.len()];
+        for s in &self.supports {
+            let bearing = s.name.contains("_bearing_");
+            for (k, label) in s.row_labels.iter().enumerate() {
+                let axis = match (bearing, *label) {
+                    (true, "x") => "radial",
+                    (true, "y") => "tangential",
+                    (true, "z") => "axial",
+                    (true, "rx") => "tilt_radial",
+                    (true, "ry") => "tilt_tangential",
+                    (_, other) => other,
+                };
+                let unit = if label.starts_with('r') { "n_m" } else { "n" };
+                names[s.first_row + k] = format!("{}_{axis}_{unit}", s.name);
+            }
+        }
+        names
+    }
+
+    /// The force (or moment) each support row carries at the state `(q, v)`, `k r·q + c r·q̇`
+    /// along its axis [N, N m]: the load the body puts on its support (the support pushes
+    /// back with the opposite), e.g. a planet bearing's radial load, positive outward, in the
+    /// planet's axes. Names in [`Model::support_force_names`]. No allocation.
+    pub fn support_forces(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
+        for (o, s) in out.iter_mut().zip(&self.support_rows) {
+            *o = s.force(q, v);
         }
     }
 

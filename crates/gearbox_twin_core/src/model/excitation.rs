@@ -146,16 +146,28 @@ impl Model {
         if let Some(ix) = self.output_spin {
             f[ix] += self.output_sign * exc.load_torque_n_m;
         }
-        for ((b, u), [rx, ry]) in (self.bodies.iter())
-            .zip(&exc.unbalance_force_n)
-            .zip(&self.centre_rows)
-        {
+        for (b, u) in self.bodies.iter().zip(&exc.unbalance_force_n) {
             if b.unbalance_kg_m == 0.0 {
                 continue;
             }
-            // (a planet riding on its pin passes the force on to the carrier)
-            rx.scatter(u[0], f);
-            ry.scatter(u[1], f);
+            if let Some(ix) = b.dof_index[0] {
+                f[ix] += u[0];
+            }
+            if let Some(iy) = b.dof_index[1] {
+                f[iy] += u[1];
+            }
+        }
+        // a planet riding on its pin passes its unbalance force on to the carrier
+        for (bi, [rx, ry]) in &self.riding_centre_rows {
+            let u = exc.unbalance_force_n[*bi];
+            if self.bodies[*bi].unbalance_kg_m != 0.0 {
+                if self.bodies[*bi].dof_index[0].is_none() {
+                    rx.scatter(u[0], f);
+                }
+                if self.bodies[*bi].dof_index[1].is_none() {
+                    ry.scatter(u[1], f);
+                }
+            }
         }
     }
 

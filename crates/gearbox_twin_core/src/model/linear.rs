@@ -51,8 +51,18 @@ impl Model {
             }
         }
         let f_bar = self.ideal_mesh_force_n(load);
-        for &(i, j, g) in &self.mesh_preload {
-            k[(i, j)] += f_bar * g;
+        for pair in &self.mesh_preload {
+            // F̄ c (±p)(±p)ᵀ over the planet's (+) and the central member's (−) translations
+            let dofs: Vec<(usize, f64)> = (0..2)
+                .map(|a| (Some(pair.planet[a]), pair.p[a]))
+                .chain((0..2).map(|a| (pair.central[a], -pair.p[a])))
+                .filter_map(|(i, p)| i.map(|i| (i, p)))
+                .collect();
+            for &(i, pi) in &dofs {
+                for &(j, pj) in &dofs {
+                    k[(i, j)] += f_bar * pair.c * pi * pj;
+                }
+            }
         }
         k
     }

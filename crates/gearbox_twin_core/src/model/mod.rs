@@ -73,13 +73,14 @@ pub struct Model {
     /// The carrier's spin DOF and the stiffness per unit `Ω_c²` of the steady centrifugal pin
     /// loads turning with it (docs/model.md §5).
     pin_load_stiffness: Option<(usize, f64)>,
-    /// The geometric stiffness of the mesh forces per unit mean mesh force, `(i, j, G_ij)`
-    /// (planetary arrangement; docs/model.md §5).
-    mesh_preload: Vec<(usize, usize, f64)>,
+    /// The geometric stiffness of the mesh forces per unit mean mesh force (planetary
+    /// arrangement; docs/model.md §5a).
+    mesh_preload: Vec<PreloadPair>,
     /// The torque-balance mean force of a mesh per unit load torque.
     mesh_force_per_torque: f64,
-    /// The centre rows `[x, y]` of each body: a force on its centre acts through them.
-    centre_rows: Vec<[Row; 2]>,
+    /// The planets riding on their pins and their centre rows `[x, y]` on the carrier (a force
+    /// on such a planet's centre acts through them).
+    riding_centre_rows: Vec<(usize, [Row; 2])>,
     /// Spin DOF index and frame ratio per body (for nominal inertial torque, joint states).
     spin: Vec<(Option<usize>, f64)>,
     output_spin: Option<usize>,
@@ -93,6 +94,45 @@ pub struct Model {
     /// Mesh mobilities `W_ij = r_i M⁻¹ r_jᵀ` (row-major, meshes × meshes) of a model with a
     /// diagonal mass matrix (empty with flexible shafts); see [`Model::mesh_mobility`].
     mesh_mobility: Vec<f64>,
+}
+
+/// The mesh forces' geometric stiffness between a planet and a central member (sun or ring)
+/// per unit mean mesh force, rank one: `G = c p pᵀ` on `w = u_p − u_c` (docs/model.md §5a).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PreloadPair {
+    /// The planet's x, y state indices.
+    pub planet: [usize; 2],
+    /// The central member's x, y state indices (those that are DOFs).
+    pub central: [Option<usize>; 2],
+    /// The unit direction perpendicular to the line of action.
+    pub p: [f64; 2],
+    /// The curvature `∓ cos β_b / (a sin α_t)`, summed over the helix halves [1/m].
+    pub c: f64,
+}
+
+impl PreloadPair {
+    /// `p · w` for the state `q`.
+    #[inline(always)]
+    fn projection(&self, q: &[f64]) -> f64 {
+        let mut s = self.p[0] * q[self.planet[0]] + self.p[1] * q[self.planet[1]];
+        for k in 0..2 {
+            if let Some(i) = self.central[k] {
+                s -= self.p[k] * q[i];
+            }
+        }
+        s
+    }
+
+    /// Adds `a p` to the planet's translations and `−a p` to the central member's of `f`.
+    #[inline(always)]
+    fn scatter(&self, a: f64, f: &mut [f64]) {
+        for k in 0..2 {
+            f[self.planet[k]] += a * self.p[k];
+            if let Some(i) = self.central[k] {
+                f[i] -= a * self.p[k];
+            }
+        }
+    }
 }
 
 /// Time-only excitation at one instant: nominal kinematics, loads, mesh-angle basis.

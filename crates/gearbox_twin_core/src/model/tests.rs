@@ -346,7 +346,7 @@ fn exact_transverse_gap(kind: MeshKind, geo: &GearSetGeometry, er: [f64; 3], w: 
 /// Theory, 2nd ed.: the operating
 /// pressure angle `cos α' = r_b,Σ / D` at centre distance `D`, and the turn `φ` of the centre
 /// line): central differences of [`exact_transverse_gap`] reproduce the closed form
-/// [`build::mesh_gap_hessian`] (a strut of length `a sin α_t` along the line of action) to
+/// [`build::mesh_gap_rank_one`] (a strut of length `a sin α_t` along the line of action) to
 /// 1e-6, and its gradient is the mesh row's planet-translation part, for the sun and the
 /// ring mesh of every planet.
 #[test]
@@ -384,7 +384,11 @@ fn the_mesh_geometric_stiffness_is_the_hessian_of_the_exact_involute_gap() {
                 (gap(0.0, h) - 2.0 * g0 + gap(0.0, -h)) / (h * h),
             ],
         ];
-        let closed = build::mesh_gap_hessian(m, geo, [er[0], er[1]]);
+        let (p, c) = build::mesh_gap_rank_one(m.kind, geo, [er[0], er[1]]);
+        let closed = [
+            [c * p[0] * p[0], c * p[0] * p[1]],
+            [c * p[1] * p[0], c * p[1] * p[1]],
+        ];
         let scale = closed.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
         for (a, b) in numeric.iter().flatten().zip(closed.iter().flatten()) {
             assert!(
