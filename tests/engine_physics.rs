@@ -9,24 +9,12 @@ use gearbox_twin::simulation::SampleView;
 use gearbox_twin::{GearboxConfig, Model, Simulation};
 
 mod common;
-use common::set;
+use common::{make_ideal, make_undamped, set};
 
 /// The ideal gear set: no transmission error, constant stiffness, no unbalance.
 fn ideal() -> GearboxConfig {
     let mut c = GearboxConfig::embedded_default();
-    for m in ["sun_planet", "ring_planet"] {
-        set(&mut c, &format!("meshes.{m}.transmission_error"), "[]");
-        set(&mut c, &format!("meshes.{m}.stiffness_harmonics"), "[]");
-    }
-    set(&mut c, "unbalance.sun.multiple_of_permissible", "0");
-    set(&mut c, "unbalance.ring.multiple_of_permissible", "0");
-    for i in 0..5 {
-        set(
-            &mut c,
-            &format!("unbalance.planets.{i}.multiple_of_permissible"),
-            "0",
-        );
-    }
+    make_ideal(&mut c);
     c
 }
 
@@ -115,18 +103,7 @@ fn energy_is_conserved_without_damping_and_with_constant_stiffness() {
     // motion when damping is zero, stiffness constant and the drive speed constant
     // (gyroscopic moments do no work). The backlash dead zone is a conservative potential.
     let mut cfg = ideal();
-    for s in [
-        "sun",
-        "ring",
-        "carrier",
-        "planet_bearing_left",
-        "planet_bearing_right",
-    ] {
-        set(&mut cfg, &format!("supports.{s}.damping_ratio"), "0");
-    }
-    set(&mut cfg, "supports.input_shaft_damping_ratio", "0");
-    set(&mut cfg, "meshes.sun_planet.damping_ratio", "0");
-    set(&mut cfg, "meshes.ring_planet.damping_ratio", "0");
+    make_undamped(&mut cfg);
     set(&mut cfg, "solver.substeps", "16");
     let model = Model::from_config(&cfg).unwrap();
     let ring_rz = model

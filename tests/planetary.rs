@@ -8,7 +8,7 @@ use gearbox_twin::simulation::SampleView;
 use gearbox_twin::{GearboxConfig, Model, Simulation};
 
 mod common;
-use common::set;
+use common::{make_ideal, make_undamped, set};
 
 /// The ideal gear set in `arrangement` with the DOF set `dofs` at `rpm`: no transmission
 /// error, constant mesh stiffness, no unbalance (a steady state without vibration).
@@ -17,19 +17,7 @@ fn ideal(arrangement: &str, dofs: &str, rpm: f64) -> GearboxConfig {
     set(&mut c, "gears.arrangement", arrangement);
     set(&mut c, "bodies.dof_set", dofs);
     set(&mut c, "operating.input_speed_rpm", &rpm.to_string());
-    for m in ["sun_planet", "ring_planet"] {
-        set(&mut c, &format!("meshes.{m}.transmission_error"), "[]");
-        set(&mut c, &format!("meshes.{m}.stiffness_harmonics"), "[]");
-    }
-    set(&mut c, "unbalance.sun.multiple_of_permissible", "0");
-    set(&mut c, "unbalance.ring.multiple_of_permissible", "0");
-    for i in 0..5 {
-        set(
-            &mut c,
-            &format!("unbalance.planets.{i}.multiple_of_permissible"),
-            "0",
-        );
-    }
+    make_ideal(&mut c);
     c
 }
 
@@ -200,18 +188,7 @@ fn undamped_motion_conserves_energy_in_both_arrangements() {
         let mut drift = Vec::new();
         for substeps in [4, 8] {
             let mut cfg = ideal(arrangement, "full", 9000.0);
-            for s in [
-                "sun",
-                "ring",
-                "carrier",
-                "planet_bearing_left",
-                "planet_bearing_right",
-            ] {
-                set(&mut cfg, &format!("supports.{s}.damping_ratio"), "0");
-            }
-            set(&mut cfg, "supports.input_shaft_damping_ratio", "0");
-            set(&mut cfg, "meshes.sun_planet.damping_ratio", "0");
-            set(&mut cfg, "meshes.ring_planet.damping_ratio", "0");
+            make_undamped(&mut cfg);
             set(&mut cfg, "solver.substeps", &substeps.to_string());
             let model = Model::from_config(&cfg).unwrap();
             let (load, w) = (

@@ -56,3 +56,37 @@ where
         .output()
         .expect("runs the gearbox_twin binary")
 }
+
+/// Makes `cfg` an ideal gear set: no transmission error, constant mesh stiffness, no
+/// unbalance.
+pub fn make_ideal(cfg: &mut GearboxConfig) {
+    for m in ["sun_planet", "ring_planet"] {
+        set(cfg, &format!("meshes.{m}.transmission_error"), "[]");
+        set(cfg, &format!("meshes.{m}.stiffness_harmonics"), "[]");
+    }
+    set(cfg, "unbalance.sun.multiple_of_permissible", "0");
+    set(cfg, "unbalance.ring.multiple_of_permissible", "0");
+    for i in 0..cfg.gears.planet_angles_deg.len() {
+        set(
+            cfg,
+            &format!("unbalance.planets.{i}.multiple_of_permissible"),
+            "0",
+        );
+    }
+}
+
+/// Removes every damping of `cfg`'s rigid model: supports, input shaft, meshes.
+pub fn make_undamped(cfg: &mut GearboxConfig) {
+    for s in [
+        "sun",
+        "ring",
+        "carrier",
+        "planet_bearing_left",
+        "planet_bearing_right",
+    ] {
+        set(cfg, &format!("supports.{s}.damping_ratio"), "0");
+    }
+    set(cfg, "supports.input_shaft_damping_ratio", "0");
+    set(cfg, "meshes.sun_planet.damping_ratio", "0");
+    set(cfg, "meshes.ring_planet.damping_ratio", "0");
+}
