@@ -753,7 +753,7 @@ struct InertialTerms {
     centrifugal: Vec<(usize, f64)>,
     /// The carrier's spin DOF and the stiffness per unit `Ω_c²` of the steady centrifugal pin
     /// loads turning with it, `Σ m_p |C_n|²` over the planets with their own translations
-    /// (docs/model.md §5).
+    /// (docs/model.md §5a).
     pin_load_stiffness: Option<(usize, f64)>,
     /// The planets riding on their pins (no own translations) with their centre rows
     /// `[x, y]` on the carrier (their unbalance forces act through them).

@@ -88,7 +88,7 @@ impl Model {
         let al = exc.sun_accel_rad_s2;
         // carrier-frame terms (planetary): Coriolis and centripetal, the stiffness of the
         // steady centrifugal pin loads turning with the carrier, and the centrifugal force of
-        // the planets' nominal positions (docs/model.md §5)
+        // the planets' nominal positions (docs/model.md §5a)
         let wc = self.ratios.carrier * w;
         if wc != 0.0 {
             self.add_frame_terms(wc, q, v, acc);
@@ -460,7 +460,7 @@ impl Model {
     /// `f` (force units): Coriolis `−2 m Ω_c ẑ × u̇` and centripetal `m Ω_c² u` on the
     /// translations in the frame, and on the carrier's spin `−Ω_c² Σ m_p |C_n|² θ_c`, the
     /// steady centrifugal pin loads turning with the carrier, which cancels the centripetal
-    /// torque of the planets following a rigid carrier rotation (docs/model.md §5).
+    /// torque of the planets following a rigid carrier rotation (docs/model.md §5a).
     #[inline]
     pub(super) fn add_frame_terms(&self, wc: f64, q: &[f64], v: &[f64], f: &mut [f64]) {
         for &(ix, iy) in &self.frame_xy {

@@ -71,7 +71,7 @@ pub struct Model {
     /// The planets' centrifugal force per unit `Ω_c²` as generalized forces `(DOF, m C)`.
     centrifugal: Vec<(usize, f64)>,
     /// The carrier's spin DOF and the stiffness per unit `Ω_c²` of the steady centrifugal pin
-    /// loads turning with it (docs/model.md §5).
+    /// loads turning with it (docs/model.md §5a).
     pin_load_stiffness: Option<(usize, f64)>,
     /// The geometric stiffness of the mesh forces per unit mean mesh force (planetary
     /// arrangement; docs/model.md §5a).

@@ -323,7 +323,7 @@ fn linear_part_equals_the_difference_of_two_held_right_hand_sides() {
 /// the exact involute kinematics, `−cos β_b r_Σ [φ + inv α' − inv α]` for the sun mesh
 /// (`r_Σ = r_b,s + r_b,p`) and `−cos β_b r_Δ [φ − (inv α' − inv α)]` for the ring mesh
 /// (`r_Δ = r_b,r − r_b,p`), with `φ` the turn of the centre line and `cos α' = r_Σ / D`
-/// (`r_Δ / D`) the operating pressure angle at the centre distance `D` (docs/model.md §5).
+/// (`r_Δ / D`) the operating pressure angle at the centre distance `D` (docs/model.md §5a).
 /// Its gradient at `w = 0` is the mesh row's planet translation part.
 fn exact_transverse_gap(kind: MeshKind, geo: &GearSetGeometry, er: [f64; 3], w: [f64; 2]) -> f64 {
     let a = geo.centre_distance_m;
