@@ -140,9 +140,9 @@ fn the_torsional_planetary_set_carries_the_planets_on_the_carrier() {
 fn riding_planets_on_a_translating_carrier_must_be_balanced() {
     let mut cfg = ideal("planetary", "full", 9000.0);
     set(&mut cfg, "bodies.planet.dofs", "[rz]");
-    set(&mut cfg, "bodies.carrier.dofs", r#"[x, "y", rz]"#);
+    set(&mut cfg, "bodies.carrier.dofs", "[x, y, rz]");
     set(&mut cfg, "bodies.sun.dofs", "[rz]");
-    set(&mut cfg, "bodies.ring.dofs", r#"[x, "y"]"#);
+    set(&mut cfg, "bodies.ring.dofs", "[x, y]");
     if let Err(e) = Model::from_config(&cfg) {
         panic!("evenly spaced planets ride: {e}");
     }

@@ -118,7 +118,7 @@ pub const MAX_RUNS: usize = 100_000;
 impl DatasetSpec {
     /// Parses a spec file's text. Errors name the key.
     pub fn from_yaml_str(text: &str) -> Result<DatasetSpec, StudyError> {
-        let f: DatasetFile = serde_saphyr::from_str(text)
+        let f: DatasetFile = gearbox_twin_core::config::path::yaml_from_str(text)
             .map_err(|e| StudyError::Input(format!("dataset spec: {e}")))?;
         f.dataset.validate()?;
         Ok(f.dataset)

@@ -513,7 +513,7 @@ impl GearboxConfig {
     /// Parses YAML text (the types and field names; the rules are checked by
     /// [`GearboxConfig::validated`], or at once by [`ValidConfig::from_yaml_str`]).
     pub fn parse_yaml(text: &str) -> Result<Self, ConfigError> {
-        serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))
+        path::yaml_from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))
     }
 
     /// YAML text of this config.
@@ -604,6 +604,28 @@ mod tests {
         let again = GearboxConfig::parse_yaml(&c.to_yaml_string()).unwrap();
         assert_eq!(c, again);
         assert_eq!(c.gears.planet_angles_deg.len(), 5);
+    }
+
+    /// YAML 1.2 booleans only (`path::yaml_from_str`): the DOF `y` in a list is the DOF,
+    /// in a file and in a `--set`, not the YAML 1.1 boolean `true` (which made
+    /// `dofs: [x, y, rz]` fail with "invalid type: boolean"), and `yes` is no boolean.
+    #[test]
+    fn dof_y_is_a_dof_and_yes_is_no_boolean() {
+        let mut c = GearboxConfig::embedded_default();
+        c.set_path("bodies.carrier.dofs", "[x, y, rz]").unwrap();
+        assert_eq!(c.bodies.carrier.dofs, Some(vec![Dof::X, Dof::Y, Dof::Rz]));
+        let text = c.to_yaml_string().replace(
+            "start_from_static_equilibrium: true",
+            "start_from_static_equilibrium: yes",
+        );
+        assert!(text.contains("start_from_static_equilibrium: yes"));
+        let e = GearboxConfig::parse_yaml(&text).unwrap_err().to_string();
+        assert!(e.contains("start_from_static_equilibrium"), "{e}");
+        let again = GearboxConfig::parse_yaml(&c.to_yaml_string()).unwrap();
+        assert_eq!(
+            again.bodies.carrier.dofs,
+            Some(vec![Dof::X, Dof::Y, Dof::Rz])
+        );
     }
 
     #[test]

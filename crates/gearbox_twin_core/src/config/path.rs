@@ -114,11 +114,22 @@ fn unknown(root: &Value, path: &str) -> ConfigError {
     }
 }
 
+/// Deserializes YAML text as every config reader here does: YAML 1.2 booleans only
+/// (`true`/`false`), so that `y`, `n`, `yes`, `no`, `on` and `off` are the strings they look
+/// like, such as the DOF `y` in `dofs: [x, y, rz]`, not the booleans of YAML 1.1.
+pub fn yaml_from_str<'de, T: serde::Deserialize<'de>>(
+    text: &'de str,
+) -> Result<T, serde_saphyr::Error> {
+    let mut options = serde_saphyr::Options::default();
+    options.strict_booleans = true;
+    serde_saphyr::from_str_with_options(text, options)
+}
+
 /// A value written as YAML text (`5e-5`, `[1, 2]`, `null`, `{kind: spall}`). Non-finite
 /// numbers (`.nan`, `.inf`) are refused here: the tree has no representation for them and no
 /// config field accepts them.
 pub fn parse_value(path: &str, text: &str) -> Result<Value, ConfigError> {
-    if let Ok(x) = serde_saphyr::from_str::<f64>(text)
+    if let Ok(x) = yaml_from_str::<f64>(text)
         && !x.is_finite()
     {
         return Err(ConfigError::Invalid {
@@ -127,7 +138,7 @@ pub fn parse_value(path: &str, text: &str) -> Result<Value, ConfigError> {
             rule: "must be finite".into(),
         });
     }
-    serde_saphyr::from_str::<Value>(text).map_err(|e| ConfigError::Invalid {
+    yaml_from_str::<Value>(text).map_err(|e| ConfigError::Invalid {
         path: path.to_string(),
         value: text.to_string(),
         rule: format!("not YAML: {e}"),

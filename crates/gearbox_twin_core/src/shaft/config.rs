@@ -357,9 +357,13 @@ impl MaterialConfig {
 }
 
 impl ShaftLineConfig {
-    /// Parses a YAML document (no file I/O: the caller reads the text).
+    /// Parses a YAML document (no file I/O: the caller reads the text), with YAML 1.2
+    /// booleans as every config reader (`config::path::yaml_from_str`, a layer above this
+    /// one).
     pub fn from_yaml_str(yaml: &str) -> Result<Self, ShaftError> {
-        serde_saphyr::from_str(yaml).map_err(|e| ShaftError::Parse {
+        let mut options = serde_saphyr::Options::default();
+        options.strict_booleans = true;
+        serde_saphyr::from_str_with_options(yaml, options).map_err(|e| ShaftError::Parse {
             message: e.to_string(),
         })
     }

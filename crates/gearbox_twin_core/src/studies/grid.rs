@@ -375,7 +375,8 @@ impl Shard {
 /// Errors: YAML that parses as neither → `Config(Parse)`; an unknown override path →
 /// `UnknownParameter`; a rule broken → `Config(Invalid)`.
 pub fn load_config_text(text: &str) -> Result<ValidConfig, StudyError> {
-    let v: Value = serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+    let v: Value =
+        crate::config::path::yaml_from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
     let is_override = matches!(&v, Value::Object(m) if m.contains_key("overrides"));
     if !is_override {
         return Ok(ValidConfig::from_yaml_str(text)?);
