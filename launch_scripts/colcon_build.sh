@@ -22,6 +22,8 @@
 # Cargo's build directory of the workspace (build/gearbox_twin) is a link to the repository's
 # target directory (CARGO_TARGET_DIR or <repo>/target), so a colcon build after a cargo build
 # reuses the compiled dependencies.
+# GEARBOX_TWIN_COLCON_FEATURES (default empty): cargo features of gearbox_twin for this build,
+# for example `security` (DDS Security; needs libssl-dev), passed as `--features`.
 # Nothing here opens DDS. Needs what setup_ros_env.sh needs, plus cargo.
 set -euo pipefail
 
@@ -47,7 +49,12 @@ ln -sfn -- "$(cd -- "${target_dir}" && pwd -P)" "${ws}/build/gearbox_twin"
 
 log "workspace ${ws}: $(cd -- "${ws}" && colcon list --names-only | tr '\n' ' ')"
 cd -- "${ws}"
-colcon build --cargo-args --release
+cargo_args=(--release)
+if [[ -n "${GEARBOX_TWIN_COLCON_FEATURES:-}" ]]; then
+    cargo_args+=(--features "${GEARBOX_TWIN_COLCON_FEATURES}")
+fi
+log "colcon build --cargo-args ${cargo_args[*]}"
+colcon build --cargo-args "${cargo_args[@]}"
 
 exe="${ws}/install/gearbox_twin/lib/gearbox_twin/gearbox_twin_node"
 [[ -x "${exe}" ]] || { echo "[colcon_build] ERROR: ${exe} was not installed" >&2; exit 1; }

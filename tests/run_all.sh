@@ -8,7 +8,10 @@
 #                                                   the core and CLI without the node)
 #   3. cargo test --workspace                      (Rust unit and integration tests; none of
 #                                                   them opens DDS outside a namespace)
-#   4. cargo build --release --bins                (the node and the CLI the interop tests run)
+#   4. cargo build --release --bins --features security
+#                                                  (the node, the CLI and the secured DDS peer the
+#                                                   interop tests run: one release build, which
+#                                                   the interop and colcon builds reuse)
 #   5. tests/interop/run.sh                        (sets up the ROS 2 Jazzy venv with pinned
 #                                                   wheels and builds msg/ into it, then runs the
 #                                                   rclpy interop tests inside ONE private
@@ -31,8 +34,10 @@ step "cargo fmt --check"
 cargo fmt --all -- --check
 
 step "cargo deny check (licences, bans, sources; advisories when the database can be fetched)"
-# cargo-deny at a pinned version, built into the target directory the first time (~5 min).
-tools="${CARGO_TARGET_DIR:-${repo}/target}/tools"
+# cargo-deny at a pinned version, built the first time (~5 min) into the user's cache
+# directory (GEARBOX_TWIN_TOOLS_DIR, default ~/.cache/gearbox_twin/tools), which outlives the
+# clone, as cargo's own registry cache does.
+tools="${GEARBOX_TWIN_TOOLS_DIR:-${XDG_CACHE_HOME:-${HOME}/.cache}/gearbox_twin/tools}"
 if ! PATH="${tools}/bin:${PATH}" cargo deny --version 2>/dev/null | grep -q "0.22.2"; then
     cargo install --locked --quiet cargo-deny@0.22.2 --root "${tools}"
 fi
@@ -53,8 +58,8 @@ cargo clippy --locked -p gearbox_twin -p gearbox_twin_core --no-default-features
 step "cargo test --workspace"
 cargo test --locked --workspace
 
-step "cargo build --release --bins"
-cargo build --locked --release --bins
+step "cargo build --release --bins --features security"
+cargo build --locked --release --bins --features security
 
 step "interop tests (ROS 2 Jazzy rclpy, private network namespace)"
 tests/interop/run.sh

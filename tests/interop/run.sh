@@ -41,8 +41,10 @@ if [[ -z "${GEARBOX_TWIN_NODE_BIN:-}" || -z "${GEARBOX_TWIN_SECURE_PEER_BIN:-}" 
 fi
 # The offline program (tests/interop/test_offline_bag.py: bags written by `gearbox_twin run`).
 if [[ -z "${GEARBOX_TWIN_CLI_BIN:-}" ]]; then
-    echo "[interop] cargo build --release --bin gearbox_twin"
-    (cd "${repo}" && cargo build --release --bin gearbox_twin)
+    # With the same features as the node, so that this is the same build (no second release
+    # compile of the DDS stack).
+    echo "[interop] cargo build --release --bin gearbox_twin --features security"
+    (cd "${repo}" && cargo build --release --bin gearbox_twin --features security)
     export GEARBOX_TWIN_CLI_BIN="${CARGO_TARGET_DIR:-${repo}/target}/release/gearbox_twin"
 fi
 
@@ -51,7 +53,10 @@ fi
 if [[ -z "${GEARBOX_TWIN_COLCON_WS:-}" ]]; then
     export GEARBOX_TWIN_COLCON_WS="${CARGO_TARGET_DIR:-${repo}/target}/colcon_ws"
     echo "[interop] colcon build of the workspace ${GEARBOX_TWIN_COLCON_WS}"
-    "${repo}/launch_scripts/colcon_build.sh" "${GEARBOX_TWIN_COLCON_WS}"
+    # The cargo features of the release build above (GEARBOX_TWIN_COLCON_FEATURES), so that
+    # colcon reuses it instead of compiling the DDS stack a second time without DDS Security.
+    GEARBOX_TWIN_COLCON_FEATURES="${GEARBOX_TWIN_COLCON_FEATURES-security}" \
+        "${repo}/launch_scripts/colcon_build.sh" "${GEARBOX_TWIN_COLCON_WS}"
 fi
 
 # Quote the arguments for the command line that netns.sh evaluates.
