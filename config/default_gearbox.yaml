@@ -15,6 +15,13 @@ gears:
   face_width_m: 0.040          # not given: 40 mm per half (b/d_sun = 0.45 per half, usual for
                                # aero star gears); overlap ratio 1.24 per half
   herringbone_gap_m: 0.020     # not given: relief groove between halves, 20 mm
+  herringbone_sun_left_hand: left  # not given (sets each half's thrust direction only): the
+                               # sun's apexes point in its sense of rotation
+  herringbone_apex_offset_m: -0.021838214055972   # not given. 0 is the usual aligned apexes
+                               # (halves in phase); this default keeps the halves staggered
+                               # as all earlier results were (-2 z_h tan β, 48° of mesh phase),
+                               # until the contact-event solver meets its criteria on the aligned
+                               # gear's simultaneous impacts (docs/model.md §4, issue 15)
   addendum_coefficient: 1.0    # standard full-depth teeth (gives contact ratios 1.473 / 1.575)
   planet_angles_deg: [18.0, 90.0, 162.0, 234.0, 306.0]   # paper Section 2
 
@@ -32,7 +39,7 @@ bodies:
     mass_kg: 29.5
     polar_inertia_kg_m2: 1.68        # ring r_i = 227 mm, r_o = 250 mm: ½ m (r_i² + r_o²)
     diametral_inertia_kg_m2: 0.865   # ½ I_p + m L² / 12
-  carrier:                     # used only for arrangement: planetary
+  carrier:                     # planetary, or star with a torsional carrier support
     mass_kg: 20.0
     polar_inertia_kg_m2: 0.30
     diametral_inertia_kg_m2: 0.17
@@ -45,8 +52,9 @@ supports:
     stiffness: [1.0e8, 1.0e8, 1.0e8, 5.0e6, 5.0e6, 0.0]   # turns); in planetary its torsional
                                # stiffness to the housing [N m/rad], 0 = held rigidly
     damping_ratio: 0.05
-  carrier:                     # planetary arrangement only
-    stiffness: [5.0e8, 5.0e8, 5.0e8, 1.0e7, 1.0e7, 0.0]
+  carrier:                     # planetary: all but rz (the carrier is the output, rz 0); star:
+    stiffness: [5.0e8, 5.0e8, 5.0e8, 1.0e7, 1.0e7, 0.0]   # rz only, the torsional stiffness of
+                               # the torque reaction [N m/rad], 0 = fixed rigidly (the paper)
     damping_ratio: 0.05
   planet_bearing_left:         # angular contact ball bearing; 1e8-1e9 N/m is the usual range;
     stiffness: [5.0e8, 5.0e8, 2.0e8, 0.0, 0.0, 0.0]       # paper: left stiffer than right
@@ -92,6 +100,7 @@ unbalance:
   ring:    {multiple_of_permissible: 1.0, phase_deg: 0.0}
 
 operating:
+  sun_drive: speed             # the input shaft ties the sun to the drive's speed (torque: free sun)
   input_speed_rpm: 9000.0      # Table 4
   load_torque_n_m: 9840.0      # Table 4, on the output (ring)
   speed_slew_rad_s2: 500.0     # 0 → 9000 rpm in about 1.9 s

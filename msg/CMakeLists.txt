@@ -9,6 +9,7 @@ find_package(builtin_interfaces REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/VibrationBatch.msg"
   "msg/MeshForceBatch.msg"
+  "msg/BearingForceBatch.msg"
   "msg/LoadSharing.msg"
   "msg/Energies.msg"
   "msg/Fault.msg"

@@ -8,7 +8,8 @@
 
 use gearbox_twin::messages::builtin_interfaces::Time;
 use gearbox_twin::messages::gearbox_twin_msgs::{
-    ConditionFeatures, Energies, Fault, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
+    BearingForceBatch, ConditionFeatures, Energies, Fault, FaultState, LoadSharing, MeshForceBatch,
+    VibrationBatch,
 };
 use gearbox_twin::messages::std_msgs::Header;
 use gearbox_twin::messages::{from_cdr_le, to_cdr_le};
@@ -102,6 +103,22 @@ fn mesh_force_batch_serializes_like_rclpy() {
             force_n: vec![1500.5, -2.25, 0.0, 31250.0],
             deflection_m: vec![0.0009765625, -0.0001220703125, 0.0, 0.000030517578125],
             contact_state: vec![1, 2, 0, 1],
+        },
+    );
+}
+
+#[test]
+fn bearing_force_batch_serializes_like_rclpy() {
+    check(
+        "BearingForceBatch",
+        &BearingForceBatch {
+            header: header(),
+            sample_rate_hz: 5120.0,
+            first_sample_index: 7,
+            samples_per_row: 2,
+            row_names: s(&["planet1_bearing_left_radial_n", "input_shaft_rz_n_m"]),
+            units: s(&["N", "N m"]),
+            load: vec![1500.5, -2.25, 0.0, 31250.0],
         },
     );
 }

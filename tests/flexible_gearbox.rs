@@ -255,3 +255,119 @@ fn modes_and_run_commands_work_with_the_reduced_flexible_model() {
     let o = gt(&["modes", "--json", "--set", "model.fidelity=wobbly"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// Energy conservation of the flexible model (a conservation law, as
+/// `tests/planetary.rs::undamped_motion_conserves_energy_in_both_arrangements` for the rigid
+/// one): the default shafts (Craig–Bampton reduced) with every damping off (bearings,
+/// Rayleigh, meshes), no excitation and constant mesh stiffness. About the steady state the
+/// equations are `M q̈ + G q̇ + K (q − q_s) = 0` with the dense symmetric `M` and `K` of the
+/// shaft blocks and skew gyroscopic `G`, so `½ q̇ᵀ M q̇ + ½ (q − q_s)ᵀ K (q − q_s)` is constant.
+/// Kicked off the steady state at 9000 rpm along the modes below 4 kHz (the shaft modes near
+/// the integrator's stability limit would lose energy to RK4's damping of them, which is the
+/// integrator's, not the model's, property) and integrated for 1 s with RK4, the energy's
+/// drift is the integrator's: below 1e-3 of the kick's energy at twice the stable step count
+/// and shrinking by at least 2⁴ · 0.7 when the step is halved again (RK4 loses energy as
+/// `(hω)⁶` per step; measured: 6.3e-4 → 2.0e-5 at 4 → 8 steps per sample, and 1.0e-2 →
+/// 3.3e-4 with the modes to 8 kHz kicked). A non-conservative term of the model would leave a drift that does not shrink
+/// with the step.
+/// Flexible shafts exist in the star arrangement only (the planetary one is refused,
+/// `fidelity_is_validated`).
+#[test]
+fn undamped_flexible_motion_conserves_energy() {
+    let mut c = with(
+        GearboxConfig::embedded_default(),
+        &[
+            ("model.fidelity", "flexible_reduced"),
+            ("solver.method", "rk4"),
+        ],
+    );
+    common::make_ideal(&mut c);
+    common::make_undamped(&mut c);
+    for member in ["sun", "planet", "ring"] {
+        common::set(
+            &mut c,
+            &format!("model.shafts.{member}.rayleigh"),
+            "{alpha_per_s: 0.0, beta_s: 0.0}",
+        );
+        for b in 0..2 {
+            common::set(
+                &mut c,
+                &format!("model.shafts.{member}.bearings.{b}.damping_ratio"),
+                "0",
+            );
+        }
+    }
+    common::set(&mut c, "solver.substeps", "1");
+    let model = Model::from_config(&c).unwrap();
+    let stable = Simulation::new(model.clone()).steps_per_sample();
+    let n = model.dof_count();
+    let mut v0 = vec![0.0; n];
+    for (j, mode) in modal::modes(&model)
+        .iter()
+        .filter(|m| m.frequency_hz < 4000.0)
+        .enumerate()
+    {
+        let a = 1e-3 * ((j * 7919 % 13) as f64 / 6.0 - 1.0);
+        for (v, p) in v0.iter_mut().zip(&mode.shape) {
+            *v += a * p;
+        }
+    }
+    let (load, w) = (
+        c.operating.load_torque_n_m,
+        9000.0 * std::f64::consts::PI / 30.0,
+    );
+    let k = model.operating_stiffness_matrix(load, w);
+    let m = model.mass_matrix();
+    let qs: Vec<f64> = model
+        .static_equilibrium(load, w)
+        .unwrap()
+        .iter()
+        .copied()
+        .collect();
+    let energy = |q: &[f64], v: &[f64]| {
+        let dq = nalgebra::DVector::from_iterator(n, (0..n).map(|i| q[i] - qs[i]));
+        let v = nalgebra::DVector::from_column_slice(&v[..n]);
+        0.5 * v.dot(&(&m * &v)) + 0.5 * dq.dot(&(&k * &dq))
+    };
+    let e0 = energy(&qs, &v0);
+    assert!(e0 > 1e-9, "no motion: {e0}");
+    let mut drift = Vec::new();
+    for steps in [2 * stable, 4 * stable] {
+        let mut c = c.clone();
+        common::set(&mut c, "solver.substeps", &steps.to_string());
+        let mut sim = Simulation::new(Model::from_config(&c).unwrap());
+        assert_eq!(sim.steps_per_sample(), steps);
+        sim.set_state(&qs, &v0);
+        let (mut lo, mut hi) = (e0, e0);
+        let mut lost_contact = false;
+        for _ in 0..100 {
+            sim.advance(512, &mut |s: &SampleView<'_>| {
+                lost_contact |= s.mesh_force_n.iter().any(|f| *f <= 0.0);
+            })
+            .unwrap();
+            let e = energy(sim.view().displacement, sim.view().velocity);
+            lo = lo.min(e);
+            hi = hi.max(e);
+        }
+        assert!(
+            !lost_contact,
+            "a mesh lost contact (the energy is not quadratic)"
+        );
+        println!(
+            "flexible, {steps} RK4 steps per sample: energy drift {:.3e} of {e0:.3e} J",
+            hi - lo
+        );
+        drift.push((hi - lo) / e0);
+    }
+    assert!(
+        drift[0] < 1e-3,
+        "drift {:.2e} at twice the stable step count",
+        drift[0]
+    );
+    assert!(
+        drift[1] < drift[0] / (16.0 * 0.7),
+        "drift {:.2e} → {:.2e} when the step is halved",
+        drift[0],
+        drift[1]
+    );
+}

@@ -312,6 +312,246 @@ fn a_ring_on_a_torsional_support_reacts_its_share_of_the_torque() {
     assert!(e.contains("supports.ring.stiffness.5"), "{e}");
 }
 
+/// A star carrier on a torsional support (`supports.carrier.stiffness` rz): the carrier turns
+/// on it and reacts the torque of the whole gear set. Each planet's moment balance makes its
+/// sun and ring forces equal, and its bearings carry their sum at the centre distance, so the
+/// carrier reacts `T (r_b,sun + r_b,ring) / r_b,ring` (13711 N m for the default 9840 N m
+/// on the ring) and winds up by that over its stiffness; the output is still the ring, so the
+/// mesh forces keep the torque balance `Model::ideal_mesh_force_n`. Checked on the steady
+/// state of the dynamics (0.3 s from the static start) to 0.1 %. Holding the carrier rigidly
+/// or on a spring is a structural change; a planetary carrier (the output) with an rz
+/// support is refused, and so are flexible shafts with the carrier on a spring.
+#[test]
+fn a_star_carrier_on_a_torsional_support_reacts_the_gear_sets_torque() {
+    let k_rz = 5.0e7;
+    let mut cfg = ideal("star", "full", 4500.0);
+    set(&mut cfg, "supports.carrier.stiffness.5", &k_rz.to_string());
+    let model = Model::from_config(&cfg).unwrap();
+    let held = Model::from_config(&ideal("star", "full", 4500.0)).unwrap();
+    assert_eq!(model.dof_count(), held.dof_count() + 1);
+    let carrier_rz = model
+        .dof_labels()
+        .iter()
+        .position(|l| l == "carrier.rz")
+        .expect("carrier.rz is a DOF");
+    let mut sim = Simulation::new(model.clone());
+    sim.advance(
+        (0.3 * sim.sample_rate_hz()) as usize,
+        &mut |_: &SampleView<'_>| {},
+    )
+    .unwrap();
+    let g = model.geometry();
+    let t = cfg.operating.load_torque_n_m;
+    let reaction_expected = t * (g.base_radius_sun_m + g.base_radius_ring_m) / g.base_radius_ring_m;
+    let reaction = k_rz * sim.view().displacement[carrier_rz].abs();
+    println!("carrier reaction {reaction:.1} N m, expected {reaction_expected:.1} N m");
+    assert!(
+        (reaction / reaction_expected - 1.0).abs() < 1e-3,
+        "carrier reaction {reaction:.1} N m vs {reaction_expected:.1} N m"
+    );
+    let (sun, ring, _) = mean_mesh_forces(&cfg, 0.3, 0.02);
+    let ideal_f = model.ideal_mesh_force_n(t);
+    for f in [sun, ring] {
+        assert!((f / ideal_f - 1.0).abs() < 1e-3, "{f} vs {ideal_f}");
+    }
+    let rigid = ideal("star", "full", 4500.0);
+    assert_eq!(
+        rigid.structural_difference(&cfg).as_deref(),
+        Some("supports.carrier.stiffness.5")
+    );
+    let mut planetary = ideal("planetary", "full", 4500.0);
+    set(&mut planetary, "supports.carrier.stiffness.5", "1.0e7");
+    let e = Model::from_config(&planetary).unwrap_err().to_string();
+    assert!(e.contains("supports.carrier.stiffness.5"), "{e}");
+}
+
+/// The free gear train of a torque-driven sun (`operating.sun_drive: torque`), planar and
+/// spur so that it is the model of Lin & Parker (1999), "Analytical characterization of the
+/// unique properties of planetary gear free vibration", J. Vib. Acoust. 121:316-321: sun
+/// free in torsion, ring on a torsional spring, carrier free (its load torque is an input),
+/// N = 5 equally spaced planets, three DOFs per body. Their results, checked here on
+/// `analysis::modes`:
+/// - the structure: 24 modes in 6 rotational modes (multiplicity 1), 6 translational pairs
+///   (multiplicity 2) and 3 planet modes of multiplicity N − 3 = 2, in which the central
+///   members do not move;
+/// - the rigid-body rotation of the free train is one of the rotational modes, at zero
+///   frequency (below 1 Hz here, the lowest elastic mode being hundreds of Hz);
+/// - each planet mode's frequency is an eigenvalue of one planet with the central members
+///   held, `(K_p − ω² M_p) x = 0` on the planet's (radial, tangential, rotation): `K_p =
+///   k_p diag(1, 1, 0) + k_sp a aᵀ + k_rp b bᵀ` with the mesh rows `a = (−sin α, −cos α, r_b)`
+///   and `b = (sin α, −cos α, −r_b)` (their Eq. for δ_sn, δ_rn with u = r_b θ), `M_p = diag(m,
+///   m, I_p)`: built here from the config's numbers alone and compared to 1e-6.
+///
+/// With the default input shaft (speed drive) the same train has no zero mode.
+#[test]
+fn the_free_gear_train_has_the_classic_planetary_modes_and_a_rigid_body_rotation() {
+    let mut cfg = ideal("planetary", "planar", 0.0);
+    set(&mut cfg, "gears.gear_type", "spur");
+    set(&mut cfg, "operating.sun_drive", "torque");
+    set(&mut cfg, "supports.ring.stiffness.5", "1.0e8");
+    let model = Model::from_config(&cfg).unwrap();
+    assert_eq!(model.dof_count(), 24);
+    let modes = gearbox_twin::analysis::modal::modes(&model);
+    use gearbox_twin::analysis::modal::ModeClass;
+    let count = |c: ModeClass, mult: usize| {
+        modes
+            .iter()
+            .filter(|m| m.class == c && m.multiplicity == mult)
+            .count()
+    };
+    for m in &modes {
+        println!(
+            "{:10.2} Hz {:?} x{}",
+            m.frequency_hz, m.class, m.multiplicity
+        );
+    }
+    assert_eq!(count(ModeClass::Rotational, 1), 6);
+    assert_eq!(count(ModeClass::Translational, 2), 12);
+    assert_eq!(count(ModeClass::Planet, 2), 6);
+    assert_eq!(modes[0].class, ModeClass::Rotational);
+    assert!(modes[0].frequency_hz < 1.0, "{} Hz", modes[0].frequency_hz);
+    assert!(
+        modes[1].frequency_hz > 100.0,
+        "{} Hz",
+        modes[1].frequency_hz
+    );
+
+    // one planet with the central members held (Lin & Parker's planet-mode eigenproblem)
+    let g = model.geometry();
+    let alpha = g.transverse_pressure_angle_rad;
+    let rb = g.base_radius_planet_m;
+    let k_of = |prefix: &str| {
+        model
+            .meshes()
+            .iter()
+            .find(|m| m.name.starts_with(prefix))
+            .unwrap()
+            .mean_stiffness_n_m
+    };
+    let (k_sp, k_rp) = (k_of("sun_planet1"), k_of("ring_planet1"));
+    let s = &cfg.supports;
+    let k_p = s.planet_bearing_left.stiffness[0] + s.planet_bearing_right.stiffness[0];
+    assert_eq!(
+        k_p,
+        s.planet_bearing_left.stiffness[1] + s.planet_bearing_right.stiffness[1],
+        "isotropic bearings, as Lin & Parker assume"
+    );
+    let a = nalgebra::Vector3::new(-alpha.sin(), -alpha.cos(), rb);
+    let b = nalgebra::Vector3::new(alpha.sin(), -alpha.cos(), -rb);
+    let k = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(k_p, k_p, 0.0))
+        + k_sp * a * a.transpose()
+        + k_rp * b * b.transpose();
+    let p = &cfg.bodies.planet;
+    let m_inv_sqrt =
+        nalgebra::Vector3::new(p.mass_kg, p.mass_kg, p.polar_inertia_kg_m2).map(|m| 1.0 / m.sqrt());
+    let sym = nalgebra::Matrix3::from_diagonal(&m_inv_sqrt)
+        * k
+        * nalgebra::Matrix3::from_diagonal(&m_inv_sqrt);
+    let mut analytic: Vec<f64> = sym
+        .symmetric_eigenvalues()
+        .iter()
+        .map(|l| l.sqrt() / (2.0 * std::f64::consts::PI))
+        .collect();
+    analytic.sort_by(f64::total_cmp);
+    let mut planet: Vec<f64> = modes
+        .iter()
+        .filter(|m| m.class == ModeClass::Planet)
+        .map(|m| m.frequency_hz)
+        .collect();
+    planet.dedup_by(|x, y| (*x - *y).abs() < 1e-6 * *y);
+    println!("planet modes {planet:?} Hz, Lin & Parker {analytic:?} Hz");
+    assert_eq!(planet.len(), 3);
+    for (f, fa) in planet.iter().zip(&analytic) {
+        assert!((f / fa - 1.0).abs() < 1e-6, "{f} vs {fa} Hz");
+    }
+
+    let mut driven = cfg.clone();
+    set(&mut driven, "operating.sun_drive", "speed");
+    let modes = gearbox_twin::analysis::modal::modes(&Model::from_config(&driven).unwrap());
+    assert!(
+        modes[0].frequency_hz > 100.0,
+        "{} Hz",
+        modes[0].frequency_hz
+    );
+}
+
+/// A torque-driven sun carries the load without an input shaft: the drive torque balances the
+/// load torque by virtual work on the free train's rigid-body rotation (the Willis ratio,
+/// plus in planetary the work of the linearized frame's potential on it, `TorqueDrive`), so
+/// the mean mesh forces keep the torque balance (0.1 %, as with the speed drive) and the train
+/// keeps its speed: over 0.3 s the sun's mean speed deviation stays below 1e-8 of the nominal
+/// speed, in both arrangements, at the configured 4500 rpm and at 9000 rpm and half the load
+/// (measured: 3e-10 of it at 9000 rpm). Without the frame term of the drive the planetary
+/// train drifted at −0.035 rad/s² at 4500 rpm (−7.9e-3 rad/s after 0.3 s): the linearized
+/// frame's potential does work on the rigid rotation. A sun without a rotation DOF is refused
+/// naming `operating.sun_drive`.
+#[test]
+fn a_torque_driven_sun_carries_the_load_and_keeps_the_speed() {
+    for arrangement in ["star", "planetary"] {
+        let mut cfg = ideal(arrangement, "full", 4500.0);
+        set(&mut cfg, "operating.sun_drive", "torque");
+        let model = Model::from_config(&cfg).unwrap();
+        assert!(
+            !model.support_names().iter().any(|n| n == "input_shaft"),
+            "{arrangement}: no input shaft"
+        );
+        let sun_rz = model
+            .dof_labels()
+            .iter()
+            .position(|l| l == "sun.rz")
+            .unwrap();
+        for (rpm, load) in [(4500.0, cfg.operating.load_torque_n_m), (9000.0, 4920.0)] {
+            let mut sim = Simulation::new(model.clone());
+            let w = rpm * std::f64::consts::PI / 30.0;
+            sim.reset_at(gearbox_twin::Inputs {
+                input_speed_rad_s: w,
+                load_torque_n_m: load,
+            })
+            .unwrap();
+            let fs = sim.sample_rate_hz();
+            let mut speed = Vec::new();
+            sim.advance((0.3 * fs) as usize, &mut |s: &SampleView<'_>| {
+                speed.push(s.velocity[sun_rz]);
+            })
+            .unwrap();
+            let tail = &speed[speed.len() / 2..];
+            let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+            println!(
+                "{arrangement} at {rpm} rpm, {load} N m: sun speed deviation {mean:.3e} rad/s, \
+                 angle {:.3e} rad",
+                sim.view().displacement[sun_rz]
+            );
+            assert!(
+                mean.abs() < 1e-8 * w,
+                "{arrangement}, {rpm} rpm: {mean} rad/s"
+            );
+        }
+        let (sun, ring, _) = mean_mesh_forces(&cfg, 0.3, 0.02);
+        let ideal_f = model.ideal_mesh_force_n(cfg.operating.load_torque_n_m);
+        for f in [sun, ring] {
+            assert!(
+                (f / ideal_f - 1.0).abs() < 1e-3,
+                "{arrangement}: {f} vs {ideal_f}"
+            );
+        }
+    }
+    let mut torsionless = ideal("star", "full", 4500.0);
+    set(&mut torsionless, "operating.sun_drive", "torque");
+    set(&mut torsionless, "bodies.sun.dofs", "[x, y, z]");
+    let e = Model::from_config(&torsionless).unwrap_err().to_string();
+    assert!(e.contains("operating.sun_drive"), "{e}");
+    assert_eq!(
+        ideal("star", "full", 4500.0)
+            .structural_difference(&{
+                let mut c = ideal("star", "full", 4500.0);
+                set(&mut c, "operating.sun_drive", "torque");
+                c
+            })
+            .as_deref(),
+        Some("operating.sun_drive")
+    );
+}
+
 /// Bearing and support forces (`Model::support_forces`, the loads in `run`'s summary and time
 /// series) are the forces that act in the dynamics: Newton's second law for each planet
 /// (star arrangement, where the frame does not turn), `m_p ü = Σ_meshes F n − Σ_bearings f e`

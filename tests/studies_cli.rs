@@ -253,9 +253,14 @@ fn run_bag_metadata_agrees_with_its_mcap_summary() {
         stats.message_end_time - stats.message_start_time,
         info.duration.nanoseconds
     );
-    // the node's topics: five batched ones, features (none in 0.12 s: 1 s windows) and the
-    // ground truth fault_state (once at the start: the healthy default has no faults)
-    assert_eq!(info.topics_with_message_count.len(), 7);
+    // the node's topics: six batched ones (bearing_forces among them), features (none in
+    // 0.12 s: 1 s windows) and the ground truth fault_state (once at the start: the healthy
+    // default has no faults)
+    assert_eq!(info.topics_with_message_count.len(), 8);
+    assert!(
+        (info.topics_with_message_count.iter())
+            .any(|t| t.topic_metadata.name == "/bearing_forces" && t.message_count > 0)
+    );
     for t in &info.topics_with_message_count {
         let md = &t.topic_metadata;
         let (id, ch) = s

@@ -122,6 +122,14 @@ impl RosMessage for gm::MeshForceBatch {
         )
     }
 }
+impl RosMessage for gm::BearingForceBatch {
+    fn message_type() -> MessageType {
+        MessageType::stamped(
+            "gearbox_twin_msgs/msg/BearingForceBatch",
+            gm::BEARING_FORCE_BATCH_MSG,
+        )
+    }
+}
 impl RosMessage for gm::LoadSharing {
     fn message_type() -> MessageType {
         MessageType::stamped("gearbox_twin_msgs/msg/LoadSharing", gm::LOAD_SHARING_MSG)

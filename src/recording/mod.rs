@@ -23,7 +23,8 @@ use batch::BatchMessage;
 
 use crate::messages::builtin_interfaces::Time;
 use crate::messages::gearbox_twin_msgs::{
-    ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
+    BearingForceBatch, ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch,
+    VibrationBatch,
 };
 use crate::messages::sensor_msgs::JointState;
 
@@ -32,6 +33,8 @@ use crate::messages::sensor_msgs::JointState;
 pub const TOPIC_VIBRATION: &str = "/vibration";
 /// See [`TOPIC_VIBRATION`].
 pub const TOPIC_MESH_FORCES: &str = "/mesh_forces";
+/// See [`TOPIC_VIBRATION`].
+pub const TOPIC_BEARING_FORCES: &str = "/bearing_forces";
 /// See [`TOPIC_VIBRATION`].
 pub const TOPIC_LOAD_SHARING: &str = "/load_sharing";
 /// See [`TOPIC_VIBRATION`].
@@ -54,6 +57,7 @@ pub struct NodeRecorder {
     pub writer: BagWriter,
     vibration: TopicId,
     mesh_forces: TopicId,
+    bearing_forces: TopicId,
     load_sharing: TopicId,
     energies: TopicId,
     joint_states: TopicId,
@@ -77,6 +81,7 @@ impl NodeRecorder {
         let mut writer = BagWriter::create(dir, opts)?;
         let vibration = writer.add_typed_topic::<VibrationBatch>(TOPIC_VIBRATION)?;
         let mesh_forces = writer.add_typed_topic::<MeshForceBatch>(TOPIC_MESH_FORCES)?;
+        let bearing_forces = writer.add_typed_topic::<BearingForceBatch>(TOPIC_BEARING_FORCES)?;
         let load_sharing = writer.add_typed_topic::<LoadSharing>(TOPIC_LOAD_SHARING)?;
         let energies = writer.add_typed_topic::<Energies>(TOPIC_ENERGIES)?;
         let joint_states = writer.add_typed_topic::<JointState>(TOPIC_JOINT_STATES)?;
@@ -92,6 +97,7 @@ impl NodeRecorder {
             writer,
             vibration,
             mesh_forces,
+            bearing_forces,
             load_sharing,
             energies,
             joint_states,
@@ -113,6 +119,11 @@ impl NodeRecorder {
                 let last = f.samples_per_mesh.saturating_sub(1) as f64 / f.sample_rate_hz;
                 self.writer
                     .write(self.mesh_forces, after(f.header.stamp, last), f)
+            }
+            BatchMessage::BearingForces(b) => {
+                let last = b.samples_per_row.saturating_sub(1) as f64 / b.sample_rate_hz;
+                self.writer
+                    .write(self.bearing_forces, after(b.header.stamp, last), b)
             }
             BatchMessage::LoadSharing(l) => {
                 self.writer

@@ -67,6 +67,15 @@ SAMPLES = {
         "deflection_m": [0.0009765625, -0.0001220703125, 0.0, 0.000030517578125],
         "contact_state": [1, 2, 0, 1],
     },
+    "BearingForceBatch": {
+        "header": HEADER,
+        "sample_rate_hz": 5120.0,
+        "first_sample_index": 7,
+        "samples_per_row": 2,
+        "row_names": ["planet1_bearing_left_radial_n", "input_shaft_rz_n_m"],
+        "units": ["N", "N m"],
+        "load": [1500.5, -2.25, 0.0, 31250.0],
+    },
     "LoadSharing": {
         "header": HEADER,
         "window_s": 0.5,

@@ -9,6 +9,7 @@ from node_helpers import REPO, NodeProcess, reliable_qos, spin_until, unique_ns,
 TOPICS = {
     "vibration": "gearbox_twin_msgs/msg/VibrationBatch",
     "mesh_forces": "gearbox_twin_msgs/msg/MeshForceBatch",
+    "bearing_forces": "gearbox_twin_msgs/msg/BearingForceBatch",
     "load_sharing": "gearbox_twin_msgs/msg/LoadSharing",
     "energies": "gearbox_twin_msgs/msg/Energies",
     # ground truth, latched by the node: a recorder that joins late still gets it

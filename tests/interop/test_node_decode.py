@@ -15,7 +15,8 @@ def received(ros_venv, private_netns):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from gearbox_twin_msgs.msg import (
-        ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
+        BearingForceBatch, ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch,
+        VibrationBatch,
     )
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
@@ -28,6 +29,7 @@ def received(ros_venv, private_netns):
     cols = {
         "vibration": Collector(node, VibrationBatch, gb.topic("vibration")),
         "mesh_forces": Collector(node, MeshForceBatch, gb.topic("mesh_forces")),
+        "bearing_forces": Collector(node, BearingForceBatch, gb.topic("bearing_forces")),
         "load_sharing": Collector(node, LoadSharing, gb.topic("load_sharing")),
         "energies": Collector(node, Energies, gb.topic("energies")),
         "joint_states": Collector(node, JointState, gb.topic("joint_states")),
@@ -90,6 +92,45 @@ def test_mesh_force_batches(received):
         assert m.sample_rate_hz == pytest.approx(5120.0)
     for a, b in zip(msgs, msgs[1:]):
         assert b.first_sample_index == a.first_sample_index + a.samples_per_mesh
+
+
+def test_bearing_force_batches(received):
+    """Bearing loads in the batches of the mesh forces (same rate, same running index), with
+    units, and the physics they carry: the moment of the planet bearings' tangential loads
+    about the axis is the torque the fixed star carrier reacts, T_ring + T_sun =
+    T (1 + Z_s / Z_r) (moment balance of the gear set, every planet's sun and ring force
+    equal), T = 9840 N m: 13711 N m on the centre distance a = (Z_s + Z_p) m_n / (2 cos beta)
+    = 158.3 mm of the default gearbox, to 1 % over the batches received (its vibration
+    averages out)."""
+    msgs = received["bearing_forces"]
+    mesh_first = {m.first_sample_index: m.samples_per_mesh for m in received["mesh_forces"]}
+    matched = 0
+    for m in msgs:
+        nr = len(m.row_names)
+        assert nr == len(m.units) and nr >= 30
+        assert len(m.load) == nr * m.samples_per_row
+        assert np.all(np.isfinite(m.load))
+        assert m.sample_rate_hz == pytest.approx(5120.0)
+        for name, unit in zip(m.row_names, m.units):
+            assert unit == ("N m" if name.endswith("_n_m") else "N"), (name, unit)
+        if m.first_sample_index in mesh_first:
+            assert mesh_first[m.first_sample_index] == m.samples_per_row
+            matched += 1
+    assert matched >= 1
+    for a, b in zip(msgs, msgs[1:]):
+        assert b.first_sample_index == a.first_sample_index + a.samples_per_row
+    names = list(msgs[0].row_names)
+    for p in range(1, 6):
+        for side in ("left", "right"):
+            for axis in ("radial", "tangential", "axial"):
+                assert f"planet{p}_bearing_{side}_{axis}_n" in names
+    assert "input_shaft_rz_n_m" in names
+    cols = [i for i, n in enumerate(names) if n.endswith("_tangential_n") and "_bearing_" in n]
+    assert len(cols) == 10
+    load = np.concatenate([np.asarray(m.load).reshape(m.samples_per_row, len(names)) for m in msgs])
+    a = (48 + 37) * 3.5e-3 / (2 * math.cos(math.radians(20.0)))
+    reaction = abs(load[:, cols].sum(axis=1).mean()) * a
+    assert reaction == pytest.approx(9840.0 * (1 + 48 / 122), rel=0.01), reaction
 
 
 def test_load_sharing(received):

@@ -11,6 +11,7 @@ from node_helpers import NodeProcess, spin_until, unique_ns, wait_for_node
 EXPECTED_TOPICS = {
     "vibration": "gearbox_twin_msgs/msg/VibrationBatch",
     "mesh_forces": "gearbox_twin_msgs/msg/MeshForceBatch",
+    "bearing_forces": "gearbox_twin_msgs/msg/BearingForceBatch",
     "load_sharing": "gearbox_twin_msgs/msg/LoadSharing",
     "energies": "gearbox_twin_msgs/msg/Energies",
     "joint_states": "sensor_msgs/msg/JointState",

@@ -18,6 +18,7 @@ from node_helpers import REPO, SPEED_9000_RPM, Z_SUN
 TOPICS = {
     "/vibration": "gearbox_twin_msgs/msg/VibrationBatch",
     "/mesh_forces": "gearbox_twin_msgs/msg/MeshForceBatch",
+    "/bearing_forces": "gearbox_twin_msgs/msg/BearingForceBatch",
     "/load_sharing": "gearbox_twin_msgs/msg/LoadSharing",
     "/energies": "gearbox_twin_msgs/msg/Energies",
     "/joint_states": "sensor_msgs/msg/JointState",
@@ -122,6 +123,8 @@ def test_counts_match_metadata_yaml(offline_run, decoded):
     assert counts["/vibration"] == round(DURATION_S / 0.02)
     # 5120 Hz mesh forces in batches of round(0.02 * 5120) = 102 samples, the last partial
     assert counts["/mesh_forces"] == math.ceil(DURATION_S * 5120 / round(0.02 * 5120))
+    # bearing loads in the mesh forces' batches
+    assert counts["/bearing_forces"] == counts["/mesh_forces"]
     assert counts["/energies"] == round(DURATION_S * 10)
     assert counts["/joint_states"] == round(DURATION_S * 50)
     window = summary["load_sharing"]["window_s"]
@@ -147,6 +150,7 @@ def test_batches_are_contiguous_finite_and_stamped_in_sim_time(decoded):
     for topic, n_field, names in (
         ("/vibration", "samples_per_channel", "channel_names"),
         ("/mesh_forces", "samples_per_mesh", "mesh_names"),
+        ("/bearing_forces", "samples_per_row", "row_names"),
     ):
         msgs = [m for _, m in by_topic[topic]]
         nxt = None
@@ -159,7 +163,11 @@ def test_batches_are_contiguous_finite_and_stamped_in_sim_time(decoded):
             # stamp of the first sample = its index / rate (simulated time, epoch 0)
             stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
             assert abs(stamp - m.first_sample_index / m.sample_rate_hz) < 1e-8
-            arrays = [m.data] if topic == "/vibration" else [m.force_n, m.deflection_m]
+            arrays = {
+                "/vibration": lambda: [m.data],
+                "/mesh_forces": lambda: [m.force_n, m.deflection_m],
+                "/bearing_forces": lambda: [m.load],
+            }[topic]()
             for a in arrays:
                 a = np.asarray(a)
                 assert a.size == n * width
@@ -288,3 +296,27 @@ def test_spectrum_reads_a_rosbags_recording_like_the_live_test(offline_run, tmp_
         timeout=120,
     )
     assert bad.returncode == 2 and "has no topic" in bad.stderr
+
+
+def test_bearing_loads_match_the_engine_summary(decoded, offline_run):
+    """The bag's bearing and support loads are the engine's (`Model::support_forces`): their
+    means after the settle equal the same run's summary.json `support_force_mean` (every
+    engine sample) to 1 % + 1 N, the decimation by 10 keeping the mean."""
+    import numpy as np
+
+    _, summary = offline_run
+    by_topic, _ = decoded
+    bf = [m for _, m in by_topic["/bearing_forces"]]
+    names = list(bf[0].row_names)
+    rate = bf[0].sample_rate_hz
+    rows = []
+    for m in bf:
+        arr = np.asarray(m.load).reshape(-1, len(names))
+        idx = m.first_sample_index + np.arange(arr.shape[0])
+        rows.append(arr[idx / rate > SETTLE_S])
+    means = dict(zip(names, np.concatenate(rows).mean(axis=0)))
+    ref = summary["support_force_mean"]
+    assert set(ref) == set(names)
+    for name, value in ref.items():
+        assert abs(means[name] - value) <= 0.01 * abs(value) + 1.0, (name, means[name], value)
+    assert abs(means["planet1_bearing_left_tangential_n"]) > 1000.0

@@ -77,6 +77,27 @@ pub enum GearType {
     Herringbone,
 }
 
+/// The hand of a helix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum HelixHand {
+    /// Left hand: along the axis the tooth line turns clockwise, seen from its far end.
+    Left,
+    /// Right hand: the tooth line winds like a standard screw thread.
+    Right,
+}
+
+impl HelixHand {
+    /// `+1` for [`HelixHand::Left`], `−1` for [`HelixHand::Right`]: the sign of the axial
+    /// component of the sun's mesh force on a planet in the half (docs/model.md §4).
+    pub fn sign(self) -> f64 {
+        match self {
+            HelixHand::Left => 1.0,
+            HelixHand::Right => -1.0,
+        }
+    }
+}
+
 /// Degrees of freedom of one body, in the order of the state vector.
 #[derive(
     Debug,
@@ -175,6 +196,17 @@ pub struct GearsConfig {
     pub face_width_m: f64,
     /// Axial gap between the two helix halves of a herringbone gear [m].
     pub herringbone_gap_m: f64,
+    /// Herringbone: the hand of the sun's teeth in the left helix half (z > 0), `left` or
+    /// `right` (the apex hand). The right half has the other hand, the planets the opposite
+    /// of the sun's and the ring the planets'. With `left` the apexes of the sun's teeth point
+    /// in its positive sense of rotation. It sets the direction of each half's axial force
+    /// and tilting moment; the halves mesh in phase with either (docs/model.md §4).
+    pub herringbone_sun_left_hand: HelixHand,
+    /// Herringbone: how far the right half's teeth are turned from the left half's, as an
+    /// arc on the pitch circle [m]. 0 is the mirror-symmetric gear with aligned apexes, whose
+    /// halves mesh in phase; `π m_t / 2` (half a transverse pitch) staggers them by half a
+    /// mesh period. Either sign.
+    pub herringbone_apex_offset_m: f64,
     /// Addendum coefficient h_a* (addendum = h_a* m_n).
     pub addendum_coefficient: f64,
     /// Planet centre angles around the sun [deg], measured from +x. Structural (count).
@@ -231,7 +263,8 @@ pub struct BodiesConfig {
     pub planet: BodyConfig,
     /// Ring gear (with its output flange).
     pub ring: BodyConfig,
-    /// Carrier (used only when it is free, i.e. `arrangement: planetary`).
+    /// Carrier (a body in `planetary`, and in `star` on a torsional support, where it turns
+    /// only about its axis).
     pub carrier: BodyConfig,
 }
 
@@ -265,7 +298,11 @@ pub struct SupportsConfig {
     /// positive value lets it turn on that spring (the torque arm of a wind-turbine gearbox).
     /// In `star` the ring is the output and turns: its rz entry must be 0.
     pub ring: SupportConfig,
-    /// Carrier to housing (`planetary` only; the star carrier is rigidly fixed).
+    /// Carrier to housing. In `planetary` the carrier is the output: its rz entry must be 0.
+    /// In `star` only the rz entry is used: the carrier's torsional stiffness to the housing
+    /// [N m/rad] (the torque arm or torsion bracket that reacts the gear set's torque); 0
+    /// holds the carrier rigidly and it is not modelled, a positive value makes it a body
+    /// turning on that spring, held by the housing in every other direction.
     pub carrier: SupportConfig,
     /// Left planet bearing (planet to carrier), at `axial_position_m` (positive z).
     pub planet_bearing_left: SupportConfig,
@@ -352,10 +389,31 @@ pub struct UnbalanceConfig {
     pub ring: BodyUnbalance,
 }
 
+/// How the sun is driven.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum SunDrive {
+    /// By speed: the input shaft's torsional spring ties the sun to the drive, which turns at
+    /// the input speed.
+    #[default]
+    Speed,
+    /// By torque: no input shaft; the sun is free in torsion and driven by the torque that
+    /// balances the load and accelerates the train along the input speed's ramps (docs/model.md
+    /// §5). The rigid-body rotation of the gear train is then a mode of zero frequency.
+    Torque,
+}
+
 /// Operating point.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OperatingConfig {
+    /// `speed` (the input shaft ties the sun to a drive at the input speed) or `torque` (the
+    /// sun free in torsion, driven by the torque that balances the load at the input speed;
+    /// the gear train's rigid-body rotation is a zero mode in `modes`). Structural.
+    #[serde(default)]
+    pub sun_drive: SunDrive,
     /// Input (sun) speed [rpm] at start.
     pub input_speed_rpm: f64,
     /// Load torque on the output member [N m] at start (positive resists the drive).
@@ -444,6 +502,7 @@ const STRUCTURAL_PREFIXES: &[&str] = &[
     "gears.planet_teeth",
     "gears.ring_teeth",
     "gears.planet_angles_deg",
+    "operating.sun_drive",
     "bodies.dof_set",
     "bodies.sun.dofs",
     "bodies.planet.dofs",
@@ -589,6 +648,14 @@ impl GearboxConfig {
                         && c.supports.ring.stiffness[5] == 0.0
                 };
                 (held(self) != held(other)).then(|| "supports.ring.stiffness.5".to_string())
+            })
+            .or_else(|| {
+                // a star carrier is a body (its rotation a DOF) only on a torsional support
+                let body = |c: &GearboxConfig| {
+                    c.gears.arrangement == crate::geometry::Arrangement::Star
+                        && c.supports.carrier.stiffness[5] > 0.0
+                };
+                (body(self) != body(other)).then(|| "supports.carrier.stiffness.5".to_string())
             })
     }
 }

@@ -121,7 +121,6 @@ impl FaultSet {
     pub fn new(faults: &[FaultConfig], model: &Model) -> FaultSet {
         let geo = model.geometry();
         let g = &model.config().gears;
-        let mt = geo.transverse_module_m;
         let tan_beta = if g.gear_type == crate::config::GearType::Spur {
             0.0
         } else {
@@ -165,12 +164,11 @@ impl FaultSet {
                     } else {
                         0.0
                     };
-                // helix-half phase (model.rs: 2 z_h tan β / m_t rad of mesh angle)
-                let half_phase = 2.0 * m.point_m[2] * tan_beta / mt;
+                // the helix half's phase along the tooth (model/build.rs `helix_halves`)
                 taps.push(MeshTap {
                     mesh: mi,
                     chi,
-                    half_offset: dir * half_phase / TAU,
+                    half_offset: dir * m.half_phase_rad / TAU,
                     half_contact: 0.5 * eps,
                     contact_ratio: eps,
                     normal_xy: [m.normal[0], m.normal[1]],

@@ -257,6 +257,26 @@ pub mod gearbox_twin_msgs {
         pub const CONTACT_BACK: u8 = 2;
     }
 
+    /// `gearbox_twin_msgs/msg/BearingForceBatch` (see `msg/msg/BearingForceBatch.msg`).
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct BearingForceBatch {
+        /// Stamp of the first sample of the batch (simulation time).
+        pub header: Header,
+        /// Rate of the samples in this batch [Hz] (the mesh-force rate).
+        pub sample_rate_hz: f64,
+        /// Running index of the first sample (at `sample_rate_hz`) since start or reset.
+        pub first_sample_index: u64,
+        /// Samples per row in this batch.
+        pub samples_per_row: u32,
+        /// Row names (`Model::support_force_names`), e.g. "planet1_bearing_left_radial_n".
+        pub row_names: Vec<String>,
+        /// Unit of each row: "N" or "N m".
+        pub units: Vec<String>,
+        /// Load the body puts on its support along each row [N or N m], sample-major:
+        /// `load[k * row_count + r]`.
+        pub load: Vec<f64>,
+    }
+
     /// `gearbox_twin_msgs/msg/LoadSharing` (see `msg/msg/LoadSharing.msg`).
     #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
     pub struct LoadSharing {
@@ -390,6 +410,9 @@ pub mod gearbox_twin_msgs {
     pub const VIBRATION_BATCH_MSG: &str = include_str!("../../../msg/msg/VibrationBatch.msg");
     /// The `MeshForceBatch.msg` definition text.
     pub const MESH_FORCE_BATCH_MSG: &str = include_str!("../../../msg/msg/MeshForceBatch.msg");
+    /// The `BearingForceBatch.msg` definition text.
+    pub const BEARING_FORCE_BATCH_MSG: &str =
+        include_str!("../../../msg/msg/BearingForceBatch.msg");
     /// The `LoadSharing.msg` definition text.
     pub const LOAD_SHARING_MSG: &str = include_str!("../../../msg/msg/LoadSharing.msg");
     /// The `Energies.msg` definition text.

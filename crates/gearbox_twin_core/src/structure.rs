@@ -540,6 +540,9 @@ pub struct MeshElement {
     pub point_m: [f64; 3],
     /// Constant mesh phase offset γ [rad of mesh angle].
     pub phase_rad: f64,
+    /// The helix half's part of `phase_rad` [rad of mesh angle]: where its contact is,
+    /// relative to the apex plane z = 0, along the tooth (0 for spur and helical gears).
+    pub half_phase_rad: f64,
 }
 
 /// One spring-damper direction of a support.

@@ -259,6 +259,12 @@ pub fn validate(cfg: &GearboxConfig) -> Result<(), ConfigError> {
     if cfg.gears.arrangement != Arrangement::Star {
         return rule("flexible shafts need gears.arrangement: star");
     }
+    if cfg.supports.carrier.stiffness[5] > 0.0 {
+        return rule(
+            "flexible shafts need the star carrier held rigidly (supports.carrier.stiffness rz \
+             0): their bearings are fixed in the housing",
+        );
+    }
     let b = &cfg.bodies;
     let full = |d: &Option<Vec<Dof>>| match d {
         Some(d) => Dof::ALL.iter().all(|x| d.contains(x)),

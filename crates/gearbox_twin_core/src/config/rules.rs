@@ -65,6 +65,10 @@ fn gears(c: &GearboxConfig) -> Result<(), ConfigError> {
     }
     positive("gears.face_width_m", g.face_width_m)?;
     non_negative("gears.herringbone_gap_m", g.herringbone_gap_m)?;
+    finite(
+        "gears.herringbone_apex_offset_m",
+        g.herringbone_apex_offset_m,
+    )?;
     range(
         "gears.addendum_coefficient",
         g.addendum_coefficient,
@@ -177,6 +181,14 @@ fn supports(c: &GearboxConfig) -> Result<(), ConfigError> {
             s.ring.stiffness[5],
             "must be 0 in the star arrangement: the ring is the output and turns (a torsional \
              support of the ring exists in `planetary`, where it is held)",
+        ));
+    }
+    if c.gears.arrangement == Arrangement::Planetary && s.carrier.stiffness[5] != 0.0 {
+        return Err(ConfigError::invalid(
+            "supports.carrier.stiffness.5",
+            s.carrier.stiffness[5],
+            "must be 0 in the planetary arrangement: the carrier is the output and turns (a \
+             torsional support of the carrier exists in `star`, where it is held)",
         ));
     }
     positive(
@@ -294,6 +306,19 @@ fn operating(c: &GearboxConfig) -> Result<(), ConfigError> {
     )?;
     positive("operating.speed_slew_rad_s2", o.speed_slew_rad_s2)?;
     positive("operating.torque_slew_n_m_s", o.torque_slew_n_m_s)?;
+    if o.sun_drive == super::SunDrive::Torque {
+        let sun_dofs = (c.bodies.sun.dofs.clone()).unwrap_or_else(|| c.bodies.dof_set.dofs());
+        let why = if !sun_dofs.contains(&super::Dof::Rz) {
+            Some("needs the sun's rotation as a DOF (rz in bodies.sun.dofs)")
+        } else if c.model.fidelity != super::fidelity::Fidelity::Rigid {
+            Some("needs model.fidelity: rigid (flexible shafts keep the input shaft)")
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return Err(ConfigError::invalid("operating.sun_drive", "torque", why));
+        }
+    }
     Ok(())
 }
 

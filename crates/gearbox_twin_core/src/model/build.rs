@@ -2,7 +2,9 @@
 //! DOFs, the meshes, the supports, the inertial couplings, and the evaluation layout.
 
 use super::*;
-use crate::config::{BodyConfig, BodyUnbalance, GearsConfig, UnbalanceConfig, ValidConfig};
+use crate::config::{
+    BodyConfig, BodyUnbalance, GearsConfig, SunDrive, UnbalanceConfig, ValidConfig,
+};
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
@@ -107,7 +109,15 @@ fn body(
     }
 }
 
-/// The bodies in state order: sun, planets, ring and (planetary arrangement) carrier.
+/// Whether the carrier is a body: always in the planetary arrangement (the output), and in
+/// star when it sits on a torsional support (`supports.carrier.stiffness` rz > 0; otherwise
+/// the star carrier is rigidly fixed and not modelled).
+fn carrier_is_a_body(config: &GearboxConfig, star: bool) -> bool {
+    !star || config.supports.carrier.stiffness[5] > 0.0
+}
+
+/// The bodies in state order: sun, planets, ring and (planetary arrangement, or a star
+/// carrier on a torsional support) carrier.
 fn build_bodies(config: &GearboxConfig, gs: &GearSet) -> Vec<Body> {
     let (g, u, bc, r) = (&config.gears, &config.unbalance, &config.bodies, &gs.ratios);
     let mut bodies = Vec::new();
@@ -148,7 +158,7 @@ fn build_bodies(config: &GearboxConfig, gs: &GearSet) -> Vec<Body> {
             u.ring.phase_deg.to_radians(),
         ),
     ));
-    if !gs.star {
+    if carrier_is_a_body(config, gs.star) {
         bodies.push(body(
             "carrier".into(),
             BodyKind::Carrier,
@@ -180,6 +190,11 @@ fn assign_dofs(
             BodyKind::Carrier => &bc.carrier.dofs,
         };
         let mut active = cfg_dofs.clone().unwrap_or_else(|| global_dofs.clone());
+        // a star carrier on a torsional support turns on it and is otherwise held by the
+        // housing
+        if star && b.kind == BodyKind::Carrier {
+            active = vec![Dof::Rz];
+        }
         // the held member of a planetary arrangement (the ring) turns only on a torsional
         // support (`supports.ring.stiffness` rz > 0)
         if !star && b.kind == BodyKind::Ring && config.supports.ring.stiffness[5] == 0.0 {
@@ -347,13 +362,30 @@ fn central_bodies(bodies: &[Body]) -> (usize, usize, Option<usize>) {
     )
 }
 
-/// The helix halves `(half, axial position of its pitch point, hand)` of every mesh.
-fn helix_halves(g: &GearsConfig) -> Vec<(Half, f64, f64)> {
+/// The helix halves `(half, axial position of its pitch point, hand, phase)` of every mesh:
+/// `hand` is the sign of the axial component of the sun's force on the planet
+/// ([`crate::config::HelixHand::sign`] of the sun's hand in the half) and `phase` the half's
+/// mesh phase [rad of mesh angle] relative to the apex plane z = 0 (docs/model.md §4): the
+/// tooth contact at axial position `z` of a half of hand `h` is shifted by `h z tan β` along
+/// the pitch circle, a mesh phase of `2 h z tan β / m_t`, the same for the two halves of a
+/// herringbone (`h` and `z` both change sign), whose right half is turned by the apex offset
+/// `s` on top (`2 s / m_t`).
+fn helix_halves(g: &GearsConfig, tan_beta: f64, mt: f64) -> Vec<(Half, f64, f64, f64)> {
     match g.gear_type {
-        GearType::Spur | GearType::Helical => vec![(Half::Single, 0.0, 1.0)],
+        GearType::Spur | GearType::Helical => vec![(Half::Single, 0.0, 1.0, 0.0)],
         GearType::Herringbone => {
             let zh = 0.5 * (g.face_width_m + g.herringbone_gap_m);
-            vec![(Half::Left, zh, 1.0), (Half::Right, -zh, -1.0)]
+            let h = g.herringbone_sun_left_hand.sign();
+            let phase = 2.0 * h * zh * tan_beta / mt;
+            vec![
+                (Half::Left, zh, h, phase),
+                (
+                    Half::Right,
+                    -zh,
+                    -h,
+                    phase + 2.0 * g.herringbone_apex_offset_m / mt,
+                ),
+            ]
         }
     }
 }
@@ -411,14 +443,14 @@ fn build_meshes(config: &GearboxConfig, gs: &GearSet, rows: &RowWriter<'_>) -> V
     let alpha = geo.transverse_pressure_angle_rad;
     let beta_b = geo.base_helix_angle_rad;
     let (cb, sb) = (beta_b.cos(), beta_b.sin());
-    let halves = helix_halves(g);
+    let tan_beta = spec.helix_angle_rad.tan();
+    let mt = geo.transverse_module_m;
+    let halves = helix_halves(g, tan_beta, mt);
     let zs = g.sun_teeth as f64;
     let zp = g.planet_teeth as f64;
     // sun–ring phase within a planet (standard gears, pitch-point reference):
     // γ_rs = (Z_p − 1)/2 mesh periods (docs/model.md §4).
     let gamma_rs = PI * (zp - 1.0);
-    let tan_beta = spec.helix_angle_rad.tan();
-    let mt = geo.transverse_module_m;
     let rb = [
         geo.base_radius_sun_m,
         geo.base_radius_planet_m,
@@ -462,7 +494,7 @@ fn build_meshes(config: &GearboxConfig, gs: &GearSet, rows: &RowWriter<'_>) -> V
                 me_rp,
             ),
         ] {
-            for &(half, zh, hand) in &halves {
+            for &(half, zh, hand, half_phase) in &halves {
                 let (n_t, axial) = transverse_normal(kind, alpha, er, et, hand * sb);
                 let n = [cb * n_t[0], cb * n_t[1], axial];
                 let p = [radius * er[0], radius * er[1], zh];
@@ -473,7 +505,6 @@ fn build_meshes(config: &GearboxConfig, gs: &GearSet, rows: &RowWriter<'_>) -> V
                     mcfg.iso_stiffness_n_mm_um * 1e9 * g.face_width_m / (cb * cb)
                 });
                 // mesh phase: planet position, sun–ring offset, helix half offset
-                let half_phase = 2.0 * zh * tan_beta / mt;
                 let gamma = -zs * (psi - g.planet_angles_deg[0].to_radians())
                     + if kind == MeshKind::RingPlanet {
                         gamma_rs
@@ -497,6 +528,7 @@ fn build_meshes(config: &GearboxConfig, gs: &GearSet, rows: &RowWriter<'_>) -> V
                     normal: n,
                     point_m: p,
                     phase_rad: gamma,
+                    half_phase_rad: half_phase,
                 });
             }
         }
@@ -680,8 +712,10 @@ fn build_supports(config: &GearboxConfig, rows: &RowWriter<'_>) -> (Vec<Support>
         None,
         &s.ring,
         global,
-        carrier_i.is_some(),
+        config.gears.arrangement == Arrangement::Planetary,
     );
+    // the carrier's rz row: in planetary it is the output and turns (the rule keeps the
+    // entry 0); a star carrier is a body only on its torsional support
     if let Some(ci) = carrier_i {
         list.add(
             "carrier_support".into(),
@@ -689,7 +723,7 @@ fn build_supports(config: &GearboxConfig, rows: &RowWriter<'_>) -> (Vec<Support>
             None,
             &s.carrier,
             global,
-            false,
+            config.gears.arrangement == Arrangement::Star,
         );
     }
     for (pi, ang) in g.planet_angles_deg.iter().enumerate() {
@@ -713,8 +747,9 @@ fn build_supports(config: &GearboxConfig, rows: &RowWriter<'_>) -> (Vec<Support>
             );
         }
     }
-    // input shaft: torsional spring between the drive (nominal angle) and the sun
-    if bodies[sun_i].dof_index[5].is_some() {
+    // input shaft: torsional spring between the drive (nominal angle) and the sun (a
+    // torque-driven sun has none: Model::torque_drive)
+    if bodies[sun_i].dof_index[5].is_some() && config.operating.sun_drive == SunDrive::Speed {
         let mut row = Row::default();
         rows.add_rotation(&mut row, sun_i, [0.0, 0.0, 1.0], 1.0);
         let k = s.input_shaft_torsional_stiffness_n_m_rad;
@@ -1004,6 +1039,7 @@ impl Model {
             spin: inertial.spin,
             output_spin: inertial.output_spin,
             output_sign: inertial.output_sign,
+            sun_drive: None,
             centrifugal: inertial.centrifugal,
             mesh_preload,
             mesh_force_per_torque,
@@ -1011,6 +1047,97 @@ impl Model {
             riding_centre_rows: inertial.riding,
             max_order,
             mesh_mobility,
+        })
+        .and_then(|mut model| {
+            if config.operating.sun_drive == SunDrive::Torque {
+                model.sun_drive = Some(model.torque_drive()?);
+            }
+            Ok(model)
+        })
+    }
+
+    /// The drive of a torque-driven sun ([`TorqueDrive`]) from the rigid-body rotation `φ` of
+    /// the free gear train, the one null vector of the mean stiffness matrix (refused when
+    /// there is none or more than one): the drive torque `T` on the sun makes the generalized
+    /// force on `φ` vanish, `φ_sun T + φ_out s_out T_load − α Σ_i φ_i m_i r_i = 0` (`s_out`
+    /// the load's sign on the output spin, `r_i` the nominal acceleration ratio of spin DOF
+    /// `i`), so the load cannot spin the train up or down and the nominal speed ramps are
+    /// followed. The null vector's sun-to-output ratio is the Willis ratio (checked to 1e-9).
+    fn torque_drive(&self) -> Result<TorqueDrive, ConfigError> {
+        let refuse = |why: String| ConfigError::Invalid {
+            path: "operating.sun_drive".into(),
+            value: "torque".into(),
+            rule: why,
+        };
+        let sun_i = central_bodies(&self.bodies).0;
+        let sun_spin = self.bodies[sun_i].dof_index[5]
+            .ok_or_else(|| refuse("needs the sun's rotation as a DOF".into()))?;
+        let n = self.dof_count();
+        let k = self.mean_stiffness_matrix();
+        let s: Vec<f64> = self.mass.iter().map(|m| 1.0 / m.sqrt()).collect();
+        let a = DMatrix::from_fn(n, n, |i, j| k[(i, j)] * s[i] * s[j]);
+        let eig = a.symmetric_eigen();
+        let top = eig.eigenvalues.iter().fold(0.0f64, |m, l| m.max(l.abs()));
+        let zero: Vec<usize> = (0..n)
+            .filter(|&i| eig.eigenvalues[i].abs() < 1e-9 * top)
+            .collect();
+        if zero.len() != 1 {
+            return Err(refuse(format!(
+                "a free sun must leave the gear train exactly one rigid-body rotation; this \
+                 model has {} (hold the ring or the carrier, or give the output member its \
+                 rotation)",
+                zero.len()
+            )));
+        }
+        let phi: Vec<f64> = (0..n)
+            .map(|i| eig.eigenvectors[(i, zero[0])] * s[i])
+            .collect();
+        let phi_sun = phi[sun_spin];
+        let largest = phi.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+        if phi_sun.abs() < 1e-6 * largest {
+            return Err(refuse(
+                "the rigid-body rotation of this model does not turn the sun".into(),
+            ));
+        }
+        let out = self.output_spin.map_or(0.0, |o| phi[o] / phi_sun);
+        let willis = if self.ratios.carrier == 0.0 {
+            self.ratios.ring
+        } else {
+            self.ratios.carrier
+        };
+        debug_assert!(
+            self.output_spin.is_none() || (out - willis).abs() < 1e-9 * willis.abs(),
+            "rigid-body ratio {out} vs Willis {willis}"
+        );
+        let per_accel = (self.spin.iter().enumerate())
+            .filter_map(|(bi, &(ix, _))| ix.map(|ix| (bi, ix)))
+            .map(|(bi, ix)| {
+                phi[ix] / phi_sun * self.mass[ix] * self.bodies[bi].absolute_speed_ratio
+            })
+            .sum();
+        // the frame's state-linear forces projected on φ (planetary): the difference of the
+        // operating and the mean stiffness at a unit carrier speed and at a unit load
+        let k0 = &k;
+        let project = |dk: DMatrix<f64>, per: f64| -> Vec<f64> {
+            (0..n)
+                .map(|j| -(0..n).map(|i| phi[i] / phi_sun * dk[(i, j)]).sum::<f64>() / per)
+                .collect()
+        };
+        let (frame, preload) = if self.ratios.carrier != 0.0 {
+            let w1 = 1.0 / self.ratios.carrier;
+            (
+                project(self.operating_stiffness_matrix(0.0, w1) - k0, 1.0),
+                project(self.operating_stiffness_matrix(1.0, 0.0) - k0, 1.0),
+            )
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        Ok(TorqueDrive {
+            sun_spin,
+            per_load: -out * self.output_sign,
+            per_accel,
+            frame,
+            preload,
         })
     }
 }

@@ -95,6 +95,11 @@ impl Model {
             for &(i, mc) in &self.centrifugal {
                 acc[i] += wc * wc * mc;
             }
+            // a torque-driven sun also balances the frame's linearized potential on the free
+            // train's rigid-body rotation (TorqueDrive)
+            if let Some(d) = &self.sun_drive {
+                acc[d.sun_spin] += d.frame_torque(wc, exc.load_torque_n_m, q);
+            }
         }
         // gyroscopic moments: I_d θ̈x + I_p Ω θ̇y = M_x, I_d θ̈y − I_p Ω θ̇x = M_y
         let (acc_n, v_n) = (&mut acc[..n], &v[..n]);
@@ -430,6 +435,9 @@ impl Model {
         let wc = self.ratios.carrier * w;
         if wc != 0.0 {
             self.add_frame_terms(wc, x, y, acc);
+            if let Some(d) = &self.sun_drive {
+                acc[d.sun_spin] += d.frame_torque(wc, exc.load_torque_n_m, x);
+            }
         }
         for &(ix, iy, ip, ratio) in &self.gyro {
             let h = ip * ratio * w;

@@ -146,6 +146,9 @@ impl Model {
         if let Some(ix) = self.output_spin {
             f[ix] += self.output_sign * exc.load_torque_n_m;
         }
+        if let Some(d) = &self.sun_drive {
+            f[d.sun_spin] += d.torque(exc.load_torque_n_m, exc.sun_accel_rad_s2);
+        }
         for (b, u) in self.bodies.iter().zip(&exc.unbalance_force_n) {
             if b.unbalance_kg_m == 0.0 {
                 continue;

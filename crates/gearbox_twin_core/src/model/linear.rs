@@ -67,12 +67,9 @@ impl Model {
         k
     }
 
-    /// Steady equilibrium at load torque `load` and sun speed `w` (mean stiffness, every mesh
-    /// on the flank the load presses: the drive flank for a resisting load, the back flank
-    /// for an overrunning one, the backlash taken up), with the carrier-frame terms of a
-    /// planetary arrangement (centripetal stiffness, the pin loads' stiffness and the
-    /// centrifugal force): solves `K(Ω_c) q = f`.
-    pub fn static_equilibrium(&self, load: f64, w: f64) -> Option<DVector<f64>> {
+    /// The static system `K(Ω_c) q = f` of [`Model::static_equilibrium`] without the drive
+    /// torque of a torque-driven sun.
+    fn static_system(&self, load: f64, w: f64) -> (DMatrix<f64>, DVector<f64>) {
         let n = self.dof_count();
         let k = self.operating_stiffness_matrix(load, w);
         let mut f = DVector::zeros(n);
@@ -92,6 +89,25 @@ impl Model {
         let wc = self.ratios.carrier * w;
         for &(i, mc) in &self.centrifugal {
             f[i] += wc * wc * mc;
+        }
+        (k, f)
+    }
+
+    /// Steady equilibrium at load torque `load` and sun speed `w` (mean stiffness, every mesh
+    /// on the flank the load presses: the drive flank for a resisting load, the back flank
+    /// for an overrunning one, the backlash taken up), with the carrier-frame terms of a
+    /// planetary arrangement (centripetal stiffness, the pin loads' stiffness and the
+    /// centrifugal force): solves `K(Ω_c) q = f`. With a torque-driven sun the system is that
+    /// of a free train, whose drive balances the load ([`TorqueDrive`]): its rigid-body
+    /// rotation is fixed by holding the sun's angle at 0, the sun's equation being implied
+    /// by the others.
+    pub fn static_equilibrium(&self, load: f64, w: f64) -> Option<DVector<f64>> {
+        let (mut k, mut f) = self.static_system(load, w);
+        if let Some(d) = &self.sun_drive {
+            k.row_mut(d.sun_spin).fill(0.0);
+            k.column_mut(d.sun_spin).fill(0.0);
+            k[(d.sun_spin, d.sun_spin)] = 1.0;
+            f[d.sun_spin] = 0.0;
         }
         k.lu().solve(&f)
     }

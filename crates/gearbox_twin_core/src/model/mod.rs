@@ -85,6 +85,8 @@ pub struct Model {
     spin: Vec<(Option<usize>, f64)>,
     output_spin: Option<usize>,
     output_sign: f64,
+    /// A torque-driven sun (`operating.sun_drive: torque`): its drive torque.
+    sun_drive: Option<TorqueDrive>,
     max_order: usize,
     vibration_channels: Vec<(String, String, usize)>,
     vibration_names: Vec<String>,
@@ -94,6 +96,49 @@ pub struct Model {
     /// Mesh mobilities `W_ij = r_i M⁻¹ r_jᵀ` (row-major, meshes × meshes) of a model with a
     /// diagonal mass matrix (empty with flexible shafts); see [`Model::mesh_mobility`].
     mesh_mobility: Vec<f64>,
+}
+
+/// The drive torque of a torque-driven sun (`operating.sun_drive: torque`, docs/model.md §5)
+/// on the sun's spin: the torque that leaves the gear train's rigid-body rotation `φ`
+/// (normalized to `φ_sun = 1`) unforced,
+/// `T = per_load · T_load + per_accel · α − Ω_c² (frame · q) − T_load (preload · q)`:
+/// its virtual work balances the load's (`per_load = |ω_out / ω_sun|` in magnitude, the
+/// Willis ratio), that of the nominal spin accelerations' inertia forces (`per_accel`, the
+/// train's inertia referred to the sun) and, in the planetary arrangement, that of the
+/// linearized carrier frame's state-linear forces (the centripetal and pin-load terms per
+/// unit `Ω_c²`, `frame`, and the mesh forces' geometric stiffness per unit load, `preload`;
+/// docs/model.md §5a). The exact rotating potential is invariant under a rigid rotation and
+/// does no work on it; its quadratic expansion does, by up to 5e-5 of the input torque at
+/// 9000 rpm, which would spin a free train up.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorqueDrive {
+    /// The sun's spin DOF.
+    pub sun_spin: usize,
+    /// Drive torque per unit load torque.
+    pub per_load: f64,
+    /// Drive torque per unit nominal sun acceleration [kg m²].
+    pub per_accel: f64,
+    /// `φᵀ` times the frame forces per unit `Ω_c²` and displacement (empty in star).
+    pub frame: Vec<f64>,
+    /// `φᵀ` times the mesh preload forces per unit load torque and displacement (empty in
+    /// star).
+    pub preload: Vec<f64>,
+}
+
+impl TorqueDrive {
+    /// The state-independent part of the drive torque at load `load` and nominal
+    /// acceleration `al` [N m].
+    #[inline]
+    pub fn torque(&self, load: f64, al: f64) -> f64 {
+        self.per_load * load + self.per_accel * al
+    }
+
+    /// The state-linear part at carrier speed `wc`, load `load` and displacement `q` [N m].
+    #[inline]
+    pub fn frame_torque(&self, wc: f64, load: f64, q: &[f64]) -> f64 {
+        let dot = |r: &[f64]| r.iter().zip(q).map(|(a, b)| a * b).sum::<f64>();
+        -(wc * wc * dot(&self.frame) + load * dot(&self.preload))
+    }
 }
 
 /// The mesh forces' geometric stiffness between a planet and a central member (sun or ring)

@@ -9,7 +9,9 @@
 use std::sync::Arc;
 
 use crate::messages::builtin_interfaces::Time;
-use crate::messages::gearbox_twin_msgs::{Energies, LoadSharing, MeshForceBatch, VibrationBatch};
+use crate::messages::gearbox_twin_msgs::{
+    BearingForceBatch, Energies, LoadSharing, MeshForceBatch, VibrationBatch,
+};
 use crate::messages::sensor_msgs::JointState;
 use crate::messages::std_msgs::Header;
 use crate::model::Model;
@@ -26,10 +28,10 @@ pub struct BatchSettings {
     pub frame_id: String,
     /// Length of one `VibrationBatch` [s].
     pub vibration_batch_s: f64,
-    /// Rate of the `MeshForceBatch` samples [Hz]; engine samples are decimated by
-    /// `round(sample_rate / this)`.
+    /// Rate of the `MeshForceBatch` and `BearingForceBatch` samples [Hz]; engine samples
+    /// are decimated by `round(sample_rate / this)`.
     pub mesh_force_rate_hz: f64,
-    /// Length of one `MeshForceBatch` [s].
+    /// Length of one `MeshForceBatch` and one `BearingForceBatch` [s].
     pub mesh_force_batch_s: f64,
     /// Rate of `JointState` messages [Hz].
     pub joint_state_rate_hz: f64,
@@ -62,6 +64,8 @@ pub enum BatchMessage {
     Vibration(VibrationBatch),
     /// `mesh_forces`.
     MeshForces(MeshForceBatch),
+    /// `bearing_forces`.
+    BearingForces(BearingForceBatch),
     /// `load_sharing`.
     LoadSharing(LoadSharing),
     /// `energies`.
@@ -96,6 +100,14 @@ pub struct Batcher<O> {
     mesh: Option<MeshForceBatch>,
     mesh_bad: bool,
 
+    model: Arc<Model>,
+    bearing_names: Vec<String>,
+    bearing_units: Vec<String>,
+    bearing: Option<BearingForceBatch>,
+    bearing_bad: bool,
+    /// One sample of the support loads (reused).
+    bearing_row: Vec<f64>,
+
     js_dec: u64,
 
     ls: LoadSharingAccumulator,
@@ -116,6 +128,11 @@ impl<O: From<BatchMessage>> Batcher<O> {
         let mesh_dec = ((fs / s.mesh_force_rate_hz).round() as u64).max(1);
         let mesh_rate = fs / mesh_dec as f64;
         let channels = VibrationChannels::of(model);
+        let bearing_names = model.support_force_names();
+        let bearing_units = bearing_names
+            .iter()
+            .map(|n| if n.ends_with("_n_m") { "N m" } else { "N" }.to_string())
+            .collect();
         Batcher {
             fs,
             frame_id: s.frame_id.clone(),
@@ -133,6 +150,12 @@ impl<O: From<BatchMessage>> Batcher<O> {
             mesh_target: ((s.mesh_force_batch_s * mesh_rate).round() as usize).max(1),
             mesh: None,
             mesh_bad: false,
+            model: model.clone(),
+            bearing_row: vec![0.0; bearing_names.len()],
+            bearing_names,
+            bearing_units,
+            bearing: None,
+            bearing_bad: false,
             js_dec: ((fs / s.joint_state_rate_hz).round() as u64).max(1),
             ls: LoadSharingAccumulator::from_config(model),
             ls_start_ns: None,
@@ -167,6 +190,11 @@ impl<O: From<BatchMessage>> Batcher<O> {
             && m.samples_per_mesh > 0
         {
             self.emit_mesh(m);
+        }
+        if let Some(b) = self.bearing.take()
+            && b.samples_per_row > 0
+        {
+            self.emit_bearing(b);
         }
     }
 
@@ -210,6 +238,14 @@ impl<O: From<BatchMessage>> Batcher<O> {
             self.out.push(O::from(BatchMessage::MeshForces(m)));
         }
     }
+
+    fn emit_bearing(&mut self, b: BearingForceBatch) {
+        if std::mem::take(&mut self.bearing_bad) {
+            self.nonfinite += 1;
+        } else {
+            self.out.push(O::from(BatchMessage::BearingForces(b)));
+        }
+    }
 }
 
 impl<O: From<BatchMessage>> OutputSink for Batcher<O> {
@@ -218,6 +254,7 @@ impl<O: From<BatchMessage>> OutputSink for Batcher<O> {
         self.sample_vibration(s, ns);
         if s.index.is_multiple_of(self.mesh_dec) {
             self.sample_mesh_forces(s, ns);
+            self.sample_bearing_forces(s, ns);
         }
         if s.index.is_multiple_of(self.js_dec) {
             self.sample_joint_state(s, ns);
@@ -296,6 +333,38 @@ impl<O: From<BatchMessage>> Batcher<O> {
         if m.samples_per_mesh as usize >= self.mesh_target {
             let m = self.mesh.take().expect("present");
             self.emit_mesh(m);
+        }
+    }
+
+    /// Bearing and support loads (at the mesh-force samples, `Model::support_forces`): into
+    /// the open batch, emitted when full.
+    fn sample_bearing_forces(&mut self, s: &SampleView<'_>, ns: i64) {
+        if self.bearing_names.is_empty() {
+            return;
+        }
+        if self.bearing.is_none() {
+            let nr = self.bearing_names.len();
+            self.bearing = Some(BearingForceBatch {
+                header: self.header(ns),
+                sample_rate_hz: self.mesh_rate,
+                first_sample_index: s.index / self.mesh_dec,
+                samples_per_row: 0,
+                row_names: self.bearing_names.clone(),
+                units: self.bearing_units.clone(),
+                load: Vec::with_capacity(self.mesh_target * nr),
+            });
+        }
+        self.model
+            .support_forces(s.displacement, s.velocity, &mut self.bearing_row);
+        if self.bearing_row.iter().any(|x| !x.is_finite()) {
+            self.bearing_bad = true;
+        }
+        let b = self.bearing.as_mut().expect("created above");
+        b.load.extend_from_slice(&self.bearing_row);
+        b.samples_per_row += 1;
+        if b.samples_per_row as usize >= self.mesh_target {
+            let b = self.bearing.take().expect("present");
+            self.emit_bearing(b);
         }
     }
 

@@ -15,7 +15,8 @@ use super::param_services::ParameterServers;
 
 use gearbox_twin_core::messages::diagnostic_msgs::DiagnosticArray;
 use gearbox_twin_core::messages::gearbox_twin_msgs::{
-    ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
+    BearingForceBatch, ConditionFeatures, Energies, FaultState, LoadSharing, MeshForceBatch,
+    VibrationBatch,
 };
 use gearbox_twin_core::messages::rosgraph_msgs::Clock;
 use gearbox_twin_core::messages::sensor_msgs::JointState;
@@ -50,6 +51,7 @@ fn create_error(what: &str) -> impl Fn(ros2_client::CreateError) -> anyhow::Erro
 pub(super) struct DataPublishers {
     pub(super) vibration: Publisher<VibrationBatch>,
     pub(super) mesh_forces: Publisher<MeshForceBatch>,
+    pub(super) bearing_forces: Publisher<BearingForceBatch>,
     pub(super) load_sharing: Publisher<LoadSharing>,
     pub(super) energies: Publisher<Energies>,
     pub(super) joint_states: Publisher<JointState>,
@@ -94,6 +96,7 @@ pub(super) struct Endpoints {
 struct Topics {
     vibration: Topic,
     mesh_forces: Topic,
+    bearing_forces: Topic,
     load_sharing: Topic,
     energies: Topic,
     joint_states: Topic,
@@ -129,6 +132,7 @@ impl Topics {
         let t = |rel: &str, ty: (&str, &str), qos: &QosProfile| topic(node, resolver, rel, ty, qos);
         let vibration = t("vibration", (MSGS, "VibrationBatch"), &pub_qos)?;
         let mesh_forces = t("mesh_forces", (MSGS, "MeshForceBatch"), &pub_qos)?;
+        let bearing_forces = t("bearing_forces", (MSGS, "BearingForceBatch"), &pub_qos)?;
         let load_sharing = t("load_sharing", (MSGS, "LoadSharing"), &pub_qos)?;
         let energies = t("energies", (MSGS, "Energies"), &pub_qos)?;
         let joint_states = t("joint_states", ("sensor_msgs", "JointState"), &pub_qos)?;
@@ -150,6 +154,7 @@ impl Topics {
         Ok(Topics {
             vibration,
             mesh_forces,
+            bearing_forces,
             load_sharing,
             energies,
             joint_states,
@@ -181,6 +186,9 @@ impl Endpoints {
             mesh_forces: node
                 .create_publisher(&t.mesh_forces, None)
                 .map_err(e("mesh_forces"))?,
+            bearing_forces: node
+                .create_publisher(&t.bearing_forces, None)
+                .map_err(e("bearing_forces"))?,
             load_sharing: node
                 .create_publisher(&t.load_sharing, None)
                 .map_err(e("load_sharing"))?,

@@ -104,6 +104,7 @@ impl Pump {
         match output {
             Output::Vibration(m) => p.vibration.publish(m).map_err(|e| format!("{e:?}")),
             Output::MeshForces(m) => p.mesh_forces.publish(m).map_err(|e| format!("{e:?}")),
+            Output::BearingForces(m) => p.bearing_forces.publish(m).map_err(|e| format!("{e:?}")),
             Output::LoadSharing(m) => p.load_sharing.publish(m).map_err(|e| format!("{e:?}")),
             Output::Energies(m) => p.energies.publish(m).map_err(|e| format!("{e:?}")),
             Output::FaultState(m) => p.fault_state.publish(m).map_err(|e| format!("{e:?}")),

@@ -29,7 +29,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use gearbox_twin_core::messages::gearbox_twin_msgs::{
-    Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
+    BearingForceBatch, Energies, FaultState, LoadSharing, MeshForceBatch, VibrationBatch,
 };
 use gearbox_twin_core::messages::rosgraph_msgs::Clock;
 use gearbox_twin_core::messages::sensor_msgs::JointState;
@@ -94,6 +94,7 @@ pub enum Command {
 pub enum Output {
     Vibration(VibrationBatch),
     MeshForces(MeshForceBatch),
+    BearingForces(BearingForceBatch),
     LoadSharing(LoadSharing),
     Energies(Energies),
     JointState(JointState),
@@ -226,6 +227,7 @@ impl From<BatchMessage> for Output {
         match m {
             BatchMessage::Vibration(v) => Output::Vibration(v),
             BatchMessage::MeshForces(m) => Output::MeshForces(m),
+            BatchMessage::BearingForces(b) => Output::BearingForces(b),
             BatchMessage::LoadSharing(l) => Output::LoadSharing(l),
             BatchMessage::Energies(e) => Output::Energies(e),
             BatchMessage::JointState(j) => Output::JointState(j),
