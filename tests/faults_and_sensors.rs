@@ -516,3 +516,45 @@ fn every_fault_kind_changes_the_dynamics() {
         assert!(diff > 0.0, "{k} did not change the dynamics");
     }
 }
+
+/// The mesh strain energy (`outputs::Energies`, the `energies` topic) uses the backlash in
+/// effect, as the mesh force does (issue 15): for an undamped mesh in contact the force is
+/// `F = k g` with `g` the compression beyond the backlash, so its strain energy must be
+/// `½ k g² = F² / (2 k)` (Hooke's law) at every sample, to 1e-9, also under a fault that
+/// widens the sun meshes' backlash by 50 µm (five times the 9 µm mesh compression at rated
+/// load), where the nominal backlash would give an energy of the wrong compression.
+#[test]
+fn mesh_strain_energy_follows_the_backlash_in_effect() {
+    let mut c = GearboxConfig::embedded_default();
+    common::make_undamped(&mut c);
+    c.set_path(
+        "faults",
+        "[{kind: backlash_change, member: sun, severity: 5.0e-5}]",
+    )
+    .unwrap();
+    let model = Model::from_config(&c).unwrap();
+    let mut sim = Simulation::new(model.clone());
+    let mut checked = 0;
+    sim.advance(2000, &mut |s: &SampleView<'_>| {
+        if !s.index.is_multiple_of(100) {
+            return;
+        }
+        let e = gearbox_twin::outputs::Energies::of(&model, s);
+        for (i, m) in model.meshes().iter().enumerate() {
+            let (f, k) = (s.mesh_force_n[i], s.mesh_stiffness_n_m[i]);
+            if f > 0.0 {
+                let hooke = f * f / (2.0 * k);
+                let got = e.mesh_strain_energy_j[i];
+                assert!(
+                    (got - hooke).abs() <= 1e-9 * hooke,
+                    "{} at sample {}: {got} J vs F²/2k {hooke} J",
+                    m.name,
+                    s.index
+                );
+                checked += 1;
+            }
+        }
+    })
+    .unwrap();
+    assert!(checked > 100, "{checked} meshes in contact checked");
+}

@@ -66,7 +66,9 @@ impl Energies {
             .iter()
             .enumerate()
             .map(|(i, m)| {
-                let (g, _) = backlash(s.mesh_deflection_m[i], m.backlash_m);
+                // the backlash in effect (faults change it), as the mesh force sees it
+                let b = s.mesh_backlash_m.get(i).copied().unwrap_or(m.backlash_m);
+                let (g, _) = backlash(s.mesh_deflection_m[i], b);
                 0.5 * s.mesh_stiffness_n_m[i] * g * g
             })
             .collect();

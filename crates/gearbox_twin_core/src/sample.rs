@@ -30,6 +30,9 @@ pub struct SampleView<'a> {
     pub mesh_deflection_m: &'a [f64],
     /// Mesh stiffness per mesh [N/m].
     pub mesh_stiffness_n_m: &'a [f64],
+    /// Backlash in effect per mesh [m]: the configured one with the faults' changes (wear,
+    /// backlash change), as the mesh forces see it.
+    pub mesh_backlash_m: &'a [f64],
     /// Contact state per mesh.
     pub contact: &'a [ContactState],
     /// Vibration channels [m/s²].

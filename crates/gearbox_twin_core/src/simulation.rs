@@ -514,6 +514,7 @@ impl Simulation {
             mesh_force_n: &self.mesh_out.force_n,
             mesh_deflection_m: &self.mesh_out.deflection_m,
             mesh_stiffness_n_m: &self.mesh_out.stiffness_n_m,
+            mesh_backlash_m: &self.exc.mesh_backlash_m,
             contact: &self.mesh_out.contact,
             vibration: self
                 .sensors
