@@ -316,48 +316,16 @@ fn undamped_flexible_motion_conserves_energy() {
         c.operating.load_torque_n_m,
         9000.0 * std::f64::consts::PI / 30.0,
     );
-    let k = model.operating_stiffness_matrix(load, w);
-    let m = model.mass_matrix();
-    let qs: Vec<f64> = model
-        .static_equilibrium(load, w)
-        .unwrap()
-        .iter()
-        .copied()
-        .collect();
-    let energy = |q: &[f64], v: &[f64]| {
-        let dq = nalgebra::DVector::from_iterator(n, (0..n).map(|i| q[i] - qs[i]));
-        let v = nalgebra::DVector::from_column_slice(&v[..n]);
-        0.5 * v.dot(&(&m * &v)) + 0.5 * dq.dot(&(&k * &dq))
-    };
-    let e0 = energy(&qs, &v0);
-    assert!(e0 > 1e-9, "no motion: {e0}");
     let mut drift = Vec::new();
     for steps in [2 * stable, 4 * stable] {
         let mut c = c.clone();
         common::set(&mut c, "solver.substeps", &steps.to_string());
-        let mut sim = Simulation::new(Model::from_config(&c).unwrap());
-        assert_eq!(sim.steps_per_sample(), steps);
-        sim.set_state(&qs, &v0);
-        let (mut lo, mut hi) = (e0, e0);
-        let mut lost_contact = false;
-        for _ in 0..100 {
-            sim.advance(512, &mut |s: &SampleView<'_>| {
-                lost_contact |= s.mesh_force_n.iter().any(|f| *f <= 0.0);
-            })
-            .unwrap();
-            let e = energy(sim.view().displacement, sim.view().velocity);
-            lo = lo.min(e);
-            hi = hi.max(e);
-        }
-        assert!(
-            !lost_contact,
-            "a mesh lost contact (the energy is not quadratic)"
-        );
-        println!(
-            "flexible, {steps} RK4 steps per sample: energy drift {:.3e} of {e0:.3e} J",
-            hi - lo
-        );
-        drift.push((hi - lo) / e0);
+        let model = Model::from_config(&c).unwrap();
+        assert_eq!(Simulation::new(model.clone()).steps_per_sample(), steps);
+        let (e0, spread) = common::undamped_energy_drift(&model, load, w, &v0);
+        assert!(e0 > 1e-9, "no motion: {e0}");
+        println!("flexible, {steps} RK4 steps per sample: energy drift {spread:.3e} of {e0:.3e} J");
+        drift.push(spread / e0);
     }
     assert!(
         drift[0] < 1e-3,

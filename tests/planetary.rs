@@ -8,7 +8,7 @@ use gearbox_twin::simulation::SampleView;
 use gearbox_twin::{GearboxConfig, Model, Simulation};
 
 mod common;
-use common::{make_ideal, make_undamped, set};
+use common::{make_ideal, make_undamped, set, state_after, undamped_energy_drift};
 
 /// The ideal gear set in `arrangement` with the DOF set `dofs` at `rpm`: no transmission
 /// error, constant mesh stiffness, no unbalance (a steady state without vibration).
@@ -155,23 +155,6 @@ fn riding_planets_on_a_translating_carrier_must_be_balanced() {
     assert!(e.contains("gears.planet_angles_deg"), "{e}");
 }
 
-/// Energy of the undamped motion about the steady state (`Model::operating_stiffness_matrix`):
-/// `E = ½ q̇ᵀ M q̇ + ½ (q − q_s)ᵀ K (q − q_s)` with the static equilibrium `q_s` at the same speed
-/// and load.
-fn operating_energy(
-    model: &Model,
-    k: &nalgebra::DMatrix<f64>,
-    qs: &[f64],
-    q: &[f64],
-    v: &[f64],
-) -> f64 {
-    let m = model.mass_matrix();
-    let n = model.dof_count();
-    let dq = nalgebra::DVector::from_iterator(n, (0..n).map(|i| q[i] - qs[i]));
-    let v = nalgebra::DVector::from_column_slice(&v[..n]);
-    0.5 * v.dot(&(&m * &v)) + 0.5 * dq.dot(&(k * &dq))
-}
-
 /// Energy conservation (a conservation law of the undamped model): with damping and
 /// excitation off and constant mesh stiffness, the equations about the steady state are
 /// `M q̈ + G q̇ + K (q − q_s) = 0` with `K` symmetric (supports, meshes, and in the planetary
@@ -191,51 +174,21 @@ fn undamped_motion_conserves_energy_in_both_arrangements() {
             make_undamped(&mut cfg);
             set(&mut cfg, "solver.substeps", &substeps.to_string());
             let model = Model::from_config(&cfg).unwrap();
-            let (load, w) = (
-                cfg.operating.load_torque_n_m,
-                9000.0 * std::f64::consts::PI / 30.0,
-            );
-            let k = model.operating_stiffness_matrix(load, w);
-            let qs: Vec<f64> = model
-                .static_equilibrium(load, w)
-                .unwrap()
-                .iter()
-                .copied()
-                .collect();
             let n = model.dof_count();
             let v0: Vec<f64> = (0..n)
                 .map(|i| 1e-3 * ((i * 7919 % 13) as f64 / 6.0 - 1.0))
                 .collect();
-            let mut sim = Simulation::new(model.clone());
-            sim.set_state(&qs, &v0);
-            let e0 = operating_energy(&model, &k, &qs, &qs, &v0);
+            let (e0, spread) = undamped_energy_drift(
+                &model,
+                cfg.operating.load_torque_n_m,
+                9000.0 * std::f64::consts::PI / 30.0,
+                &v0,
+            );
             assert!(e0 > 1e-7, "no motion: {e0}");
-            let (mut lo, mut hi) = (e0, e0);
-            let mut lost_contact = false;
-            for _ in 0..100 {
-                sim.advance(512, &mut |s: &SampleView<'_>| {
-                    lost_contact |= s.mesh_force_n.iter().any(|f| *f <= 0.0);
-                })
-                .unwrap();
-                let e = operating_energy(
-                    &model,
-                    &k,
-                    &qs,
-                    sim.view().displacement,
-                    sim.view().velocity,
-                );
-                lo = lo.min(e);
-                hi = hi.max(e);
-            }
-            assert!(
-                !lost_contact,
-                "{arrangement}: a mesh lost contact (the energy is not quadratic)"
-            );
             println!(
-                "{arrangement}, {substeps} steps per sample: energy drift {:.3e} of {e0:.3e} J",
-                hi - lo
+                "{arrangement}, {substeps} steps per sample: energy drift {spread:.3e} of {e0:.3e} J"
             );
-            drift.push((hi - lo) / e0);
+            drift.push(spread / e0);
         }
         assert!(
             drift[0] < 1e-5,
@@ -273,16 +226,10 @@ fn a_ring_on_a_torsional_support_reacts_its_share_of_the_torque() {
         .iter()
         .position(|l| l == "ring.rz")
         .expect("ring.rz is a DOF");
-    let mut sim = Simulation::new(model.clone());
-    sim.advance(
-        (0.3 * sim.sample_rate_hz()) as usize,
-        &mut |_: &SampleView<'_>| {},
-    )
-    .unwrap();
     let g = model.geometry();
     let t = cfg.operating.load_torque_n_m;
     let share = t * g.base_radius_ring_m / (g.base_radius_sun_m + g.base_radius_ring_m);
-    let reaction = k_rz * sim.view().displacement[ring_rz].abs();
+    let reaction = k_rz * state_after(&model, 0.3)[ring_rz].abs();
     assert!(
         (reaction / share - 1.0).abs() < 1e-3,
         "ring reaction {reaction:.1} N m vs {share:.1} N m"
@@ -334,16 +281,10 @@ fn a_star_carrier_on_a_torsional_support_reacts_the_gear_sets_torque() {
         .iter()
         .position(|l| l == "carrier.rz")
         .expect("carrier.rz is a DOF");
-    let mut sim = Simulation::new(model.clone());
-    sim.advance(
-        (0.3 * sim.sample_rate_hz()) as usize,
-        &mut |_: &SampleView<'_>| {},
-    )
-    .unwrap();
     let g = model.geometry();
     let t = cfg.operating.load_torque_n_m;
     let reaction_expected = t * (g.base_radius_sun_m + g.base_radius_ring_m) / g.base_radius_ring_m;
-    let reaction = k_rz * sim.view().displacement[carrier_rz].abs();
+    let reaction = k_rz * state_after(&model, 0.3)[carrier_rz].abs();
     println!("carrier reaction {reaction:.1} N m, expected {reaction_expected:.1} N m");
     assert!(
         (reaction / reaction_expected - 1.0).abs() < 1e-3,

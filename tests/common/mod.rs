@@ -6,8 +6,8 @@
 use std::ffi::OsStr;
 use std::process::{Command, Output};
 
-use gearbox_twin::GearboxConfig;
 use gearbox_twin::sensors::{AccelerometerConfig, Direction, Shaft, TachSignal, TachometerConfig};
+use gearbox_twin::{GearboxConfig, Model, SampleView, Simulation};
 
 /// Sets the dotted `path` of `cfg` to the YAML `value` (types checked; the rules are checked
 /// where the config is validated); panics with the path on error.
@@ -89,4 +89,54 @@ pub fn make_undamped(cfg: &mut GearboxConfig) {
     set(cfg, "supports.input_shaft_damping_ratio", "0");
     set(cfg, "meshes.sun_planet.damping_ratio", "0");
     set(cfg, "meshes.ring_planet.damping_ratio", "0");
+}
+
+/// The energy of the undamped motion about the steady state at load `load` and sun speed `w`
+/// (`Model::operating_stiffness_matrix`, `Model::static_equilibrium`): `E = ½ q̇ᵀ M q̇ +
+/// ½ (q − q_s)ᵀ K (q − q_s)`. Kicked off the steady state with the velocity `v0` and
+/// integrated for 1 s (100 × 512 samples), returns the energy at the kick and its spread
+/// `max − min` over the run; panics if a mesh lost contact (the energy is then not
+/// quadratic).
+pub fn undamped_energy_drift(model: &Model, load: f64, w: f64, v0: &[f64]) -> (f64, f64) {
+    let n = model.dof_count();
+    let k = model.operating_stiffness_matrix(load, w);
+    let m = model.mass_matrix();
+    let qs: Vec<f64> = model
+        .static_equilibrium(load, w)
+        .unwrap()
+        .iter()
+        .copied()
+        .collect();
+    let energy = |q: &[f64], v: &[f64]| {
+        let dq = nalgebra::DVector::from_iterator(n, (0..n).map(|i| q[i] - qs[i]));
+        let v = nalgebra::DVector::from_column_slice(&v[..n]);
+        0.5 * v.dot(&(&m * &v)) + 0.5 * dq.dot(&(&k * &dq))
+    };
+    let mut sim = Simulation::new(model.clone());
+    sim.set_state(&qs, v0);
+    let e0 = energy(&qs, v0);
+    let (mut lo, mut hi) = (e0, e0);
+    let mut lost_contact = false;
+    for _ in 0..100 {
+        sim.advance(512, &mut |s: &SampleView<'_>| {
+            lost_contact |= s.mesh_force_n.iter().any(|f| *f <= 0.0);
+        })
+        .unwrap();
+        let e = energy(sim.view().displacement, sim.view().velocity);
+        lo = lo.min(e);
+        hi = hi.max(e);
+    }
+    assert!(
+        !lost_contact,
+        "a mesh lost contact (the energy is not quadratic)"
+    );
+    (e0, hi - lo)
+}
+
+/// The state reached from the static start after `seconds` of simulated time.
+pub fn state_after(model: &Model, seconds: f64) -> Vec<f64> {
+    let mut sim = Simulation::new(model.clone());
+    let n = (seconds * sim.sample_rate_hz()) as usize;
+    sim.advance(n, &mut |_: &SampleView<'_>| {}).unwrap();
+    sim.view().displacement.to_vec()
 }

@@ -216,21 +216,28 @@ def test_mesh_frequency_is_z_sun_times_sun_frequency(decoded):
     assert abs(f - alias) <= res, (f, alias)
 
 
+def means_after_settle(items, names_field, values_field):
+    """The mean of every column of a batched topic's (stamp, message) items over the samples
+    after the settle, by column name."""
+    import numpy as np
+
+    msgs = [m for _, m in items]
+    names = list(getattr(msgs[0], names_field))
+    rate = msgs[0].sample_rate_hz
+    rows = []
+    for m in msgs:
+        arr = np.asarray(getattr(m, values_field)).reshape(-1, len(names))
+        idx = m.first_sample_index + np.arange(arr.shape[0])
+        rows.append(arr[idx / rate > SETTLE_S])
+    return dict(zip(names, np.concatenate(rows).mean(axis=0)))
+
+
 def test_mean_mesh_forces_match_the_engine_and_torque_balance(decoded, offline_run):
     import numpy as np
 
     _, summary = offline_run
     by_topic, _ = decoded
-    mf = [m for _, m in by_topic["/mesh_forces"]]
-    names = list(mf[0].mesh_names)
-    rate = mf[0].sample_rate_hz
-    rows = []
-    for m in mf:
-        arr = np.asarray(m.force_n).reshape(-1, len(names))
-        idx = m.first_sample_index + np.arange(arr.shape[0])
-        rows.append(arr[idx / rate > SETTLE_S])
-    forces = np.concatenate(rows)
-    means = dict(zip(names, forces.mean(axis=0)))
+    means = means_after_settle(by_topic["/mesh_forces"], "mesh_names", "force_n")
     # The same run's summary.json (every engine sample after the settle): decimation by 10
     # keeps the mean (no mesh harmonic aliases to 0 Hz below order 32).
     for name, ref in summary["mesh_force_mean_n"].items():
@@ -302,21 +309,11 @@ def test_bearing_loads_match_the_engine_summary(decoded, offline_run):
     """The bag's bearing and support loads are the engine's (`Model::support_forces`): their
     means after the settle equal the same run's summary.json `support_force_mean` (every
     engine sample) to 1 % + 1 N, the decimation by 10 keeping the mean."""
-    import numpy as np
-
     _, summary = offline_run
     by_topic, _ = decoded
-    bf = [m for _, m in by_topic["/bearing_forces"]]
-    names = list(bf[0].row_names)
-    rate = bf[0].sample_rate_hz
-    rows = []
-    for m in bf:
-        arr = np.asarray(m.load).reshape(-1, len(names))
-        idx = m.first_sample_index + np.arange(arr.shape[0])
-        rows.append(arr[idx / rate > SETTLE_S])
-    means = dict(zip(names, np.concatenate(rows).mean(axis=0)))
+    means = means_after_settle(by_topic["/bearing_forces"], "row_names", "load")
     ref = summary["support_force_mean"]
-    assert set(ref) == set(names)
+    assert set(ref) == set(means)
     for name, value in ref.items():
         assert abs(means[name] - value) <= 0.01 * abs(value) + 1.0, (name, means[name], value)
     assert abs(means["planet1_bearing_left_tangential_n"]) > 1000.0
