@@ -571,3 +571,60 @@ fn bearing_and_mesh_forces_balance_each_planets_inertia() {
         "Newton's law off by {worst:.2e} of the largest force"
     );
 }
+
+/// The bodies' vibratory kinetic energies (`outputs::Energies`, the `energies` topic) add up
+/// to the model's kinetic energy `½ q̇ᵀ M q̇` (the definition, with the mass matrix the
+/// dynamics integrate) for any velocity, to 1e-12: in star and planetary, with the planets'
+/// own translations and with planets riding on their pins (torsional and `[rz]` planets),
+/// whose translation is the carrier's. Before, a riding planet's translational energy was
+/// missing (the carrier carried its mass in the dynamics, not in the energies). And an
+/// unbalance fault on a riding planet acts through its pin (it did nothing before).
+#[test]
+fn body_energies_add_up_to_the_kinetic_energy_and_riding_planets_take_their_faults() {
+    for (arrangement, dofs) in [
+        ("star", "full"),
+        ("planetary", "full"),
+        ("planetary", "planar"),
+        ("planetary", "torsional"),
+    ] {
+        let cfg = ideal(arrangement, dofs, 4500.0);
+        let model = Model::from_config(&cfg).unwrap();
+        let n = model.dof_count();
+        let v: Vec<f64> = (0..n)
+            .map(|i| ((i * 37 % 11) as f64 - 5.0) * 1e-2)
+            .collect();
+        let mut sim = Simulation::new(model.clone());
+        sim.set_state(&vec![0.0; n], &v);
+        let e = gearbox_twin::outputs::Energies::of(&model, &sim.view());
+        let sum: f64 = e.vibration_kinetic_energy_j.iter().sum();
+        let m = model.mass_matrix();
+        let vv = nalgebra::DVector::from_column_slice(&v);
+        let exact = 0.5 * vv.dot(&(&m * &vv));
+        println!("{arrangement} {dofs}: Σ bodies {sum:.9e} J, ½ vᵀMv {exact:.9e} J");
+        assert!(
+            (sum - exact).abs() <= 1e-12 * exact,
+            "{arrangement} {dofs}: {sum} vs {exact} J"
+        );
+    }
+    let run = |faults: &str| {
+        let mut c = ideal("planetary", "torsional", 4500.0);
+        set(&mut c, "faults", faults);
+        let mut sim = Simulation::new(Model::from_config(&c).unwrap());
+        let mut q = Vec::new();
+        sim.advance(400, &mut |s: &SampleView<'_>| {
+            q.push(s.displacement.iter().sum::<f64>())
+        })
+        .unwrap();
+        q
+    };
+    let (healthy, faulty) = (
+        run("[]"),
+        run("[{kind: unbalance, member: planet1, severity: 1.0e-3}]"),
+    );
+    let diff = healthy
+        .iter()
+        .zip(&faulty)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(diff > 0.0, "the riding planet's unbalance did not act");
+}

@@ -47,7 +47,7 @@ use serde::Serialize;
 use std::f64::consts::{PI, TAU};
 
 pub use crate::config::faults::{FaultConfig, FaultKind, Member};
-use crate::model::{BodyKind, Excitation, ExcitationHooks, MeshKind, Model};
+use crate::model::{BodyKind, Excitation, ExcitationHooks, MeshKind, Model, Row};
 
 /// The body of a fault's member.
 fn member_body(m: Member) -> BodyKind {
@@ -103,8 +103,8 @@ struct Prepared {
     body: usize,
     teeth: f64,
     taps: Vec<MeshTap>,
-    /// (x, y) DOF indices of the body, for unbalance.
-    xy: (Option<usize>, Option<usize>),
+    /// The rows of the body's centre along x and y (`Model::centre_row`), for unbalance.
+    xy: [Row; 2],
     frame_ratio: f64,
     /// Planet radial direction angle ψ (pin error).
     psi: f64,
@@ -185,7 +185,7 @@ impl FaultSet {
                 body,
                 teeth,
                 taps,
-                xy: (b.dof_index[0], b.dof_index[1]),
+                xy: [model.centre_row(body, 0), model.centre_row(body, 1)],
                 frame_ratio: b.frame_speed_ratio,
                 psi,
             });
@@ -283,14 +283,12 @@ impl FaultSet {
                     let wb = f.frame_ratio * exc.sun_speed_rad_s;
                     let ab = f.frame_ratio * exc.sun_accel_rad_s2;
                     let (sn, cs) = (theta + ph).sin_cos();
-                    if let Some(ix) = f.xy.0 {
-                        exc.dof_extra_force[ix] += s * (wb * wb * cs + ab * sn);
-                        exc.extra_force_active = true;
-                    }
-                    if let Some(iy) = f.xy.1 {
-                        exc.dof_extra_force[iy] += s * (wb * wb * sn - ab * cs);
-                        exc.extra_force_active = true;
-                    }
+                    // on the body's centre: its own DOFs, or through the pin of a planet
+                    // riding on the carrier
+                    let [rx, ry] = &f.xy;
+                    rx.scatter(s * (wb * wb * cs + ab * sn), &mut exc.dof_extra_force);
+                    ry.scatter(s * (wb * wb * sn - ab * cs), &mut exc.dof_extra_force);
+                    exc.extra_force_active |= rx.len + ry.len > 0;
                 }
             }
         }

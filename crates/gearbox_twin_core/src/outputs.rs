@@ -41,6 +41,10 @@ impl Energies {
                     } else {
                         e += 0.5 * b.inertia_for(d) * v * v;
                     }
+                } else if d.index() < 2 {
+                    // a planet riding on its pin moves with the carrier along this axis
+                    let v = model.centre_row(bi, d.index()).dot(s.velocity);
+                    e += 0.5 * b.mass_kg * v * v;
                 }
             }
             vke.push(e + spin_vib);

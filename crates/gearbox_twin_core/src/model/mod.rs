@@ -305,6 +305,21 @@ impl Model {
     pub fn body_names(&self) -> &[String] {
         &self.body_names
     }
+    /// The displacement of body `body`'s centre along `axis` (0: x, 1: y) as a row of the
+    /// state: its own DOF, or, for a planet riding on its pin (no DOF along the axis), its
+    /// pin's motion on the carrier (docs/model.md §5a); empty where the centre is held. A
+    /// force `F` on the centre along the axis is the generalized force `F rowᵀ`, and its
+    /// velocity is `row · q̇`.
+    pub fn centre_row(&self, body: usize, axis: usize) -> Row {
+        let b = &self.bodies[body];
+        let mut row = Row::default();
+        if let Some(ix) = b.dof_index[axis] {
+            row.add(ix, 1.0);
+        } else if let Some((_, rows)) = self.riding_centre_rows.iter().find(|(bi, _)| *bi == body) {
+            row = rows[axis];
+        }
+        row
+    }
     /// Planet names.
     pub fn planet_names(&self) -> &[String] {
         &self.planet_names
