@@ -65,15 +65,13 @@ impl Energies {
                     .sum()
             })
             .collect();
-        let mse = model
-            .meshes()
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                // the backlash in effect (faults change it), as the mesh force sees it
-                let b = s.mesh_backlash_m.get(i).copied().unwrap_or(m.backlash_m);
-                let (g, _) = backlash(s.mesh_deflection_m[i], b);
-                0.5 * s.mesh_stiffness_n_m[i] * g * g
+        // with the backlash in effect (faults change it), as the mesh force sees it
+        let mse = (s.mesh_deflection_m.iter())
+            .zip(s.mesh_backlash_m)
+            .zip(s.mesh_stiffness_n_m)
+            .map(|((&delta, &b), &k)| {
+                let (g, _) = backlash(delta, b);
+                0.5 * k * g * g
             })
             .collect();
         let mut sse: Vec<f64> = sse;

@@ -100,7 +100,6 @@ pub struct Batcher<O> {
     mesh: Option<MeshForceBatch>,
     mesh_bad: bool,
 
-    model: Arc<Model>,
     bearing_names: Vec<String>,
     bearing_units: Vec<String>,
     bearing: Option<BearingForceBatch>,
@@ -150,7 +149,6 @@ impl<O: From<BatchMessage>> Batcher<O> {
             mesh_target: ((s.mesh_force_batch_s * mesh_rate).round() as usize).max(1),
             mesh: None,
             mesh_bad: false,
-            model: model.clone(),
             bearing_row: vec![0.0; bearing_names.len()],
             bearing_names,
             bearing_units,
@@ -354,7 +352,9 @@ impl<O: From<BatchMessage>> Batcher<O> {
                 load: Vec::with_capacity(self.mesh_target * nr),
             });
         }
-        self.model
+        // the model the feature windows share
+        self.features
+            .model
             .support_forces(s.displacement, s.velocity, &mut self.bearing_row);
         if self.bearing_row.iter().any(|x| !x.is_finite()) {
             self.bearing_bad = true;
