@@ -172,6 +172,51 @@ fn larger_transmission_errors_meet_the_impacting_criteria() {
     }
 }
 
+/// Mesh forces of the first `samples` samples of `cfg`, sample-major.
+fn mesh_forces(cfg: &GearboxConfig, samples: usize) -> Vec<f64> {
+    let mut sim = Simulation::new(Model::from_config(cfg).unwrap());
+    let mut out = Vec::new();
+    sim.advance(samples, &mut |s: &SampleView<'_>| {
+        out.extend_from_slice(s.mesh_force_n)
+    })
+    .unwrap();
+    out
+}
+
+/// A contact pulse shorter than one step: on config/paper/te_50um.yaml with the herringbone
+/// halves in phase (aligned apexes) every mesh separates 0.14 ms after the start, the whole
+/// train flies free, and at 0.50 ms a planet's mesh touches and lets go again within one
+/// Kutta–Merson step. Its branches at the step's ends are equal, so a watch of the ends
+/// alone missed it: its force entered some stages unlocated, and the first impact at
+/// 0.59 ms came 99 N (0.4 %) off, 410 N over the first millisecond (docs/solver.md, *A
+/// contact pulse inside one step*). The reference is Dormand–Prince at rtol 1e-9; every
+/// mesh force of every sample over the first 1.2 ms must be within 20 N of it (4.2 N now,
+/// as at two steps per sample).
+#[test]
+fn a_contact_pulse_inside_one_step_is_seen() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper/te_50um.yaml");
+    let mut cfg: GearboxConfig =
+        (*gearbox_twin::studies::cli::read_config(Some(&path)).unwrap()).clone();
+    cfg.set_path("gears.herringbone_apex_offset_m", "0")
+        .unwrap();
+    let samples = (1.2e-3 * cfg.solver.sample_rate_hz) as usize;
+    let production = mesh_forces(&cfg, samples);
+    let mut reference = cfg.clone();
+    reference.set_path("solver.method", "reference").unwrap();
+    reference
+        .set_path("solver.reference_tolerance", "1e-9")
+        .unwrap();
+    let reference = mesh_forces(&reference, samples);
+    let worst = production
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    // the case impacts hard: the first impact reaches tens of kN
+    assert!(reference.iter().cloned().fold(0.0, f64::max) > 2e4);
+    assert!(worst < 20.0, "largest mesh-force difference {worst} N");
+}
+
 /// With back-flank contact (1 % load with the paper's unbalance, 50 µm transmission error,
 /// 40 µm backlash on both meshes) the motion is a chaotic transient (RMS force 30-35 kN,
 /// contact loss 43-46 %) that ends on a periodic rattle (45.5 kN, 32 %) at a time no solver

@@ -21,6 +21,14 @@ pub enum ContactState {
     Back = 2,
 }
 
+/// The contact states as bytes (their `repr(u8)` discriminants), for a comparison of many at
+/// once.
+pub fn contact_bytes(states: &[ContactState]) -> &[u8] {
+    // SAFETY: `ContactState` is `repr(u8)` with discriminants 0-2, so it has the size and
+    // alignment of `u8` and every value is a valid `u8`; the slice keeps the borrow.
+    unsafe { std::slice::from_raw_parts(states.as_ptr().cast::<u8>(), states.len()) }
+}
+
 /// The paper's dead-zone function (Eq. 8/16): `g(δ) = δ − b` for δ > b, `0` for |δ| ≤ b,
 /// `δ + b` for δ < −b. Returns the elastic deflection and the contact state.
 #[inline]

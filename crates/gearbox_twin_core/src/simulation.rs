@@ -10,7 +10,7 @@
 use crate::config::{ConfigError, OperatingConfig, SolverMethod, ValidConfig};
 use crate::faults::{FaultSet, FaultState};
 use crate::geometry::wrap_tau;
-use crate::mesh::HarmonicBasis;
+use crate::mesh::{ContactState, HarmonicBasis, contact_bytes};
 use crate::model::{Excitation, ExcitationHooks, MeshOutputs, Model, NominalPoint, mesh_branch};
 use crate::outputs::Energies;
 pub use crate::sample::{Inputs, NullSink, OutputSink, SampleView};
@@ -98,6 +98,11 @@ pub struct Simulation {
     a: Vec<f64>,
     q_prev: Vec<f64>,
     v_prev: Vec<f64>,
+    /// Scratch: the meshes' contact states at the start of a watched step.
+    contact_at_start: Vec<ContactState>,
+    /// Samples taken again with the rattle refinement (the first contact event after a quiet
+    /// stretch).
+    first_event_redos: u64,
     time_s: f64,
     index: u64,
     speed: f64,
@@ -170,6 +175,8 @@ impl Simulation {
             a: vec![0.0; n],
             q_prev: vec![0.0; n],
             v_prev: vec![0.0; n],
+            contact_at_start: vec![ContactState::Separated; nm],
+            first_event_redos: 0,
             time_s: 0.0,
             index: 0,
             speed: 0.0,
@@ -362,7 +369,9 @@ impl Simulation {
 
     /// Counters of the contact-event location (docs/solver.md) since construction.
     pub fn event_stats(&self) -> EventStats {
-        self.stepper.stats.merged(&self.rattle_stepper.stats)
+        let mut stats = self.stepper.stats.merged(&self.rattle_stepper.stats);
+        stats.redone_samples = self.first_event_redos;
+        stats
     }
 
     /// Inputs in force now (after slew limiting).

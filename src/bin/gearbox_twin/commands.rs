@@ -291,6 +291,7 @@ pub(crate) fn bench(a: &BenchArgs) -> Result<()> {
             "local_corrections": ev.local_corrections,
             "local_elements": ev.local_elements,
             "unseen_switches": ev.unseen_switches,
+            "redone_samples": ev.redone_samples,
             "full_resteps": ev.full_resteps,
             // per output sample, over the whole run (warm-up included)
             "events_per_sample": ev.splits as f64 / sim.sample_index().max(1) as f64,

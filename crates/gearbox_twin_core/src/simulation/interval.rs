@@ -127,6 +127,9 @@ pub(super) struct SampleRhs<'a> {
     pub(super) local_bases: &'a mut LocalBases,
     /// The helix partner of every mesh ([`Model::mesh_partner`]).
     pub(super) partners: &'a [Option<usize>],
+    /// Every mesh's contact state at the start of the step being watched
+    /// ([`SwitchedSystem::watch_contact`]).
+    pub(super) contact_at_start: &'a mut [ContactState],
 }
 
 impl SampleRhs<'_> {
@@ -180,6 +183,18 @@ impl SwitchedSystem for SampleRhs<'_> {
         for (m, f) in out.iter_mut().zip(&self.out.force_n) {
             *m = mesh_branch(*f);
         }
+    }
+
+    fn watch_contact(&mut self) {
+        self.contact_at_start.copy_from_slice(&self.out.contact);
+    }
+
+    /// The meshes' contact states (the deflection against the clearance) compared with the
+    /// step start's: one byte per mesh, already written by every evaluation. It sees every
+    /// change of contact; it misses only the no-tension clip of a mesh that stays in contact
+    /// (its force's sign), which the end-of-step comparison of the branches still sees.
+    fn contact_changed(&self, _start: &[Mode], _scratch: &mut [Mode]) -> bool {
+        contact_bytes(&self.out.contact) != contact_bytes(self.contact_at_start)
     }
 
     fn local_supported(&self) -> bool {

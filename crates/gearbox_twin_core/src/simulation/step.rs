@@ -112,7 +112,47 @@ impl Simulation {
 
     /// One sample interval with the fixed-step method and contact-event handling: the
     /// normal steps, or the refined ones while the meshes rattle.
+    ///
+    /// The first sample with a contact event after a quiet stretch is taken again from its
+    /// start with the refined steps: that first impact (after the longest free flight, with
+    /// the largest impact speed) is where the normal step's own truncation on the contact
+    /// modes costs most (docs/solver.md, *The first impact at the rattle refinement*).
     fn integrate_fixed(&mut self, end: &IntervalEnd, dt: f64) {
+        let rattling = self.index < self.refine_until;
+        let refined = self.rattle_steps != self.steps;
+        let may_redo = !rattling && refined && self.stepper.locate;
+        // the stage rotations are functions of the angle increment from the sample's start
+        // values, which a sample taken again shares
+        self.trig.begin_sample(self.mesh_angle, &self.body_angle);
+        let mut events = self.integrate_sample(end, dt, rattling, false);
+        if events && may_redo {
+            self.q.copy_from_slice(&self.q_prev);
+            self.v.copy_from_slice(&self.v_prev);
+            self.first_event_redos += 1;
+            // the refined steps' events are the sample's (at least the one just seen)
+            events = self.integrate_sample(end, dt, true, true) || events;
+        }
+        self.trig
+            .end_sample(end.dphi, end.at.mesh_angle, &self.end_angle);
+        if events {
+            self.refine_until = self.index + 1 + CONTACT_HOLD_SAMPLES;
+        }
+    }
+
+    /// The steps of one sample interval from the state in `q, v, a, modes` (between
+    /// [`StageTrig::begin_sample`] and [`StageTrig::end_sample`]): the refined
+    /// ones (`rattle_stepper`) when `rattling` and the rattle refinement differs from the
+    /// normal step, else the normal ones (their stages on the start branches while
+    /// `rattling`). `fresh`: evaluate the accelerations and branches at the start first (a
+    /// sample taken again: the system's last evaluation is the first attempt's end). True
+    /// when a step had a contact event.
+    fn integrate_sample(
+        &mut self,
+        end: &IntervalEnd,
+        dt: f64,
+        rattling: bool,
+        fresh: bool,
+    ) -> bool {
         let iv = end.iv;
         let steady = iv.alpha == 0.0 && iv.tdot == 0.0;
         let mut sys = SampleRhs {
@@ -134,13 +174,10 @@ impl Simulation {
             local: self.local_contact,
             local_bases: &mut self.local_bases,
             partners: &self.partners,
+            contact_at_start: &mut self.contact_at_start,
         };
-        sys.trig.begin_sample(self.mesh_angle, &self.body_angle);
         // the cached local bases are keyed on the time within this interval
         sys.local_bases.tau = [f64::NAN; LOCAL_BASES];
-        // while the meshes rattle (contact events in the last CONTACT_HOLD_SAMPLES
-        // samples) the step is refined: the short contact pulses need it
-        let rattling = self.index < self.refine_until;
         let (stepper, substeps) = if rattling && self.rattle_steps != self.steps {
             (&mut self.rattle_stepper, self.rattle_steps)
         } else {
@@ -153,7 +190,7 @@ impl Simulation {
         let h = dt / substeps as f64;
         // the stored end-point acceleration is the first stage unless the speed ramp
         // (nominal inertial load) changed at the interval start
-        if iv.alpha != 0.0 {
+        if iv.alpha != 0.0 || fresh {
             sys.rhs(0.0, &self.q, &self.v, &mut self.a);
             sys.modes(&mut self.modes);
         }
@@ -184,11 +221,7 @@ impl Simulation {
             };
             stepper.step(&mut sys, tau, h, tau_end, state);
         }
-        sys.trig
-            .end_sample(end.dphi, end.at.mesh_angle, &self.end_angle);
-        if stepper.stats.steps_with_events != events_before {
-            self.refine_until = self.index + 1 + CONTACT_HOLD_SAMPLES;
-        }
+        stepper.stats.steps_with_events != events_before
     }
 
     /// Moves the nominal state to `to` (the scalars, and the body angles by swapping

@@ -38,6 +38,9 @@ pub struct EventStats {
     /// the branch the correction left them on: a switch caused by the correction in an
     /// element that the held step did not see switch (not located).
     pub unseen_switches: u64,
+    /// Samples taken again from their start at the rattle refinement: the first contact
+    /// event after a quiet stretch (counted by the simulation, not by the stepper).
+    pub redone_samples: u64,
 }
 
 impl EventStats {
@@ -54,6 +57,7 @@ impl EventStats {
             local_elements: self.local_elements + other.local_elements,
             full_resteps: self.full_resteps + other.full_resteps,
             unseen_switches: self.unseen_switches + other.unseen_switches,
+            redone_samples: self.redone_samples + other.redone_samples,
         }
     }
 }
@@ -187,7 +191,7 @@ impl EventRk {
         &self.event_times[..self.event_count]
     }
 
-    /// One step of size `h` from `tau` of the state `(q, v, a, modes)`. On entry `a` holds `a(tau, q, v)` (natural) and
+    /// One step of size `h` from `tau` of the state `(q, v, a, modes)`. On entry `a` holds `a(tau, q, v)` (natural, the system's last evaluation) and
     /// `modes` the natural branches there; on return `q`, `v` are at the step end, `a` holds
     /// [`SwitchedSystem::rhs_end`] at `tau_end` and `modes` the natural branches there.
     /// `tau_end` is the step end (`tau + h` to round-off; the caller's time grid). The
@@ -227,8 +231,21 @@ impl EventRk {
                 return;
             }
         } else {
+            // with location, every stage's natural branches are watched too: a contact
+            // pulse shorter than the step (in at one stage, out again by the end) leaves the
+            // end branches equal to the start ones, but its force entered some stages
+            let (locate, start_modes, seen) = (self.locate, &*modes, &mut self.end_modes);
+            if locate {
+                sys.watch_contact();
+            }
+            let mut stage_switch = false;
             self.stages.step_into(
-                &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| sys.rhs(s, x, y, z),
+                &mut |s: f64, x: &[f64], y: &[f64], z: &mut [f64]| {
+                    sys.rhs(s, x, y, z);
+                    if locate {
+                        stage_switch |= sys.contact_changed(start_modes, seen);
+                    }
+                },
                 StepSpan {
                     tau,
                     t_end: tau + h,
@@ -240,7 +257,7 @@ impl EventRk {
             );
             sys.rhs_end(tau_end, q, v, a);
             sys.modes(&mut self.end_modes);
-            if !self.locate || self.end_modes[..] == modes[..] {
+            if !self.locate || (self.end_modes[..] == modes[..] && !stage_switch) {
                 modes.copy_from_slice(&self.end_modes);
                 return;
             }

@@ -566,3 +566,85 @@ fn the_rest_of_the_system_responds_to_the_local_correction() {
         );
     }
 }
+
+/// A free mass whose element's deflection is `q + e(t)` with `e(t) = A sin(π t / T)`: from
+/// `q = −A/2` at rest it is in contact only for `t ∈ (T/6, 5T/6)`, and the contact is soft
+/// enough to leave the motion nearly free.
+struct Grazer {
+    a: f64,
+    period: f64,
+    k: f64,
+    force: f64,
+}
+
+impl Grazer {
+    fn delta(&self, t: f64, q: f64) -> f64 {
+        q + self.a * (std::f64::consts::PI * t / self.period).sin()
+    }
+}
+
+impl SwitchedSystem for Grazer {
+    fn rhs(&mut self, t: f64, q: &[f64], _v: &[f64], a: &mut [f64]) {
+        self.force = (self.k * self.delta(t, q[0])).max(0.0);
+        a[0] = -self.force;
+    }
+    fn rhs_frozen(&mut self, t: f64, q: &[f64], v: &[f64], a: &mut [f64], frozen: &[Mode]) {
+        self.rhs(t, q, v, a);
+        a[0] = if frozen[0] == 1 {
+            -self.k * self.delta(t, q[0])
+        } else {
+            0.0
+        };
+    }
+    fn modes(&self, out: &mut [Mode]) {
+        out[0] = (self.force > 0.0) as Mode;
+    }
+    fn switching(&mut self, _i: usize, mode: Mode, t: f64, q: &[f64], _v: &[f64]) -> (f64, Mode) {
+        let g = self.delta(t, q[0]);
+        (if mode == 1 { g } else { -g }, (g > 0.0) as Mode)
+    }
+}
+
+#[test]
+fn a_contact_pulse_inside_one_step_is_an_event() {
+    // one Kutta–Merson step over the whole pulse: the stages at T/3 and T/2 are in contact,
+    // the ends are not; before every stage was watched, the step counted no event and its
+    // stages took the contact force unlocated (docs/solver.md, *A contact pulse inside one
+    // step*)
+    let h = 1.0;
+    let mut sys = Grazer {
+        a: 1e-6,
+        period: h,
+        k: 1.0,
+        force: 0.0,
+    };
+    let (mut q, mut v, mut a) = (vec![-0.5e-6], vec![0.0], vec![0.0]);
+    let mut modes = vec![0];
+    sys.rhs(0.0, &q, &v, &mut a);
+    sys.modes(&mut modes);
+    assert_eq!(modes, [0], "apart at the start");
+    let mut rk = EventRk::new(1, 1, MERSON);
+    let state = StepState {
+        q: &mut q,
+        v: &mut v,
+        a: &mut a,
+        modes: &mut modes,
+    };
+    rk.step(&mut sys, 0.0, h, h, state);
+    assert_eq!(modes, [0], "apart at the end");
+    assert_eq!(rk.stats.steps_with_events, 1, "{:?}", rk.stats);
+    // without location nothing is watched
+    let mut plain = EventRk::new(1, 1, MERSON);
+    plain.locate = false;
+    let (mut q, mut v) = (vec![-0.5e-6], vec![0.0]);
+    let mut modes = vec![0];
+    sys.rhs(0.0, &q, &v, &mut a);
+    let state = StepState {
+        q: &mut q,
+        v: &mut v,
+        a: &mut a,
+        modes: &mut modes,
+    };
+    plain.step(&mut sys, 0.0, h, h, state);
+    assert_eq!(plain.stats.steps_with_events, 0);
+}

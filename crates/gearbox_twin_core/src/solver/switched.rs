@@ -26,9 +26,24 @@ pub trait SwitchedSystem {
     /// The right-hand side with every element held on the branch `frozen[i]` whatever its
     /// state (the smooth extension of that branch).
     fn rhs_frozen(&mut self, tau: f64, q: &[f64], v: &[f64], a: &mut [f64], frozen: &[Mode]);
-    /// The natural branch of every element at the last [`SwitchedSystem::rhs_end`] or
-    /// [`SwitchedSystem::rhs_frozen`] evaluation.
+    /// The natural branch of every element at the last [`SwitchedSystem::rhs`],
+    /// [`SwitchedSystem::rhs_end`] or [`SwitchedSystem::rhs_frozen`] evaluation.
     fn modes(&self, out: &mut [Mode]);
+    /// Starts watching the elements' contact over a step: called with the step's start
+    /// evaluation the system's last one ([`EventRk::step`](super::EventRk::step)'s contract).
+    /// An implementation may take a snapshot of its own contact state there; by default
+    /// [`SwitchedSystem::contact_changed`] compares the natural branches with the start's.
+    fn watch_contact(&mut self) {}
+    /// Whether an element's contact at the last evaluation differs from the step start's
+    /// (`start`: the natural branches there; `scratch`: work space of the same length). The
+    /// default compares [`SwitchedSystem::modes`] with `start`; an implementation may compare
+    /// a cheaper contact state taken by [`SwitchedSystem::watch_contact`], which must see
+    /// every change of contact (it may also flag a change of branch within contact, or
+    /// miss only a change of the force's sign at the no-tension clip).
+    fn contact_changed(&self, start: &[Mode], scratch: &mut [Mode]) -> bool {
+        self.modes(scratch);
+        scratch[..] != start[..]
+    }
     /// Switching function of `element` out of branch `mode` at `(tau, q, v)`: positive while
     /// the element stays on `mode`, continuous in the state; and the natural branch there.
     fn switching(
