@@ -90,6 +90,10 @@ meshes:
 unbalance:
   balance_grade_mm_s: 6.3      # G6.3, usual for these rotors (paper Eq. 22)
   max_sun_speed_rpm: 9000.0    # the permissible unbalance uses the maximum operating speed
+  # Phases (Table 5 gives magnitudes only) from: housing (every body from the housing's x
+  # axis: equal phases move the planets together) | planet_position (each planet from its
+  # own radial line: equal phases keep the planets' symmetry). docs/model.md §5.
+  phase_reference: housing
   sun:     {multiple_of_permissible: 1.0, phase_deg: 0.0}   # balanced to grade
   planets:
     - {multiple_of_permissible: 1.0, phase_deg: 0.0}

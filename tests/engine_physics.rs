@@ -405,3 +405,56 @@ fn non_finite_state_is_reported_and_never_output() {
         .unwrap();
     assert_eq!(seen, 10);
 }
+
+/// Load sharing under back-flank contact (issue 15): the paper's Eq. 28 divides a planet's
+/// mesh force by the mean of the set's, which is a share of the load only while the forces
+/// push. Under back-flank rattle (1 % load with the paper's unbalance, 50 µm transmission
+/// error, 40 µm backlash: `convergence::back_flank_scenario`) the signed forces gave
+/// coefficients of 35-58 for five planets. The coefficients are now each planet's share of
+/// the set's drive-flank load (`outputs::LoadSharingWindow`): every one within `[0, N]`, and
+/// the planets' shares of each sample add up to `N`, so the planets' window means add up to
+/// `N` (a partition of the load).
+#[test]
+fn load_sharing_is_a_share_of_the_drive_load_under_back_flank_contact() {
+    use gearbox_twin::outputs::LoadSharingAccumulator;
+    let cfg =
+        gearbox_twin::convergence::back_flank_scenario(&GearboxConfig::embedded_default()).unwrap();
+    let model = Model::from_config(&cfg).unwrap();
+    let n = model.planet_count() as f64;
+    let mut acc = LoadSharingAccumulator::new(&model, 1024);
+    let mut sim = Simulation::new(model);
+    let mut windows = Vec::new();
+    sim.advance(5 * 1024, &mut |s: &SampleView<'_>| {
+        windows.extend(acc.push(s));
+    })
+    .unwrap();
+    assert_eq!(windows.len(), 5);
+    let back: usize = windows.iter().map(|w| w.back_flank_samples).sum();
+    assert!(
+        back > 1000,
+        "the case reaches the back flank: {back} samples"
+    );
+    for w in &windows {
+        assert!(w.valid_samples > 0);
+        for (what, v) in [
+            ("sun left", &w.sun_left),
+            ("sun right", &w.sun_right),
+            ("ring left", &w.ring_left),
+            ("ring right", &w.ring_right),
+        ] {
+            for b in v {
+                assert!((0.0..=n + 1e-12).contains(b), "{what}: {b} outside [0, N]");
+            }
+        }
+        for (what, m) in [
+            ("sun left", &w.sun_left_mean),
+            ("sun right", &w.sun_right_mean),
+            ("ring left", &w.ring_left_mean),
+            ("ring right", &w.ring_right_mean),
+        ] {
+            let sum: f64 = m.iter().sum();
+            assert!((sum - n).abs() < 1e-9, "{what}: the means add up to {sum}");
+        }
+        assert!(w.b_s <= n + 1e-12 && w.b_s >= 1.0, "B_s {}", w.b_s);
+    }
+}

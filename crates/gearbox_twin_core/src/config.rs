@@ -368,8 +368,27 @@ pub struct BodyUnbalance {
     pub mass_eccentricity_kg_m: Option<f64>,
     /// Multiple of the permissible unbalance `m · G / Ω_max` (0 = balanced).
     pub multiple_of_permissible: f64,
-    /// Angular position of the unbalance in the body at t = 0 [deg].
+    /// Angular position of the unbalance in the body at t = 0 [deg], from the axis that
+    /// `unbalance.phase_reference` names.
     pub phase_deg: f64,
+}
+
+/// Where the unbalance phases are measured from (the paper's Table 5 gives magnitudes only).
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum UnbalancePhaseReference {
+    /// Every body's phase from the housing's x axis at t = 0: equal phases put every planet's
+    /// unbalance in the same direction, so their forces are equal in the housing frame and
+    /// the planets translate together.
+    #[default]
+    Housing,
+    /// A planet's phase from its own radial line (the direction of its position angle ψ_n
+    /// from the gearbox axis) at t = 0, the sun's and the ring's from the housing's x axis:
+    /// equal phases then make an arrangement with the planets' symmetry (the five forces
+    /// cancel in their sum at every instant for equal magnitudes).
+    PlanetPosition,
 }
 
 /// Rotating unbalance of the bodies.
@@ -381,6 +400,10 @@ pub struct UnbalanceConfig {
     /// Maximum operating speed of the sun used for the permissible unbalance [rpm]
     /// (other bodies scale with their speed ratio).
     pub max_sun_speed_rpm: f64,
+    /// Where the phases are measured from: `housing` (every body from the housing's x axis)
+    /// or `planet_position` (each planet from its own radial line).
+    #[serde(default)]
+    pub phase_reference: UnbalancePhaseReference,
     /// Sun unbalance.
     pub sun: BodyUnbalance,
     /// Planet unbalances, one per planet (same order as `planet_angles_deg`).

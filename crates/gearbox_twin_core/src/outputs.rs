@@ -105,21 +105,30 @@ impl Energies {
 
 /// Load-sharing coefficients over one window.
 ///
-/// The instantaneous coefficient of planet n in a mesh set (sun–planet left, …) is
-/// `b_n(t) = N F_n(t) / Σ_k F_k(t)` (equal sharing gives 1). Per planet the window reports the
-/// maximum and the mean of `b_n(t)`; the system values of Eq. 28 are the maxima over planets:
+/// The instantaneous coefficient of planet n in a mesh set (sun–planet left, …) is its share
+/// of the set's drive-flank load, `b_n(t) = N F⁺_n(t) / Σ_k F⁺_k(t)` with `F⁺ = max(F, 0)`
+/// (equal sharing gives 1, one planet carrying everything gives N, so `0 ≤ b_n ≤ N`). The
+/// paper's Eq. 28 is written for forces that push (`F ≥ 0`); with the signed forces a
+/// back-flank contact (`F < 0`) shrinks the denominator, and at light load `b` reached 35-58
+/// for five planets, a ratio of two small numbers, not a share. A mesh on the back flank
+/// carries no drive load here; `back_flank_samples` counts the samples in which a mesh of
+/// any of the four sets was on the back flank. Per planet the window reports the maximum and
+/// the mean of `b_n(t)`; the system values of Eq. 28 are the maxima over planets:
 /// `B_s = max_n b_spn`, `B_s' = max_n b'_spn`, `B_r = max_n b_rpn`, `B_r' = max_n b'_rpn`
-/// (unprimed = left half, primed = right half). Samples whose set carries no load
-/// (Σ F ≤ 1 N) are skipped; `valid_samples` counts the others. For spur and single helical
-/// gears, the one mesh per planet is reported on both sides.
+/// (unprimed = left half, primed = right half). Samples whose set carries no drive load
+/// (Σ F⁺ ≤ 1 N: every tooth apart or on its back flank) are skipped; `valid_samples` counts
+/// the others of the sun–planet left set. For spur and single helical gears, the one mesh
+/// per planet is reported on both sides.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LoadSharingWindow {
     /// Start of the window (time of its first sample) [s].
     pub start_time_s: f64,
     /// Window length [s].
     pub window_s: f64,
-    /// Samples in which the sun–planet left set carried load.
+    /// Samples in which the sun–planet left set carried drive-flank load.
     pub valid_samples: usize,
+    /// Samples in which a mesh of any of the four sets was in back-flank contact.
+    pub back_flank_samples: usize,
     /// Planet names.
     pub planet_names: Vec<String>,
     /// Max over the window of b_n, sun–planet left.
@@ -156,6 +165,7 @@ pub struct LoadSharingAccumulator {
     dt: f64,
     count: usize,
     valid: [usize; 4],
+    back: usize,
     max: [Vec<f64>; 4],
     sum: [Vec<f64>; 4],
     start: f64,
@@ -188,6 +198,7 @@ impl LoadSharingAccumulator {
             dt: 1.0 / model.config().solver.sample_rate_hz,
             count: 0,
             valid: [0; 4],
+            back: 0,
             max: std::array::from_fn(|_| vec![0.0; n]),
             sum: std::array::from_fn(|_| vec![0.0; n]),
             start: 0.0,
@@ -216,13 +227,16 @@ impl LoadSharingAccumulator {
         if self.count == 0 {
             self.start = s.time_s;
         }
+        let mut back = false;
         for (k, set) in self.sets.iter().enumerate() {
-            let total: f64 = set.iter().map(|&i| s.mesh_force_n[i]).sum();
+            let drive = |i: usize| s.mesh_force_n[i].max(0.0);
+            back |= set.iter().any(|&i| s.mesh_force_n[i] < 0.0);
+            let total: f64 = set.iter().map(|&i| drive(i)).sum();
             if total > 1.0 {
                 let n = set.len() as f64;
                 self.valid[k] += 1;
                 for (p, &i) in set.iter().enumerate() {
-                    let b = n * s.mesh_force_n[i] / total;
+                    let b = n * drive(i) / total;
                     self.sum[k][p] += b;
                     if b > self.max[k][p] {
                         self.max[k][p] = b;
@@ -230,6 +244,7 @@ impl LoadSharingAccumulator {
                 }
             }
         }
+        self.back += back as usize;
         self.count += 1;
         if self.count < self.window {
             return None;
@@ -247,6 +262,7 @@ impl LoadSharingAccumulator {
             start_time_s: self.start,
             window_s: self.count as f64 * self.dt,
             valid_samples: self.valid[0],
+            back_flank_samples: self.back,
             planet_names: self.planet_names.clone(),
             b_s: maxv(&self.max[0]),
             b_s_prime: maxv(&self.max[1]),
@@ -262,6 +278,7 @@ impl LoadSharingAccumulator {
             ring_right_mean: mean(3),
         };
         self.count = 0;
+        self.back = 0;
         self.valid = [0; 4];
         for k in 0..4 {
             self.max[k].fill(0.0);

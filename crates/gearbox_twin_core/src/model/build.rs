@@ -3,7 +3,8 @@
 
 use super::*;
 use crate::config::{
-    BodyConfig, BodyUnbalance, GearsConfig, SunDrive, UnbalanceConfig, ValidConfig,
+    BodyConfig, BodyUnbalance, GearsConfig, SunDrive, UnbalanceConfig, UnbalancePhaseReference,
+    ValidConfig,
 };
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -143,7 +144,11 @@ fn build_bodies(config: &GearboxConfig, gs: &GearSet) -> Vec<Body> {
             (r.planet, r.planet + r.carrier),
             (
                 unbalance_kg_m(u, &u.planets[i], bc.planet.mass_kg, r.planet),
-                u.planets[i].phase_deg.to_radians(),
+                u.planets[i].phase_deg.to_radians()
+                    + match u.phase_reference {
+                        UnbalancePhaseReference::Housing => 0.0,
+                        UnbalancePhaseReference::PlanetPosition => psi,
+                    },
             ),
         ));
     }

@@ -399,3 +399,116 @@ fn the_mesh_geometric_stiffness_is_the_hessian_of_the_exact_involute_gap() {
         }
     }
 }
+
+/// The mesh damping acts on the bodies' relative velocity along the line of action only,
+/// `F = k (δ − b) + c r·q̇` with `δ = r·q + e(t)`, as the paper's Eq. 20 writes it
+/// (`(C_s + C_m) Ẋ`: a matrix on the velocities; the transmission error enters only through
+/// the gap function, Eq. 16; docs/model.md §3). A damper on `δ̇` including `ė` would add
+/// `c ė` to every mesh in contact, and the equality below would fail.
+#[test]
+fn mesh_damping_acts_on_the_bodies_relative_velocity_only() {
+    let model = Model::from_config(&GearboxConfig::embedded_default()).unwrap();
+    let (n, nm) = (model.dof_count(), model.meshes().len());
+    let exc = rated_excitation(&model);
+    assert!(
+        exc.mesh_transmission_error_m.iter().any(|e| e.abs() > 1e-7),
+        "a transmission error in force"
+    );
+    let q = model.static_equilibrium(9840.0, 942.0).unwrap();
+    let v: Vec<f64> = (0..n).map(|i| 1e-3 * (i as f64 * 1.3).cos()).collect();
+    let mut out = MeshOutputs::new(nm);
+    let mut a = vec![0.0; n];
+    model.accelerations(&exc, q.as_slice(), &v, &mut a, &mut out);
+    let (mut checked, mut moving) = (0, 0);
+    for i in 0..nm {
+        let row = &model.meshes()[i].row;
+        let delta = row.dot(q.as_slice()) + exc.mesh_transmission_error_m[i];
+        assert!((out.deflection_m[i] - delta).abs() <= 1e-12 * delta.abs().max(1e-9));
+        let (k, b, c) = (
+            exc.mesh_stiffness_n_m[i],
+            exc.mesh_backlash_m[i],
+            model.meshes()[i].damping_n_s_m,
+        );
+        let damping = c * row.dot(&v);
+        moving += (damping.abs() > 1.0) as usize;
+        let expected = k * (delta - b) + damping;
+        assert!(out.force_n[i] > 0.0, "mesh {i} in contact at rated load");
+        assert!(
+            (out.force_n[i] - expected).abs() <= 1e-9 * expected.abs(),
+            "mesh {i}: {} against k(δ − b) + c r·q̇ = {expected}",
+            out.force_n[i]
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, nm);
+    assert!(
+        moving >= nm / 2,
+        "the velocities move the meshes: {moving} of {nm}"
+    );
+}
+
+/// The unbalance phase reference (issue 15; docs/model.md §5): with equal planet unbalances
+/// at equal phases and every body at the same nominal angle, `housing` gives five equal
+/// forces in the housing frame (the planets are pushed together), `planet_position` gives
+/// each the `housing` force turned by its planet's position angle ψ_n, so that for the five
+/// equally spaced planets they add up to zero.
+#[test]
+fn unbalance_phases_follow_their_reference() {
+    use crate::config::UnbalancePhaseReference;
+    let mut cfg = GearboxConfig::embedded_default();
+    cfg.set_path("unbalance.sun.multiple_of_permissible", "0")
+        .unwrap();
+    cfg.set_path("unbalance.ring.multiple_of_permissible", "0")
+        .unwrap();
+    for i in 0..cfg.unbalance.planets.len() {
+        cfg.set_path(&format!("unbalance.planets.{i}.phase_deg"), "30")
+            .unwrap();
+    }
+    let planet_forces = |reference: UnbalancePhaseReference| -> Vec<[f64; 2]> {
+        let mut c = cfg.clone();
+        c.unbalance.phase_reference = reference;
+        let model = Model::from_config(&c).unwrap();
+        let mut exc = model.new_excitation();
+        let at = NominalPoint {
+            time_s: 0.01,
+            sun_speed_rad_s: 942.0,
+            sun_accel_rad_s2: 0.0,
+            load_torque_n_m: 9840.0,
+            mesh_angle_rad: 1.1,
+        };
+        let angles = vec![0.7; model.bodies().len()];
+        model.excitation_into(&mut exc, &at, &angles, &Healthy);
+        (0..model.bodies().len())
+            .filter(|&b| matches!(model.bodies()[b].kind, BodyKind::Planet(_)))
+            .map(|b| exc.unbalance_force_n[b])
+            .collect()
+    };
+    let housing = planet_forces(UnbalancePhaseReference::Housing);
+    let relative = planet_forces(UnbalancePhaseReference::PlanetPosition);
+    let unit = housing[0][0].hypot(housing[0][1]);
+    assert!(unit > 1.0, "the planets are unbalanced: {unit} N");
+    let sum = |f: &[[f64; 2]]| {
+        let (x, y) = f.iter().fold((0.0, 0.0), |(x, y), g| (x + g[0], y + g[1]));
+        x.hypot(y)
+    };
+    assert!(
+        (sum(&housing) - 5.0 * unit).abs() < 1e-9 * unit,
+        "housing: all together"
+    );
+    assert!(
+        sum(&relative) < 1e-9 * unit,
+        "planet_position: a balanced set"
+    );
+    for (n, psi) in cfg.gears.planet_angles_deg.iter().enumerate() {
+        let (s, c) = psi.to_radians().sin_cos();
+        let [x, y] = housing[n];
+        let turned = [c * x - s * y, s * x + c * y];
+        for k in 0..2 {
+            assert!(
+                (relative[n][k] - turned[k]).abs() < 1e-9 * unit,
+                "planet {n}: {:?} against the housing force turned by ψ: {turned:?}",
+                relative[n]
+            );
+        }
+    }
+}
