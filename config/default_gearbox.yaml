@@ -19,9 +19,9 @@ gears:
                                # sun's apexes point in its sense of rotation
   herringbone_apex_offset_m: -0.021838214055972   # not given. 0 is the usual aligned apexes
                                # (halves in phase); this default keeps the halves staggered
-                               # as all earlier results were (-2 z_h tan β, 48° of mesh phase),
-                               # until the contact-event solver meets its criteria on the aligned
-                               # gear's simultaneous impacts (docs/model.md §4, issue 15)
+                               # as all earlier results were (-2 z_h tan β, 48° of mesh phase):
+                               # aligned, the default solver misses its rated-load acceleration
+                               # criterion on sun.rz (1.07 % vs 1 %; docs/model.md §4, issue 15)
   addendum_coefficient: 1.0    # standard full-depth teeth (gives contact ratios 1.473 / 1.575)
   planet_angles_deg: [18.0, 90.0, 162.0, 234.0, 306.0]   # paper Section 2
 
