@@ -1,7 +1,7 @@
 # Example scenario grid for `gearbox_twin dataset --config config/dataset_example.yaml --out DIR`
 # (docs/sensors.md, "Labelled data sets"). 4 scenarios × 2 speeds × 2 loads × 1 seed = 16 runs
-# of 0.5 s recorded at 51.2 kHz (≈ 8 MB of CSV each with the default two accelerometers and
-# two tachometers).
+# of 0.5 s recorded at 51.2 kHz: 1.5 MB of CSV each with the default two accelerometers and
+# two tachometers, 24 MB in all (measured 2026-12-25).
 dataset:
   base: default                 # the embedded gearbox (or a config / override file, relative here)
   overrides: {}                 # dotted paths applied to every run, e.g. {sensors.seed: 3}

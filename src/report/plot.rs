@@ -36,6 +36,38 @@ pub struct LineChart<'a> {
     pub series: Vec<Series<'a>>,
     /// Logarithmic y axis.
     pub log_y: bool,
+    /// Names of the integer x positions `1, 2, …` (a chart over named items: bodies,
+    /// supports), written on the x axis instead of the numbers; empty for a numeric x axis.
+    pub x_names: Vec<String>,
+}
+
+/// Whether two lines lie on each other: the same x values, and y values equal to 1e-9 of
+/// their magnitude.
+fn coincide(a: &Series<'_>, b: &Series<'_>) -> bool {
+    a.x.len() == b.x.len()
+        && !a.x.is_empty()
+        && a.x.iter().zip(b.x).all(|(p, q)| p == q)
+        && a.y.iter().zip(b.y).all(|(p, q)| {
+            (p - q).abs() <= 1e-9 * p.abs().max(q.abs()) || (p.is_nan() && q.is_nan())
+        })
+}
+
+/// A y tick label of a logarithmic axis: the ticks at 1, 2 and 5 of each decade, in
+/// scientific notation with one digit (`2e-4`); the others unlabelled, so that the labels of
+/// a decade do not run into each other.
+fn log_tick(v: &f64) -> String {
+    if !(v.is_finite() && *v > 0.0) {
+        return String::new();
+    }
+    let mantissa = v / 10f64.powf(v.log10().floor());
+    if [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .any(|m| (mantissa - m).abs() < 1e-6 * m)
+    {
+        format!("{v:.0e}")
+    } else {
+        String::new()
+    }
 }
 
 /// Error writing a plot.
@@ -99,19 +131,37 @@ impl LineChart<'_> {
             .margin(15)
             .x_label_area_size(50)
             .y_label_area_size(90);
+        let name_of = |x: &f64| -> String {
+            let i = x.round();
+            if (x - i).abs() < 1e-9 && i >= 1.0 && (i as usize) <= self.x_names.len() {
+                self.x_names[i as usize - 1].clone()
+            } else {
+                String::new()
+            }
+        };
         macro_rules! draw {
-            ($chart:expr) => {{
+            ($chart:expr, $y_format:expr) => {{
                 let mut chart = $chart;
-                chart
-                    .configure_mesh()
-                    .x_desc(self.x_label.as_str())
+                let mut mesh = chart.configure_mesh();
+                mesh.x_desc(self.x_label.as_str())
                     .y_desc(self.y_label.as_str())
                     .label_style(("sans-serif", 16))
-                    .axis_desc_style(("sans-serif", 18))
-                    .draw()
-                    .map_err(|e| err(&e))?;
+                    .axis_desc_style(("sans-serif", 18));
+                if !self.x_names.is_empty() {
+                    mesh.x_labels(self.x_names.len())
+                        .x_label_formatter(&name_of);
+                }
+                if let Some(f) = $y_format {
+                    mesh.y_labels(60).y_label_formatter(f);
+                }
+                mesh.draw().map_err(|e| err(&e))?;
                 for (i, s) in self.series.iter().enumerate() {
                     let c = colors[i % colors.len()];
+                    // a line drawn over an earlier one hides it: say so in the legend
+                    let label = match self.series[..i].iter().find(|e| coincide(e, s)) {
+                        Some(e) => format!("{} (= {})", s.label, e.label),
+                        None => s.label.clone(),
+                    };
                     chart
                         .draw_series(LineSeries::new(
                             s.x.iter()
@@ -123,7 +173,7 @@ impl LineChart<'_> {
                             c.stroke_width(1),
                         ))
                         .map_err(|e| err(&e))?
-                        .label(s.label.as_str())
+                        .label(label)
                         .legend(move |(x, y)| {
                             PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3))
                         });
@@ -150,19 +200,79 @@ impl LineChart<'_> {
             }};
         }
         if self.log_y {
+            let f: &dyn Fn(&f64) -> String = &log_tick;
             draw!(
                 builder
                     .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-                    .map_err(|e| err(&e))?
+                    .map_err(|e| err(&e))?,
+                Some(f)
             );
         } else {
+            let none: Option<&dyn Fn(&f64) -> String> = None;
             draw!(
                 builder
                     .build_cartesian_2d(x0..x1, y0..y1)
-                    .map_err(|e| err(&e))?
+                    .map_err(|e| err(&e))?,
+                none
             );
         }
         root.present().map_err(|e| err(&e))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coincident_lines_are_named_in_the_legend_and_others_are_not() {
+        let x = [1.0, 2.0, 3.0];
+        let (a, b, c) = ([1.0, 2.0, 4.0], [1.0, 2.0, 4.0 + 1e-12], [1.0, 2.0, 4.1]);
+        let s = |label: &str, y| Series {
+            label: label.into(),
+            x: &x,
+            y,
+        };
+        assert!(coincide(&s("a", &a), &s("b", &b)));
+        assert!(!coincide(&s("a", &a), &s("c", &c)));
+        assert_eq!(log_tick(&2e-4), "2e-4");
+        assert_eq!(log_tick(&1e-3), "1e-3");
+        assert_eq!(log_tick(&7e-4), "");
+    }
+
+    #[test]
+    fn a_log_chart_over_named_items_is_drawn() {
+        let dir = std::env::temp_dir().join(format!("gearbox_twin_plot_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let x = [1.0, 2.0, 3.0];
+        let (a, b) = ([3e-5, 7e-4, 2e-5], [3e-5, 7e-4, 2e-5]);
+        let path = dir.join("named.png");
+        LineChart {
+            title: "named items".into(),
+            x_label: "body".into(),
+            y_label: "energy [J]".into(),
+            series: vec![
+                Series {
+                    label: "ideal".into(),
+                    x: &x,
+                    y: &a,
+                },
+                Series {
+                    label: "actual".into(),
+                    x: &x,
+                    y: &b,
+                },
+            ],
+            log_y: true,
+            x_names: vec!["sun".into(), "planet1".into(), "ring".into()],
+        }
+        .write_png(&path)
+        .unwrap();
+        assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+        let keep = std::env::var_os("GEARBOX_TWIN_KEEP_PLOT").is_some();
+        if !keep {
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
     }
 }

@@ -656,6 +656,7 @@ fn write_plots<W: Write>(req: &RunRequest<'_>, r: &Finished<'_, W>) -> Result<()
             },
         ],
         log_y: false,
+        x_names: Vec::new(),
     }
     .write_png(&out.join("mesh_force_time.png"))?;
     let (spec, spec_r) = (&r.spectra.sun, &r.spectra.ring);
@@ -676,6 +677,7 @@ fn write_plots<W: Write>(req: &RunRequest<'_>, r: &Finished<'_, W>) -> Result<()
             },
         ],
         log_y: true,
+        x_names: Vec::new(),
     }
     .write_png(&out.join("mesh_force_spectrum.png"))?;
     Ok(())

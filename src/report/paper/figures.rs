@@ -82,6 +82,7 @@ impl LoadSharingFigure<'_> {
             y_label: "load-sharing coefficient [-]".into(),
             series,
             log_y: false,
+            x_names: Vec::new(),
         }
         .write_png_sized(&out.join(self.file), SIZE)?;
         Ok(())
@@ -146,6 +147,7 @@ fn write_force_vs_te(r: Results<'_>, out: &Path) -> Result<()> {
             },
         ],
         log_y: false,
+        x_names: Vec::new(),
     }
     .write_png_sized(&out.join("force_vs_te.png"), SIZE)?;
     Ok(())
@@ -175,19 +177,20 @@ fn write_contact_vs_load(r: Results<'_>, out: &Path) -> Result<()> {
             },
         ],
         log_y: false,
+        x_names: Vec::new(),
     }
     .write_png_sized(&out.join("contact_vs_load.png"), SIZE)?;
     Ok(())
 }
 
-/// An energy figure: mean and std per item (support or body, numbered from 1) of the ideal
+/// An energy figure: mean and std per item (support or body, named on the x axis) of the ideal
 /// and the actual state, log scale.
 struct IdealVsActual<'a> {
     title: &'a str,
     /// `support` or `body` (the x label).
     item: &'a str,
-    /// Items on the x axis.
-    count: usize,
+    /// The items' names, in x order.
+    names: &'a [String],
     y_label: &'a str,
     ideal: &'a [MeanStd],
     actual: &'a [MeanStd],
@@ -200,12 +203,12 @@ fn component(e: &[MeanStd], std: bool) -> Vec<f64> {
 
 impl IdealVsActual<'_> {
     fn write_png(&self, path: &Path) -> Result<()> {
-        let x: Vec<f64> = (1..=self.count).map(|i| i as f64).collect();
+        let x: Vec<f64> = (1..=self.names.len()).map(|i| i as f64).collect();
         let (im, am) = (component(self.ideal, false), component(self.actual, false));
         let (is, as_) = (component(self.ideal, true), component(self.actual, true));
         LineChart {
             title: self.title.into(),
-            x_label: format!("{} # (1..{}: see table)", self.item, x.len()),
+            x_label: self.item.into(),
             y_label: self.y_label.into(),
             series: vec![
                 Series {
@@ -230,6 +233,7 @@ impl IdealVsActual<'_> {
                 },
             ],
             log_y: true,
+            x_names: self.names.to_vec(),
         }
         .write_png_sized(path, SIZE)?;
         Ok(())
@@ -243,7 +247,7 @@ pub(super) fn write_energy_figures(r: Results<'_>, out: &Path) -> Result<()> {
     IdealVsActual {
         title: "Support strain energy (Eq. 26), rated load: ideal vs actual",
         item: "support",
-        count: ei.support_names.len(),
+        names: &ei.support_names,
         y_label: "strain energy [J]",
         ideal: &ei.support_strain_energy_j,
         actual: &ea.support_strain_energy_j,
@@ -252,7 +256,7 @@ pub(super) fn write_energy_figures(r: Results<'_>, out: &Path) -> Result<()> {
     IdealVsActual {
         title: "Vibratory kinetic energy per body (Eq. 27), rated load",
         item: "body",
-        count: ei.body_names.len(),
+        names: &ei.body_names,
         y_label: "kinetic energy [J]",
         ideal: &ei.vibration_kinetic_energy_j,
         actual: &ea.vibration_kinetic_energy_j,

@@ -101,7 +101,7 @@ pub fn bag_spectrum_command(opts: &BagSpectrumOptions) -> Result<BagSpectrum> {
             )));
         }
     };
-    let (channel, stretches) = read_channel(&bag, &topic, is_vibration, opts)?;
+    let (channel, unit, stretches) = read_channel(&bag, &topic, is_vibration, opts)?;
     let Contiguous {
         rate: fs_hz,
         x,
@@ -127,6 +127,7 @@ pub fn bag_spectrum_command(opts: &BagSpectrumOptions) -> Result<BagSpectrum> {
         fs_hz,
         basis,
         channel: &format!("{topic} {channel}"),
+        unit: &unit,
         source: &source,
         segment_s: opts.segment_s,
         peaks: &opts.peaks,
@@ -196,8 +197,9 @@ fn read_channel(
     topic: &str,
     is_vibration: bool,
     opts: &BagSpectrumOptions,
-) -> Result<(String, Vec<Stretch>)> {
+) -> Result<(String, String, Vec<Stretch>)> {
     let mut names: Option<Vec<String>> = None;
+    let mut unit = String::from(if is_vibration { "1" } else { "N" });
     let mut col = 0;
     let mut stretches: Vec<Stretch> = Vec::new();
     let decode_err =
@@ -217,6 +219,11 @@ fn read_channel(
         let (first, rate, n, list, data): (u64, f64, usize, Vec<String>, Vec<f64>) = if is_vibration
         {
             let v: VibrationBatch = from_cdr_le(m.data).map_err(decode_err)?;
+            if let Ok(c) = choose(&v.channel_names)
+                && let Some(u) = v.units.get(c)
+            {
+                unit.clone_from(u);
+            }
             (
                 v.first_sample_index,
                 v.sample_rate_hz,
@@ -257,7 +264,7 @@ fn read_channel(
         .as_ref()
         .and_then(|l| l.get(col).cloned())
         .ok_or_else(|| input_err(format!("topic {topic} holds no messages")))?;
-    Ok((channel, stretches))
+    Ok((channel, unit, stretches))
 }
 
 /// Orders the batches by first sample index and joins contiguous ones (same rate, next

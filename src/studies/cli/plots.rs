@@ -257,6 +257,7 @@ pub fn write_comparison_plots(summary: &StudySummary, dir: &Path) -> Result<()> 
                     })
                     .collect(),
                 log_y: *log_y,
+                x_names: Vec::new(),
             }
             .write_png(&dir.join(format!("{stem}__{suffix}.png")))?;
         }

@@ -97,6 +97,7 @@ pub fn spectrum_command(opts: &SpectrumOptions) -> Result<SpectrumReport> {
         fs_hz,
         basis,
         channel: &opts.column,
+        unit: unit_of(&opts.column),
         source: &source,
         segment_s: opts.segment_s,
         peaks: &opts.peaks,
@@ -180,6 +181,9 @@ pub struct SpectrumRequest<'a> {
     pub basis: Basis,
     /// Channel name: the report's `column` and the plot titles.
     pub channel: &'a str,
+    /// Unit of the samples (the plots' amplitude axis): `N`, `m/s²`, … (`1` for a
+    /// dimensionless channel).
+    pub unit: &'a str,
     /// Where the samples came from (plot titles).
     pub source: &'a str,
     /// Welch segment length [s].
@@ -203,6 +207,7 @@ pub fn spectrum_report(req: &SpectrumRequest<'_>) -> Result<SpectrumReport> {
         fs_hz,
         basis,
         channel,
+        unit,
         source,
         segment_s,
         peaks,
@@ -247,7 +252,6 @@ pub fn spectrum_report(req: &SpectrumRequest<'_>) -> Result<SpectrumReport> {
         "{} — {} ({:.2} Hz resolution)",
         channel, source, spec.resolution_hz
     );
-    let unit = unit_of(channel);
     LabelledSpectrum {
         title: &title,
         unit,
@@ -338,8 +342,9 @@ fn write_peaks_csv(path: &Path, found: &[Peak]) -> Result<()> {
 /// `max_labels` that do not overlap an already placed label.
 struct LabelledSpectrum<'a> {
     title: &'a str,
-    /// Unit of the channel's amplitude (the y axis), from its name ([`unit_of`]).
-    unit: &'static str,
+    /// Unit of the channel's amplitude (the y axis).
+    unit: &'a str,
+
     frequency_hz: &'a [f64],
     amplitude: &'a [f64],
     peaks: &'a [Peak],

@@ -193,10 +193,18 @@ pub fn combinations(basis: &Basis, opts: &LabelOptions) -> Vec<Combination> {
     v
 }
 
+/// The modulation orders an aliased combination counts above its own in the ranking of
+/// [`label_with`].
+pub const ALIAS_PENALTY: u32 = 2;
+
 /// Labels frequency `f` [Hz] from the pre-sorted `candidates` (see [`combinations`]):
 /// the simplest combination within `tolerance_hz`, else the nearest one (flagged). Ranking:
-/// modulation order, then not aliased before aliased, then distance. With `sample_rate_hz`,
-/// combinations above Nyquist are compared at their alias ([`alias_hz`]).
+/// the complexity (the modulation order, plus [`ALIAS_PENALTY`] for a combination above
+/// Nyquist, compared at its alias [`alias_hz`] when `sample_rate_hz` is given), then the mesh
+/// harmonic, then the distance. A fold takes a second mechanism (the sampling) to explain a
+/// peak, so it must be simpler by more than that to win: at 7784 Hz `f_m+3f_p` (order 3,
+/// 0.2 Hz off) beats `6f_m+f_s+f_r (alias)` (order 2, 7.2 Hz; issue 15), at 22205 Hz
+/// `4f_m+f_p (alias)` (order 1, 0.4 Hz) still beats `3f_m+4f_s` (order 4, 5 Hz).
 pub fn label_with(
     f: f64,
     basis: &Basis,
@@ -204,7 +212,7 @@ pub fn label_with(
     tolerance_hz: f64,
     sample_rate_hz: Option<f64>,
 ) -> Label {
-    type Best = ((u32, bool, f64), f64, Combination, bool);
+    type Best = ((u32, u32, f64), f64, Combination, bool);
     let mut best_in: Option<Best> = None;
     let mut nearest: Option<(f64, Combination, bool)> = None;
     for c in candidates {
@@ -215,7 +223,8 @@ pub fn label_with(
         };
         let e = f - fa;
         if e.abs() <= tolerance_hz {
-            let key = (c.order(), aliased, e.abs());
+            let complexity = c.order() + if aliased { ALIAS_PENALTY } else { 0 };
+            let key = (complexity, c.n, e.abs());
             let better = match &best_in {
                 None => true,
                 Some((k, ..)) => {
@@ -471,6 +480,33 @@ mod tests {
         let l = label(7200.0, &b, &opts, 1.0);
         assert!(!l.aliased && l.combination == c(1, 0, 0, 0));
         assert!((alias_hz(28800.0, 51200.0) - 22400.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_tone_of_the_band_wins_over_an_aliased_one() {
+        // issue 15: at 51.2 kHz, 6 f_m + f_s + f_r = 43409.0 Hz folds to 7791.0 Hz, and
+        // f_m + 3 f_p = 7783.8 Hz; a peak at 7784 Hz is f_m + 3 f_p (0.2 Hz), not the alias
+        // of order 2 (7.2 Hz), although both are within an 8 Hz tolerance
+        let b = paper_basis();
+        let opts = LabelOptions {
+            sample_rate_hz: Some(51200.0),
+            ..Default::default()
+        };
+        let alias = alias_hz(c(6, 1, 0, 1).frequency_hz(&b), 51200.0);
+        assert!((alias - 7784.0).abs() < 8.0, "{alias}");
+        let l = label(7784.0, &b, &opts, 8.0);
+        assert_eq!(l.combination, c(1, 0, 3, 0), "{}", l.text());
+        assert!(!l.aliased && l.within_tolerance);
+        // where no tone of the band fits, the alias still labels the peak
+        let l = label(alias, &b, &opts, 0.5);
+        assert_eq!(l.combination, c(6, 1, 0, 1), "{}", l.text());
+        assert!(l.aliased);
+        // and a much simpler fold still wins over a complicated tone of the band: at
+        // 22205.4 Hz, 4 f_m + f_p folds to within 0.01 Hz, 3 f_m + 4 f_s = 22200 Hz lies 5 Hz off
+        let f = alias_hz(c(4, 0, 1, 0).frequency_hz(&b), 51200.0);
+        let l = label(f, &b, &opts, 8.0);
+        assert_eq!(l.combination, c(4, 0, 1, 0), "{}", l.text());
+        assert!(l.aliased);
     }
 
     #[test]
