@@ -157,6 +157,16 @@ pub struct LoadSharingWindow {
     pub b_r_prime: f64,
 }
 
+/// Below this drive-flank load a mesh set's sample says nothing about load sharing and is
+/// skipped ([`LoadSharingWindow`]) [N].
+pub const LOAD_SHARING_MIN_LOAD_N: f64 = 1.0;
+
+/// The drive-flank load `Σ F⁺` of the meshes `set` (`F⁺ = max(F, 0)`): the denominator of
+/// the load-sharing coefficients, `b_n = N F⁺_n / Σ F⁺` ([`LoadSharingWindow`]).
+pub fn drive_load_n(force_n: &[f64], set: &[usize]) -> f64 {
+    set.iter().map(|&i| force_n[i].max(0.0)).sum()
+}
+
 /// Accumulates samples into [`LoadSharingWindow`]s of a fixed number of samples.
 #[derive(Debug, Clone)]
 pub struct LoadSharingAccumulator {
@@ -231,8 +241,8 @@ impl LoadSharingAccumulator {
         for (k, set) in self.sets.iter().enumerate() {
             let drive = |i: usize| s.mesh_force_n[i].max(0.0);
             back |= set.iter().any(|&i| s.mesh_force_n[i] < 0.0);
-            let total: f64 = set.iter().map(|&i| drive(i)).sum();
-            if total > 1.0 {
+            let total = drive_load_n(s.mesh_force_n, set);
+            if total > LOAD_SHARING_MIN_LOAD_N {
                 let n = set.len() as f64;
                 self.valid[k] += 1;
                 for (p, &i) in set.iter().enumerate() {

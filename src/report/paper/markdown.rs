@@ -43,7 +43,7 @@ fn header(w: &mut String, res: Results<'_>, wall_s: f64, threads: usize) {
          energy cases: the default at rated load, \"ideal\" = no TE and 1 µm clearance, \"actual\" = the \
          default's 2 µm TE and 200 µm clearance. Statistics over 0.2 s after a 0.05 s settle. \
          Raw numbers: [results.json](results.json). F = normal mesh force; b̄ = time mean of the \
-         instantaneous coefficient max_n N F_n/ΣF (the paper's Fig. 16 \"average\"); B = the window \
+         instantaneous coefficient max_n N F⁺_n/ΣF⁺, F⁺ the drive-flank force max(F, 0), so that a back-flank contact carries no share (the paper's Fig. 16 \"average\"); B = the window \
          maximum (Eq. 28).\n",
         res.0.len()
     );
@@ -417,7 +417,7 @@ fn load_sharing_section(w: &mut String, res: Results<'_>) {
     );
     let _ = writeln!(
         w,
-        "Fig. 16 averages (b̄ = time mean of max_n N F_n/ΣF; B_s = window maximum):\n"
+        "Fig. 16 averages (b̄ = time mean of max_n N F⁺_n/ΣF⁺; B_s = window maximum):\n"
     );
     let _ = writeln!(w, "| scenario | b̄_s | b̄_s' | b̄_r | b̄_r' | B_s |");
     let _ = writeln!(w, "| --- | --- | --- | --- | --- | --- |");
@@ -494,7 +494,7 @@ fn load_sharing_section(w: &mut String, res: Results<'_>) {
         "- Fig. 14 — left side shares worse than right: {} (b̄_s {:.3} left, {:.3} right; b̄_r {:.3} left, {:.3} right). \
          Our left planet bearings are stiffer too, as in the paper, but that asymmetry is the same for all five \
          planets: it shifts load between the two halves of every planet alike and leaves the planet-to-planet \
-         ratio N F_n/ΣF of each half (what the coefficient measures) nearly unchanged. Unequal sharing comes from \
+         ratio N F⁺_n/ΣF⁺ of each half (what the coefficient measures) nearly unchanged. Unequal sharing comes from \
          planet-to-planet differences (mesh phase, unbalance), which both halves see alike.",
         verdict(la.sun_left > la.sun_right && la.ring_left > la.ring_right),
         la.sun_left,

@@ -2,6 +2,7 @@
 //! to [`RunMetrics`] by [`StudySink`].
 
 use super::*;
+use crate::outputs;
 use crate::simulation::NullSink;
 
 /// Sink of one study run: the engine's [`SummarySink`] plus time-averaged instantaneous
@@ -208,12 +209,14 @@ impl OutputSink for StudySink<'_> {
     fn sample(&mut self, s: &SampleView<'_>) {
         self.summary.sample(s);
         for (k, set) in self.sets.iter().enumerate() {
-            let total: f64 = set.iter().map(|&i| s.mesh_force_n[i]).sum();
-            if total > 1.0 {
+            // each planet's share of the drive-flank load, as the windows define it
+            // (outputs::LoadSharingWindow)
+            let total = outputs::drive_load_n(s.mesh_force_n, set);
+            if total > outputs::LOAD_SHARING_MIN_LOAD_N {
                 let mx = set
                     .iter()
-                    .map(|&i| s.mesh_force_n[i])
-                    .fold(f64::NEG_INFINITY, f64::max);
+                    .map(|&i| s.mesh_force_n[i].max(0.0))
+                    .fold(0.0, f64::max);
                 self.b_sum[k] += set.len() as f64 * mx / total;
                 self.b_n[k] += 1;
             }
