@@ -110,8 +110,13 @@ fn element_form(model: &Model, exc: &Excitation, q: &[f64], v: &[f64]) -> Vec<f6
 /// The excitation of `model` at rated load and 9000 rpm, at a mesh angle of 1.1 rad and body
 /// angles `0.3 i`.
 fn rated_excitation(model: &Model) -> Excitation {
-    let mut exc = model.new_excitation();
     let angles: Vec<f64> = (0..model.bodies().len()).map(|i| 0.3 * i as f64).collect();
+    rated_excitation_at(model, &angles)
+}
+
+/// [`rated_excitation`] with the body angles `angles`.
+fn rated_excitation_at(model: &Model, angles: &[f64]) -> Excitation {
+    let mut exc = model.new_excitation();
     let at = NominalPoint {
         time_s: 0.01,
         sun_speed_rad_s: 942.0,
@@ -119,7 +124,7 @@ fn rated_excitation(model: &Model) -> Excitation {
         load_torque_n_m: 9840.0,
         mesh_angle_rad: 1.1,
     };
-    model.excitation_into(&mut exc, &at, &angles, &Healthy);
+    model.excitation_into(&mut exc, &at, angles, &Healthy);
     exc
 }
 
@@ -468,16 +473,7 @@ fn unbalance_phases_follow_their_reference() {
         let mut c = cfg.clone();
         c.unbalance.phase_reference = reference;
         let model = Model::from_config(&c).unwrap();
-        let mut exc = model.new_excitation();
-        let at = NominalPoint {
-            time_s: 0.01,
-            sun_speed_rad_s: 942.0,
-            sun_accel_rad_s2: 0.0,
-            load_torque_n_m: 9840.0,
-            mesh_angle_rad: 1.1,
-        };
-        let angles = vec![0.7; model.bodies().len()];
-        model.excitation_into(&mut exc, &at, &angles, &Healthy);
+        let exc = rated_excitation_at(&model, &vec![0.7; model.bodies().len()]);
         (0..model.bodies().len())
             .filter(|&b| matches!(model.bodies()[b].kind, BodyKind::Planet(_)))
             .map(|b| exc.unbalance_force_n[b])
