@@ -130,6 +130,36 @@ fn ring_unbalance_puts_the_ring_rotation_line_into_the_sun_planet_force() {
 }
 
 #[test]
+fn planet_position_phases_put_the_planet_line_into_the_sun_planet_force() {
+    // Fig. 5b (case 1): f_p is a main line of F_sp1. Table 5 gives magnitudes, not phases:
+    // measured from the housing axis (the default) the five equal unbalances push the
+    // planets the same way and f_p nearly cancels in the meshes; measured from each planet's
+    // radial line (`unbalance.phase_reference: planet_position`, docs/model.md §5) they keep
+    // the planets' symmetry and the line is there (report: 3.3 N against 43.5 N, f_m 92 N)
+    let housing = metrics("unbalance_case1");
+    let s = paper::scenario("unbalance_case1").unwrap();
+    let mut cfg: gearbox_twin::GearboxConfig = (*s.config().unwrap()).clone();
+    cfg.set_path("unbalance.phase_reference", "planet_position")
+        .unwrap();
+    let relative = run_config(&cfg.validated().unwrap(), &SETTINGS).unwrap();
+    let line = |m: &RunMetrics| m.sp1_unbalance_lines_n[0].expect("resolved at 0.1 s");
+    let (fm_h, fm_r) = (
+        housing.sp1_mesh_harmonics_n[0],
+        relative.sp1_mesh_harmonics_n[0],
+    );
+    assert!(
+        line(&housing) < 0.1 * fm_h,
+        "housing: f_p {} N, f_m {fm_h} N",
+        line(&housing)
+    );
+    assert!(
+        line(&relative) > 0.2 * fm_r,
+        "planet_position: f_p {} N, f_m {fm_r} N",
+        line(&relative)
+    );
+}
+
+#[test]
 fn backlash_has_no_effect_while_the_back_flank_never_touches() {
     // A disagreement with Fig. 8 (documented in docs/studies.md): in our model the
     // separation excursion at 1 % load (about 1 µm: the 1.1 kN unbalance force on ~1e9 N/m)

@@ -62,6 +62,7 @@ fn forces_table(w: &mut String, res: Results<'_>) {
     let _ = writeln!(w, "| --- | --- | --- | --- | --- | --- | --- | --- |");
     for n in [
         "unbalance_case1",
+        super::runs::PLANET_POSITION_CASE,
         "unbalance_case2",
         "load_1pct",
         "load_10pct",
@@ -120,6 +121,30 @@ fn forces_verdicts(w: &mut String, res: Results<'_>) {
          which depends on the phases we do not know.",
         verdict(c2.sun_planet_peak_force_n > c1.sun_planet_peak_force_n),
         c1.sun_planet_peak_force_n,
+        c2.sun_planet_peak_force_n
+    );
+    let rel = res.m(super::runs::PLANET_POSITION_CASE);
+    let (fp_housing, fp_relative) = (
+        c1.sp1_unbalance_lines_n[0].unwrap_or(0.0),
+        rel.sp1_unbalance_lines_n[0].unwrap_or(0.0),
+    );
+    let _ = writeln!(
+        w,
+        "- Fig. 5 — f_p a main line of F_sp1 in case 1: {} with the phases measured from each \
+         planet's own radial line (`unbalance.phase_reference: planet_position`, row `{}`: F_sp1 \
+         at f_p {fp_relative:.1} N, {:.0} % of its f_m line), not with the phases measured from \
+         the housing axis (`housing`, the default, row `unbalance_case1`: {fp_housing:.1} N). \
+         Table 5 gives magnitudes only. Measured from the housing axis, equal phases push the \
+         five planets the same way at every instant: they translate together with the sun and the \
+         ring, and each mesh's deflection barely sees the unbalance. Measured from each planet's \
+         radial line, the five forces keep the planets' cyclic symmetry and add up to zero: each \
+         planet moves against its own meshes, and its f_p shows in them. The paper's Fig. 5b \
+         points to the second reading. It does not change Fig. 6's verdict: the peak force is \
+         {:.0} N there, against {:.0} N in case 2.",
+        verdict(fp_relative > 0.2 * rel.sp1_mesh_harmonics_n[0]),
+        super::runs::PLANET_POSITION_CASE,
+        100.0 * fp_relative / rel.sp1_mesh_harmonics_n[0],
+        rel.sun_planet_peak_force_n,
         c2.sun_planet_peak_force_n
     );
     let fewer = l10.contact_loss_fraction < res.m("load_1pct").contact_loss_fraction

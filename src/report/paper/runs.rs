@@ -19,6 +19,9 @@ pub(super) const SPECTRA: [&str; 6] = [
     "te_50um",
 ];
 
+/// Unbalance case 1 with `unbalance.phase_reference: planet_position` (docs/model.md §5).
+pub(super) const PLANET_POSITION_CASE: &str = "unbalance_case1_planet_position";
+
 /// One run of the report.
 pub(super) struct Job {
     pub(super) name: String,
@@ -52,6 +55,22 @@ pub(super) fn report_jobs() -> Result<Vec<Job>> {
             spectrum: SPECTRA.contains(&s.info.name.as_str()),
         });
     }
+    // unbalance case 1 with the phases measured from each planet's own radial line (Table 5
+    // gives magnitudes only): the other reading of the paper, beside the housing one
+    let case1 = jobs
+        .iter()
+        .find(|j| j.name == "unbalance_case1")
+        .context("the report's scenarios hold unbalance_case1")?;
+    let mut relative: GearboxConfig = (*case1.cfg).clone();
+    relative.set_path("unbalance.phase_reference", "planet_position")?;
+    jobs.push(Job {
+        name: PLANET_POSITION_CASE.into(),
+        cfg: relative
+            .validated()
+            .context("unbalance case 1 with planet-position phases")?,
+        settings: case1.settings.clone(),
+        spectrum: false,
+    });
     for (name, sets) in energy_cases() {
         let mut cfg = GearboxConfig::embedded_default();
         for (p, v) in &sets {
