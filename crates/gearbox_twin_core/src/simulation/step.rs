@@ -114,9 +114,10 @@ impl Simulation {
     /// normal steps, or the refined ones while the meshes rattle.
     ///
     /// The first sample with a contact event after a quiet stretch is taken again from its
-    /// start with the refined steps: that first impact (after the longest free flight, with
-    /// the largest impact speed) is where the normal step's own truncation on the contact
-    /// modes costs most (docs/solver.md, *The first impact at the rattle refinement*).
+    /// start with the refined steps (their stages held and watched, the switches located
+    /// and corrected). The normal step's own re-step locates switches between its ends only,
+    /// so a contact pulse inside it (which its stage watch reports) would be lost there
+    /// (docs/solver.md, *A contact pulse inside one step*).
     fn integrate_fixed(&mut self, end: &IntervalEnd, dt: f64) {
         let rattling = self.index < self.refine_until;
         let refined = self.rattle_steps != self.steps;

@@ -191,8 +191,9 @@ impl EventRk {
         &self.event_times[..self.event_count]
     }
 
-    /// One step of size `h` from `tau` of the state `(q, v, a, modes)`. On entry `a` holds `a(tau, q, v)` (natural, the system's last evaluation) and
-    /// `modes` the natural branches there; on return `q`, `v` are at the step end, `a` holds
+    /// One step of size `h` from `tau` of the state `(q, v, a, modes)`. On entry `a` holds
+    /// `a(tau, q, v)` (natural, and the system's last evaluation) and `modes` the natural
+    /// branches there; on return `q`, `v` are at the step end, `a` holds
     /// [`SwitchedSystem::rhs_end`] at `tau_end` and `modes` the natural branches there.
     /// `tau_end` is the step end (`tau + h` to round-off; the caller's time grid). The
     /// vectors of `state` are swapped with internal buffers, not copied.
