@@ -292,6 +292,7 @@ fn support_energy_section(w: &mut String, res: Results<'_>) {
         w,
         "![](kinetic_energy_bodies.png)\n\n![](strain_energy_supports.png)\n"
     );
+    kinetic_energy_table(w, ei, ea);
     let _ = writeln!(
         w,
         "Fig. 12 tables (rated load, per support, mean ± std over the interval):\n"
@@ -338,6 +339,75 @@ fn support_energy_section(w: &mut String, res: Results<'_>) {
         verdict(fluct * 2 > ea.support_names.len()),
         ea.support_names.len()
     );
+}
+
+/// Fig. 10: the vibratory kinetic energy of every shaft (body), ideal against actual, with
+/// the paper's two statements: the shafts' kinetic energy grows from the ideal to the actual
+/// state, "particularly for the ring gear and the sun gear, where the kinetic energy is
+/// relatively non-uniform".
+fn kinetic_energy_table(w: &mut String, ei: &RunMetrics, ea: &RunMetrics) {
+    let _ = writeln!(
+        w,
+        "Fig. 10 table (rated load, vibratory kinetic energy ½ vᵀMv per body, mean ± std over the interval; \
+         growth = actual mean / ideal mean; non-uniformity = actual std / actual mean):\n"
+    );
+    let _ = writeln!(
+        w,
+        "| body | ideal mean [J] | ideal std [J] | actual mean [J] | actual std [J] | growth | non-uniformity |"
+    );
+    let _ = writeln!(w, "| --- | --- | --- | --- | --- | --- | --- |");
+    let (ki, ka) = (
+        &ei.vibration_kinetic_energy_j,
+        &ea.vibration_kinetic_energy_j,
+    );
+    let growth = |k: usize| ka[k].mean / ki[k].mean.max(f64::MIN_POSITIVE);
+    let spread = |k: usize| ka[k].std / ka[k].mean.max(f64::MIN_POSITIVE);
+    for (k, name) in ei.body_names.iter().enumerate() {
+        let _ = writeln!(
+            w,
+            "| {name} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.2} | {:.2} |",
+            ki[k].mean,
+            ki[k].std,
+            ka[k].mean,
+            ka[k].std,
+            growth(k),
+            spread(k)
+        );
+    }
+    let index = |n: &str| ei.body_names.iter().position(|b| b == n);
+    let planets: Vec<usize> = (0..ei.body_names.len())
+        .filter(|&k| ei.body_names[k].starts_with("planet"))
+        .collect();
+    let mean_of = |f: &dyn Fn(usize) -> f64| {
+        planets.iter().map(|&k| f(k)).sum::<f64>() / planets.len().max(1) as f64
+    };
+    let all_grow = (0..ki.len()).all(|k| growth(k) > 1.0);
+    let _ = writeln!(
+        w,
+        "\n- Fig. 10 — every shaft's kinetic energy larger in the actual state: {} (growth {:.2}-{:.2}).",
+        verdict(all_grow),
+        (0..ki.len()).map(growth).fold(f64::INFINITY, f64::min),
+        (0..ki.len()).map(growth).fold(0.0, f64::max)
+    );
+    if let (Some(sun), Some(ring)) = (index("sun"), index("ring")) {
+        let central = growth(sun).min(growth(ring)) > mean_of(&growth)
+            && spread(sun).min(spread(ring)) > mean_of(&spread);
+        let _ = writeln!(
+            w,
+            "- Fig. 10 — the growth and the non-uniformity largest for the ring and the sun: {} (growth sun {:.2}, \
+             ring {:.2}, planets {:.2} on average; non-uniformity sun {:.2}, ring {:.2}, planets {:.2}). In our \
+             model the transmission error and the clearance of the actual state excite the planets most, each \
+             between its own two meshes; the sun and the ring, each meshing with all five planets, gain little. \
+             Not analysed further.\n",
+            verdict(central),
+            growth(sun),
+            growth(ring),
+            mean_of(&growth),
+            spread(sun),
+            spread(ring),
+            mean_of(&spread)
+        );
+    }
 }
 
 /// Figs. 11 and 13: sun kinetic and planet-1 right-bearing strain energy, one parameter of the
