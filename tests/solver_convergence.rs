@@ -184,11 +184,11 @@ fn mesh_forces(cfg: &GearboxConfig, samples: usize) -> Vec<f64> {
 }
 
 /// A contact pulse shorter than one step: on config/paper/te_50um.yaml with the herringbone
-/// halves in phase (aligned apexes) every mesh separates 0.14 ms after the start, the whole
-/// train flies free, and at 0.50 ms a planet's mesh touches and lets go again within one
-/// Kutta–Merson step. Its branches at the step's ends are equal, so a watch of the ends
-/// alone missed it: its force entered some stages unlocated, and the first impact at
-/// 0.59 ms came 99 N (0.4 %) off, 410 N over the first millisecond (docs/solver.md, *A
+/// halves in phase (aligned apexes) every mesh is apart from 0.16 ms, the whole train flies
+/// free, and in the sample ending at 0.527 ms a planet's mesh touches and lets go again
+/// within one Kutta–Merson step. Its branches at the step's ends are equal, so a watch of
+/// the ends alone missed it: its force entered some stages unlocated, and the first impact
+/// at 0.586 ms came 99 N (0.4 %) off, 410 N over the first millisecond (docs/solver.md, *A
 /// contact pulse inside one step*). The reference is Dormand–Prince at rtol 1e-9; every
 /// mesh force of every sample over the first 1.2 ms must be within 20 N of it (4.2 N now,
 /// as at two steps per sample).
