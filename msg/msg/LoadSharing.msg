@@ -1,6 +1,8 @@
 # Load-sharing coefficients over one evaluation window (Eq. 28 of Zhang et al. 2025).
-# The instantaneous coefficient of planet n on a mesh set is b_n(t) = N F_n(t) / sum_k F_k(t);
-# the per-planet values below are the maximum of b_n(t) over the window, and the
+# The instantaneous coefficient of planet n on a mesh set is its share of the set's drive-flank
+# load, b_n(t) = N F+_n(t) / sum_k F+_k(t) with F+ = max(F, 0) (a mesh on its back flank carries
+# no drive load), so 0 <= b_n <= N; samples whose set carries no drive load (sum <= 1 N) are
+# skipped. The per-planet values below are the maximum of b_n(t) over the window, and the
 # system values B are the maximum over planets. 1.0 means perfectly equal sharing.
 std_msgs/Header header
 # Start time of the window is header.stamp; its length [s].
