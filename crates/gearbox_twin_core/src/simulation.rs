@@ -100,9 +100,6 @@ pub struct Simulation {
     v_prev: Vec<f64>,
     /// Scratch: the meshes' contact states at the start of a watched step.
     contact_at_start: Vec<ContactState>,
-    /// Samples taken again with the rattle refinement (the first contact event after a quiet
-    /// stretch).
-    first_event_redos: u64,
     time_s: f64,
     index: u64,
     speed: f64,
@@ -176,7 +173,6 @@ impl Simulation {
             q_prev: vec![0.0; n],
             v_prev: vec![0.0; n],
             contact_at_start: vec![ContactState::Separated; nm],
-            first_event_redos: 0,
             time_s: 0.0,
             index: 0,
             speed: 0.0,
@@ -369,9 +365,7 @@ impl Simulation {
 
     /// Counters of the contact-event location (docs/solver.md) since construction.
     pub fn event_stats(&self) -> EventStats {
-        let mut stats = self.stepper.stats.merged(&self.rattle_stepper.stats);
-        stats.redone_samples = self.first_event_redos;
-        stats
+        self.stepper.stats.merged(&self.rattle_stepper.stats)
     }
 
     /// Inputs in force now (after slew limiting).

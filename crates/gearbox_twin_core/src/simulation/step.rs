@@ -129,7 +129,7 @@ impl Simulation {
         if events && may_redo {
             self.q.copy_from_slice(&self.q_prev);
             self.v.copy_from_slice(&self.v_prev);
-            self.first_event_redos += 1;
+            self.rattle_stepper.stats.redone_samples += 1;
             // the refined steps' events are the sample's (at least the one just seen)
             events = self.integrate_sample(end, dt, true, true) || events;
         }

@@ -39,7 +39,8 @@ pub struct EventStats {
     /// element that the held step did not see switch (not located).
     pub unseen_switches: u64,
     /// Samples taken again from their start at the rattle refinement: the first contact
-    /// event after a quiet stretch (counted by the simulation, not by the stepper).
+    /// event after a quiet stretch (counted by the simulation on the stepper that takes the
+    /// sample again, not by the stepper itself).
     pub redone_samples: u64,
 }
 
